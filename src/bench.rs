@@ -1,0 +1,101 @@
+//! Throughput benchmarks (`liquidsim bench`, `cargo bench`): closest-hit rays per second for the
+//! camera's primary rays and the wall time of a full RGB frame.
+
+use crate::pipeline;
+use crate::scene::{self, Overrides};
+use anyhow::Result;
+use rayon::prelude::*;
+use std::path::Path;
+use std::time::Instant;
+
+/// Results of one benchmark run.
+#[derive(Clone, Debug)]
+pub struct BenchReport {
+    /// Triangles in the world.
+    pub triangles: usize,
+    /// Primary closest-hit rays per second (all threads).
+    pub primary_rays_per_s: f64,
+    /// Seconds per RGB frame at the requested size and spp (best of the runs).
+    pub rgb_frame_s: f64,
+    /// All rays per second during the RGB frame (closest hits and shadow segments).
+    pub rgb_rays_per_s: f64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Frame width, height, spp.
+    pub frame: (u32, u32, u32),
+}
+
+/// Runs the benchmark on `scene_path` at `width × height` with `spp`, `runs` times each.
+pub fn run(scene_path: &Path, width: u32, height: u32, spp: u32, runs: u32) -> Result<BenchReport> {
+    let ov = Overrides {
+        width_px: Some(width),
+        height_px: Some(height),
+        spp: Some(spp),
+        seed: None,
+    };
+    let scene = scene::load(scene_path, &ov)?;
+    let cam = scene.camera;
+    let dirs: Vec<glam::Vec3> = (0..height)
+        .flat_map(|v| (0..width).map(move |u| (u, v)))
+        .map(|(u, v)| cam.ray_direction(u as f32, v as f32))
+        .collect();
+    let mut best_primary = 0.0f64;
+    for _ in 0..runs.max(1) {
+        let start = Instant::now();
+        let hits: usize = dirs
+            .par_chunks(width as usize)
+            .map(|row| {
+                row.iter()
+                    .filter(|d| {
+                        scene
+                            .world
+                            .intersect(cam.position, **d, f32::INFINITY)
+                            .is_some()
+                    })
+                    .count()
+            })
+            .sum();
+        let s = start.elapsed().as_secs_f64();
+        std::hint::black_box(hits);
+        best_primary = best_primary.max(dirs.len() as f64 / s);
+    }
+    let mut best_frame = f64::INFINITY;
+    let mut frame_rays = 0.0;
+    for _ in 0..runs.max(1) {
+        let (_, stats) = pipeline::render_rgb(&scene, &|| {});
+        if stats.seconds < best_frame {
+            best_frame = stats.seconds;
+            frame_rays = stats.rays_per_second();
+        }
+    }
+    Ok(BenchReport {
+        triangles: scene.world.triangle_count(),
+        primary_rays_per_s: best_primary,
+        rgb_frame_s: best_frame,
+        rgb_rays_per_s: frame_rays,
+        threads: rayon::current_num_threads(),
+        frame: (width, height, spp),
+    })
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (w, h, spp) = self.frame;
+        writeln!(
+            f,
+            "backend cpu, {} threads, {} triangles",
+            self.threads, self.triangles
+        )?;
+        writeln!(
+            f,
+            "primary closest-hit rays: {:.1} Mrays/s ({w}x{h})",
+            self.primary_rays_per_s / 1e6
+        )?;
+        write!(
+            f,
+            "RGB frame {w}x{h} at {spp} spp: {:.3} s ({:.1} Mrays/s incl. shadow rays)",
+            self.rgb_frame_s,
+            self.rgb_rays_per_s / 1e6
+        )
+    }
+}

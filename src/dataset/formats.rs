@@ -1,0 +1,85 @@
+//! Per-sample file formats (design.md): 8-bit sRGB PNG, 8- and 16-bit grey PNG, float32 EXR with
+//! one `Z` channel, and pretty JSON.
+
+use anyhow::{Context, Result};
+use image::{ImageBuffer, Luma, Rgb};
+use std::path::Path;
+
+/// Writes an 8-bit sRGB PNG.
+pub fn write_rgb8(path: &Path, width: u32, height: u32, pixels: &[[u8; 3]]) -> Result<()> {
+    let raw: Vec<u8> = pixels.iter().flatten().copied().collect();
+    let img: ImageBuffer<Rgb<u8>, _> =
+        ImageBuffer::from_raw(width, height, raw).context("RGB buffer has the wrong size")?;
+    img.save(path)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes an 8-bit single-channel PNG (labels).
+pub fn write_gray8(path: &Path, width: u32, height: u32, pixels: &[u8]) -> Result<()> {
+    let img: ImageBuffer<Luma<u8>, _> = ImageBuffer::from_raw(width, height, pixels.to_vec())
+        .context("grey buffer has the wrong size")?;
+    img.save(path)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes a 16-bit single-channel PNG (IR, depth in mm).
+pub fn write_gray16(path: &Path, width: u32, height: u32, pixels: &[u16]) -> Result<()> {
+    let img: ImageBuffer<Luma<u16>, _> = ImageBuffer::from_raw(width, height, pixels.to_vec())
+        .context("16-bit buffer has the wrong size")?;
+    img.save(path)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes a float32 EXR with a single channel `Z` (metres), losslessly compressed.
+pub fn write_depth_exr(path: &Path, width: u32, height: u32, z: &[f32]) -> Result<()> {
+    use exr::prelude::*;
+    anyhow::ensure!(
+        z.len() == width as usize * height as usize,
+        "depth buffer has the wrong size"
+    );
+    let channel = AnyChannel::new("Z", FlatSamples::F32(z.to_vec()));
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::named("depth"),
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(smallvec::smallvec![channel]),
+    );
+    Image::from_layer(layer)
+        .write()
+        .to_file(path)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Reads the `Z` channel of an EXR written by [`write_depth_exr`]: (width, height, values).
+pub fn read_depth_exr(path: &Path) -> Result<(u32, u32, Vec<f32>)> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .with_context(|| format!("reading {}", path.display()))?;
+    let layer = image.layer_data;
+    let size = layer.size;
+    let channel = layer
+        .channel_data
+        .list
+        .iter()
+        .find(|c| c.name == Text::from("Z"))
+        .with_context(|| format!("{}: no channel Z", path.display()))?;
+    let values = match &channel.sample_data {
+        FlatSamples::F32(v) => v.clone(),
+        FlatSamples::F16(v) => v.iter().map(|x| x.to_f32()).collect(),
+        FlatSamples::U32(v) => v.iter().map(|x| *x as f32).collect(),
+    };
+    Ok((size.0 as u32, size.1 as u32, values))
+}
+
+/// Writes a JSON value, pretty-printed, with a trailing newline.
+pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}

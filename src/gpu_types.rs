@@ -1,0 +1,133 @@
+//! Plain-old-data records of the [`World`](crate::world::World), laid out for upload to a GPU as
+//! they are. Each struct is mirrored field for field by `shaders/types.wgsl`: vec3 + scalar pairs
+//! fill 16-byte slots, padding is explicit, and the sizes are asserted below and in tests.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Material kinds (the `kind` tag of [`GpuMaterial`]).
+pub mod material_kind {
+    /// Lambertian surface (the table), optionally with a checker texture.
+    pub const DIFFUSE: u32 = 0;
+    /// Diffuse base under a glossy dielectric coat (glazed ceramic).
+    pub const COATED: u32 = 1;
+    /// Smooth interface between the triangle's front and back media (the liquid's free surface).
+    /// Refracts where both media are clear in the band; where the medium behind is diffuse in the
+    /// band it shades as a coated diffuse surface with that medium's albedo.
+    pub const INTERFACE: u32 = 2;
+}
+
+/// Light kinds (the `kind` tag of [`GpuLight`]).
+pub mod light_kind {
+    /// Isotropic point light; `intensity` is radiant intensity, W/sr per channel.
+    pub const POINT: u32 = 0;
+    /// One-sided rectangle at `position` spanned by `edge_u`, `edge_v`, emitting towards
+    /// `edge_u × edge_v`; `intensity` is radiance, W/(sr·m²) per channel.
+    pub const RECT: u32 = 1;
+}
+
+/// Index of the air medium in [`World::media`](crate::world::World::media).
+pub const MEDIUM_AIR: u32 = 0;
+/// Index of the liquid medium.
+pub const MEDIUM_LIQUID: u32 = 1;
+
+/// Per-triangle attributes, in BVH leaf order like the triangles themselves.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTriInfo {
+    /// Index into the materials array.
+    pub material: u32,
+    /// Ground-truth class id ([`Label`](crate::geometry::Label)).
+    pub label: u32,
+    /// Medium on the side the geometric normal points to.
+    pub front_medium: u32,
+    /// Medium on the other side.
+    pub back_medium: u32,
+}
+
+/// Smooth-shading normals at the three corners (xyz, w unused).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTriNormals {
+    /// Corner normals `[x, y, z, 0]`.
+    pub n: [[f32; 4]; 3],
+}
+
+/// A surface material. Albedos are per RGB channel plus one value at 830 nm.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMaterial {
+    /// One of [`material_kind`].
+    pub kind: u32,
+    /// GGX roughness (alpha) of the coat's highlight.
+    pub roughness: f32,
+    /// Refractive index of the coat (glaze).
+    pub coat_ior: f32,
+    /// Checker square size, metres; 0 disables the checker.
+    pub checker_size_m: f32,
+    /// Diffuse albedo, linear RGB.
+    pub albedo_rgb: [f32; 3],
+    /// Diffuse albedo at 830 nm.
+    pub albedo_ir: f32,
+    /// Albedo of the second checker colour, linear RGB.
+    pub albedo2_rgb: [f32; 3],
+    /// Albedo of the second checker colour at 830 nm.
+    pub albedo2_ir: f32,
+}
+
+/// An optical medium (air or the liquid) in both bands.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMedium {
+    /// Refractive index in visible light.
+    pub n_rgb: f32,
+    /// Refractive index at 830 nm.
+    pub n_ir: f32,
+    /// 1 if the medium is a diffuse scatterer in visible light (milk), else 0.
+    pub diffuse_rgb: u32,
+    /// 1 if it is diffuse at 830 nm.
+    pub diffuse_ir: u32,
+    /// Absorption coefficient, 1/m, per RGB channel.
+    pub sigma_a_rgb: [f32; 3],
+    /// Absorption coefficient at 830 nm, 1/m.
+    pub sigma_a_ir: f32,
+    /// Diffuse albedo where diffuse, linear RGB.
+    pub albedo_rgb: [f32; 3],
+    /// Diffuse albedo at 830 nm where diffuse.
+    pub albedo_ir: f32,
+}
+
+/// A light source.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuLight {
+    /// One of [`light_kind`].
+    pub kind: u32,
+    /// Samples per shading point (area lights), ≥ 1.
+    pub samples: u32,
+    /// Padding.
+    pub _pad0: [u32; 2],
+    /// Position (point) or corner (rectangle), metres.
+    pub position: [f32; 3],
+    /// Padding.
+    pub _pad1: f32,
+    /// Intensity (point, W/sr) or radiance (rectangle, W/(sr·m²)), linear RGB.
+    pub intensity: [f32; 3],
+    /// Padding.
+    pub _pad2: f32,
+    /// First edge of the rectangle, metres.
+    pub edge_u: [f32; 3],
+    /// Padding.
+    pub _pad3: f32,
+    /// Second edge of the rectangle, metres.
+    pub edge_v: [f32; 3],
+    /// Padding.
+    pub _pad4: f32,
+}
+
+const _: () = assert!(std::mem::size_of::<GpuTriInfo>() == 16);
+const _: () = assert!(std::mem::size_of::<GpuTriNormals>() == 48);
+const _: () = assert!(std::mem::size_of::<GpuMaterial>() == 48);
+const _: () = assert!(std::mem::size_of::<GpuMedium>() == 48);
+const _: () = assert!(std::mem::size_of::<GpuLight>() == 80);
+const _: () = assert!(std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>() == 48);
+const _: () = assert!(std::mem::size_of::<obvhs::triangle::Triangle>() == 48);

@@ -1,0 +1,51 @@
+//! # liquidsim
+//!
+//! A simulator and dataset generator for liquids in cups, pots and bowls as an RGB-D
+//! structured-light camera (Kinect v1, ASUS Xtion) sees them.
+//!
+//! ## Architecture (data flow, one way)
+//!
+//! ```text
+//! scene file (TOML) ─▶ scene::desc ─▶ scene::build ─▶ World (flat, GPU-ready arrays + BVH)
+//!   geometry (lathe cups, glTF, free surface) ─┘          │
+//!                                                         ├─▶ trace::cpu (rayon + obvhs)
+//!                                                         ▼
+//!                              sensor::rgb ─▶ Frame { rgb, depth_gt, labels }
+//!                                                         ▼
+//!                              dataset (PNG / EXR / JSON, atomic sample folders)
+//! ```
+//!
+//! - [`scene`] parses strict TOML ([`scene::desc`]), looks liquids up in the library
+//!   ([`scene::liquids`]) and compiles everything into a [`world::World`].
+//! - [`geometry`] builds labelled container meshes and the liquid's closed volume: the container's
+//!   inner surface below the free surface plus the free surface itself.
+//! - [`trace::cpu`] answers closest-hit and transmittance queries and follows specular chains with
+//!   exact Fresnel, Snell and total internal reflection ([`optics`]).
+//! - [`sensor::rgb`] is the RGB camera; [`pipeline`] renders and writes one sample.
+//!
+//! ## Example
+//!
+//! ```
+//! use liquidsim::scene::{self, Overrides};
+//! let ov = Overrides { width_px: Some(64), height_px: Some(48), spp: Some(1), seed: None };
+//! let scene = scene::load(std::path::Path::new("scenes/mug_water.toml"), &ov).unwrap();
+//! let (frame, stats) = liquidsim::pipeline::render_rgb(&scene, &|| {});
+//! assert_eq!(frame.rgb.len(), 64 * 48);
+//! assert!(stats.rays > 0);
+//! // The free surface of the water sits 60 mm above the inner bottom of the default mug.
+//! assert!((scene.fill.fill_height_m - 0.0525).abs() < 1e-6);
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod dataset;
+pub mod geometry;
+pub mod gpu_types;
+pub mod optics;
+pub mod pipeline;
+pub mod rng;
+pub mod scene;
+pub mod sensor;
+pub mod trace;
+pub mod world;

@@ -1,0 +1,146 @@
+//! The `liquidsim` command line.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use liquidsim::scene::{self, Overrides};
+use liquidsim::{bench, pipeline};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "liquidsim",
+    version,
+    about = "Liquids in containers as an RGB-D camera sees them"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render one sample of a scene: rgb.png, depth_gt.exr, labels.png, meta.json.
+    Render {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output folder (created; files of the same name are replaced).
+        #[arg(long)]
+        out: PathBuf,
+        /// Image width in pixels (intrinsics scale with it).
+        #[arg(long)]
+        width: Option<u32>,
+        /// Image height in pixels (intrinsics scale with it).
+        #[arg(long)]
+        height: Option<u32>,
+        /// Samples per pixel.
+        #[arg(long)]
+        spp: Option<u32>,
+        /// Seed of all random numbers.
+        #[arg(long)]
+        seed: Option<u32>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Measure closest-hit rays/s and the time of an RGB frame.
+    Bench {
+        /// Scene file.
+        #[arg(default_value = "scenes/mug_water.toml")]
+        scene: PathBuf,
+        /// Frame width.
+        #[arg(long, default_value_t = 640)]
+        width: u32,
+        /// Frame height.
+        #[arg(long, default_value_t = 480)]
+        height: u32,
+        /// Samples per pixel of the RGB frame.
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        /// Runs of each measurement (the best is reported).
+        #[arg(long, default_value_t = 3)]
+        runs: u32,
+    },
+    /// Write the procedural containers as glTF binaries into a folder (default assets/containers).
+    Assets {
+        /// Output folder.
+        #[arg(long, default_value = "assets/containers")]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render {
+            scene: path,
+            out,
+            width,
+            height,
+            spp,
+            seed,
+            quiet,
+        } => {
+            let ov = Overrides {
+                width_px: width,
+                height_px: height,
+                spp,
+                seed,
+            };
+            let scene = scene::load(&path, &ov)?;
+            let rows = scene.camera.intrinsics.height as u64;
+            let bar = if quiet {
+                ProgressBar::hidden()
+            } else {
+                ProgressBar::new(rows).with_style(
+                    ProgressStyle::with_template(
+                        "{spinner} rendering rows {bar:40} {pos}/{len} [{elapsed} < {eta}]",
+                    )
+                    .expect("static template"),
+                )
+            };
+            let (frame, stats) = pipeline::render_rgb(&scene, &|| bar.inc(1));
+            bar.finish_and_clear();
+            let dir = pipeline::write_sample(&scene, &path, &frame, &stats, &out)?;
+            println!(
+                "rendered {}x{} at {} spp in {:.2} s ({:.1} Mrays/s) -> {}",
+                frame.width,
+                frame.height,
+                scene.rgb.spp,
+                stats.seconds,
+                stats.rays_per_second() / 1e6,
+                dir.display()
+            );
+            Ok(())
+        }
+        Command::Bench {
+            scene,
+            width,
+            height,
+            spp,
+            runs,
+        } => {
+            let report = bench::run(&scene, width, height, spp, runs)?;
+            println!("{report}");
+            Ok(())
+        }
+        Command::Assets { out } => {
+            let written = liquidsim::geometry::assets::write_all(&out)
+                .with_context(|| format!("writing containers to {}", out.display()))?;
+            for p in written {
+                println!("wrote {}", p.display());
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,741 @@
+//! Compiles a parsed [`SceneDesc`] into a validated [`Scene`]: container mesh, liquid and fill,
+//! camera, lights, and the flat [`World`] the tracers read.
+
+use super::desc::*;
+use super::liquids::{self, Liquid, Optics};
+use super::Invalid;
+use crate::geometry::{self, gltf, BowlProfile, CupProfile, FreeSurface, Label, Mesh};
+use crate::gpu_types::*;
+use crate::sensor::rgb::RgbSettings;
+use crate::sensor::{Intrinsics, PinholeCamera};
+use crate::world::{World, WorldPart};
+use glam::Vec3;
+use obvhs::ray::Ray;
+use obvhs::triangle::Triangle;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// "Full" is this far below the rim (paper 1, section IV), metres.
+pub const FULL_BELOW_RIM_M: f32 = 0.02;
+
+/// Facets per quarter circle of the profile's rounded edges.
+const ARC_STEPS: usize = 8;
+
+/// Command-line overrides of `[render]` settings, applied before validation.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// Image width, pixels (intrinsics scale with it).
+    pub width_px: Option<u32>,
+    /// Image height, pixels (intrinsics scale with it).
+    pub height_px: Option<u32>,
+    /// Samples per pixel.
+    pub spp: Option<u32>,
+    /// Seed.
+    pub seed: Option<u32>,
+}
+
+/// The container as built.
+#[derive(Clone, Debug)]
+pub struct ContainerInfo {
+    /// `mug`, `pot`, `bowl` or `gltf`.
+    pub kind: &'static str,
+    /// The mesh, before splitting at the free surface.
+    pub mesh: Mesh,
+    /// Height of the inner bottom on the axis, metres.
+    pub inner_bottom_z_m: f32,
+    /// Height of the rim top, metres.
+    pub rim_z_m: f32,
+    /// Highest point of the inner wall, metres: the liquid must stay below it.
+    pub inner_top_z_m: f32,
+    /// Source file of a glTF container.
+    pub source: Option<PathBuf>,
+    /// Whether the mesh is closed (every edge shared by exactly two triangles).
+    pub closed: bool,
+}
+
+/// How much liquid there is and where its surface lies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fill {
+    /// Height of the free surface above the inner bottom, metres (paper 1's h).
+    pub fill_height_m: f32,
+    /// The same as a fraction of "full" (2 cm below the rim).
+    pub fill_fraction: f32,
+    /// Height of "full" above the inner bottom, metres.
+    pub full_height_m: f32,
+    /// World height of the free surface, metres.
+    pub surface_z_m: f32,
+    /// Radius of the free surface (mean contact-line radius), metres; 0 when empty.
+    pub surface_radius_m: f32,
+}
+
+/// A validated, compiled scene.
+pub struct Scene {
+    /// The description, with command-line overrides applied.
+    pub desc: SceneDesc,
+    /// The liquid.
+    pub liquid: &'static Liquid,
+    /// The container.
+    pub container: ContainerInfo,
+    /// The fill.
+    pub fill: Fill,
+    /// The free surface (flat at rest).
+    pub surface: Option<FreeSurface>,
+    /// The RGB camera.
+    pub camera: PinholeCamera,
+    /// RGB render settings.
+    pub rgb: RgbSettings,
+    /// The flat world.
+    pub world: World,
+}
+
+fn positive(field: &str, v: f32) -> Result<f32, Invalid> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Invalid::new(
+            field,
+            format!("must be positive and finite (got {v})"),
+        ))
+    }
+}
+
+fn non_negative(field: &str, v: f32) -> Result<f32, Invalid> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(Invalid::new(
+            field,
+            format!("must be finite and ≥ 0 (got {v})"),
+        ))
+    }
+}
+
+fn finite3(field: &str, v: [f32; 3]) -> Result<Vec3, Invalid> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(Vec3::from(v))
+    } else {
+        Err(Invalid::new(field, format!("must be finite (got {v:?})")))
+    }
+}
+
+fn albedo3(field: &str, v: [f32; 3]) -> Result<[f32; 3], Invalid> {
+    if v.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)) {
+        Ok(v)
+    } else {
+        Err(Invalid::new(
+            field,
+            format!("must lie in [0, 1] (got {v:?})"),
+        ))
+    }
+}
+
+fn albedo1(field: &str, v: f32) -> Result<f32, Invalid> {
+    if v.is_finite() && (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(Invalid::new(field, format!("must lie in [0, 1] (got {v})")))
+    }
+}
+
+fn in_range(field: &str, v: u32, lo: u32, hi: u32) -> Result<u32, Invalid> {
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(Invalid::new(
+            field,
+            format!("must lie in {lo}..={hi} (got {v})"),
+        ))
+    }
+}
+
+/// Validates and compiles `desc`; relative paths resolve against `dir` (the scene's folder).
+pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene, Invalid> {
+    let (w0, h0) = (desc.render.width_px, desc.render.height_px);
+    in_range("render.width_px", w0, 1, 16384)?;
+    in_range("render.height_px", h0, 1, 16384)?;
+    if let Some(w) = ov.width_px {
+        desc.render.width_px = in_range("--width", w, 1, 16384)?;
+    }
+    if let Some(h) = ov.height_px {
+        desc.render.height_px = in_range("--height", h, 1, 16384)?;
+    }
+    if let Some(s) = ov.spp {
+        desc.render.spp = s;
+    }
+    if let Some(s) = ov.seed {
+        desc.render.seed = s;
+    }
+    let spp_field = if ov.spp.is_some() {
+        "--spp"
+    } else {
+        "render.spp"
+    };
+    in_range(spp_field, desc.render.spp, 1, 65536)?;
+    in_range("render.max_bounces", desc.render.max_bounces, 1, 64)?;
+
+    let (mesh, glaze, kind, source) = container_mesh(&desc.container, dir)?;
+    let container = describe_container(mesh, kind, source)?;
+    let liquid = liquids::by_name(&desc.liquid.name).ok_or_else(|| {
+        Invalid::new(
+            "liquid.name",
+            format!(
+                "unknown liquid `{}`; the library has: {}",
+                desc.liquid.name,
+                liquids::names().join(", ")
+            ),
+        )
+    })?;
+    let (mut fill, surface) = resolve_fill(&desc.liquid, &container)?;
+    let wetting = match &surface {
+        Some(s) => Some(geometry::wet(&container.mesh, s).ok_or_else(|| {
+            Invalid::new(
+                fill_field(&desc.liquid),
+                "the free surface does not meet the container's inner wall".to_string(),
+            )
+        })?),
+        None => None,
+    };
+    if let Some(w) = &wetting {
+        fill.surface_radius_m = w.surface_radius();
+    }
+    let camera = build_camera(&desc, &container, &fill, (w0, h0))?;
+    check_camera_outside_wall(&container, camera.position, &desc.camera)?;
+
+    let materials = build_materials(&glaze, &desc.table)?;
+    let media = vec![air(), liquid_medium(liquid)];
+    let lights = build_lights(&desc.lights)?;
+    let env = finite3("environment.radiance_rgb", desc.environment.radiance_rgb)?;
+    if env.min_element() < 0.0 {
+        return Err(Invalid::new("environment.radiance_rgb", "must be ≥ 0"));
+    }
+    let table = table_mesh(&desc.table)?;
+    let surface_mesh;
+    let mut parts = Vec::new();
+    match &wetting {
+        Some(w) => {
+            let n = w.container.triangle_count();
+            parts.push(WorldPart {
+                mesh: &w.container,
+                material: vec![MAT_CERAMIC; n],
+                front_medium: w
+                    .wetted
+                    .iter()
+                    .map(|&wet| if wet { MEDIUM_LIQUID } else { MEDIUM_AIR })
+                    .collect(),
+                back_medium: vec![MEDIUM_AIR; n],
+            });
+            surface_mesh = w.surface.clone();
+            parts.push(WorldPart::uniform(
+                &surface_mesh,
+                MAT_LIQUID_SURFACE,
+                MEDIUM_AIR,
+                MEDIUM_LIQUID,
+            ));
+        }
+        None => parts.push(WorldPart::uniform(
+            &container.mesh,
+            MAT_CERAMIC,
+            MEDIUM_AIR,
+            MEDIUM_AIR,
+        )),
+    }
+    if let Some(t) = &table {
+        parts.push(WorldPart::uniform(t, MAT_TABLE, MEDIUM_AIR, MEDIUM_AIR));
+    }
+    let world = World::build(&parts, materials, media, lights, [env.x, env.y, env.z, 0.0]);
+    let c = &desc.camera;
+    let rgb = RgbSettings {
+        spp: desc.render.spp,
+        seed: desc.render.seed,
+        frame: 0,
+        max_bounces: desc.render.max_bounces,
+        exposure: positive("camera.exposure", c.exposure)?,
+        noise_read_std: non_negative("camera.noise_read_std", c.noise_read_std)?,
+        noise_shot_gain: non_negative("camera.noise_shot_gain", c.noise_shot_gain)?,
+    };
+    Ok(Scene {
+        desc,
+        liquid,
+        container,
+        fill,
+        surface,
+        camera,
+        rgb,
+        world,
+    })
+}
+
+/// Material slots of every scene.
+const MAT_TABLE: u32 = 0;
+const MAT_CERAMIC: u32 = 1;
+const MAT_LIQUID_SURFACE: u32 = 2;
+
+fn segments(field: &str, s: u32) -> Result<usize, Invalid> {
+    Ok(in_range(field, s, 16, 4096)? as usize)
+}
+
+fn profile_error((field, message): (&'static str, String)) -> Invalid {
+    Invalid::new(format!("container.{field}"), message)
+}
+
+type ContainerParts = (Mesh, GlazeDesc, &'static str, Option<PathBuf>);
+
+fn container_mesh(desc: &ContainerDesc, dir: &Path) -> Result<ContainerParts, Invalid> {
+    Ok(match desc {
+        ContainerDesc::Mug(m) => {
+            let p = CupProfile {
+                outer_radius_m: m.outer_radius_m,
+                height_m: m.height_m,
+                wall_thickness_m: m.wall_thickness_m,
+                bottom_thickness_m: m.bottom_thickness_m,
+                inner_taper_deg: m.inner_taper_deg,
+                inner_fillet_radius_m: m.inner_fillet_radius_m,
+                outer_fillet_radius_m: m.outer_fillet_radius_m,
+            };
+            p.check().map_err(profile_error)?;
+            let n = segments("container.segments", m.segments)?;
+            let mesh = geometry::lathe::revolve(&p.pieces(ARC_STEPS), n);
+            (mesh, m.glaze.clone(), "mug", None)
+        }
+        ContainerDesc::Pot(m) => {
+            let p = CupProfile {
+                outer_radius_m: m.outer_radius_m,
+                height_m: m.height_m,
+                wall_thickness_m: m.wall_thickness_m,
+                bottom_thickness_m: m.bottom_thickness_m,
+                inner_taper_deg: 0.0,
+                inner_fillet_radius_m: m.inner_fillet_radius_m,
+                outer_fillet_radius_m: 0.0,
+            };
+            p.check().map_err(profile_error)?;
+            let n = segments("container.segments", m.segments)?;
+            let mesh = geometry::lathe::revolve(&p.pieces(ARC_STEPS), n);
+            (mesh, m.glaze.clone(), "pot", None)
+        }
+        ContainerDesc::Bowl(b) => {
+            let p = BowlProfile {
+                rim_radius_m: b.rim_radius_m,
+                depth_m: b.depth_m,
+                wall_thickness_m: b.wall_thickness_m,
+                foot_radius_m: b.foot_radius_m,
+                foot_height_m: b.foot_height_m,
+            };
+            p.check().map_err(profile_error)?;
+            let n = segments("container.segments", b.segments)?;
+            let mesh = geometry::lathe::revolve(&p.pieces(ARC_STEPS), n);
+            (mesh, b.glaze.clone(), "bowl", None)
+        }
+        ContainerDesc::Gltf(g) => {
+            positive("container.scale_m_per_unit", g.scale_m_per_unit)?;
+            let path = dir.join(&g.path);
+            let opts = gltf::ImportOptions {
+                scale_m_per_unit: g.scale_m_per_unit,
+                up: match g.up_axis {
+                    UpAxis::Y => gltf::ModelUp::Y,
+                    UpAxis::Z => gltf::ModelUp::Z,
+                },
+                center: g.center,
+                ..Default::default()
+            };
+            let mesh = gltf::import(&path, &opts)
+                .map_err(|e| Invalid::new("container.path", e.to_string()))?;
+            (mesh, g.glaze.clone(), "gltf", Some(path))
+        }
+    })
+}
+
+/// Measures the container: inner bottom on the axis, rim, top of the inner wall, closedness.
+fn describe_container(
+    mesh: Mesh,
+    kind: &'static str,
+    source: Option<PathBuf>,
+) -> Result<ContainerInfo, Invalid> {
+    let (lo, hi) = mesh
+        .bounds()
+        .ok_or_else(|| Invalid::new("container", "the container has no triangles"))?;
+    let tris: Vec<Triangle> = (0..mesh.triangle_count())
+        .map(|i| {
+            let [a, b, c] = mesh.corners(i);
+            Triangle {
+                v0: a.into(),
+                v1: b.into(),
+                v2: c.into(),
+            }
+        })
+        .collect();
+    // The inner bottom: first surface met by a ray down the axis from above.
+    let ray = Ray::new(
+        Vec3::new(0.0, 0.0, hi.z + 1.0).into(),
+        Vec3::NEG_Z.into(),
+        0.0,
+        f32::INFINITY,
+    );
+    let t = tris
+        .iter()
+        .map(|t| t.intersect(&ray))
+        .fold(f32::INFINITY, f32::min);
+    if !t.is_finite() || lo.z > hi.z + 1.0 - t {
+        return Err(Invalid::new(
+            "container",
+            "no inner bottom on the container's axis (is the container centred on z?)",
+        ));
+    }
+    let inner_bottom_z_m = hi.z + 1.0 - t;
+    let inner_top_z_m = (0..mesh.triangle_count())
+        .filter(|&i| mesh.labels[i] == Label::InnerWall)
+        .flat_map(|i| mesh.corners(i))
+        .map(|p| p.z)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let inner_top_z_m = if inner_top_z_m.is_finite() {
+        inner_top_z_m
+    } else {
+        hi.z
+    };
+    Ok(ContainerInfo {
+        kind,
+        closed: is_closed(&mesh),
+        mesh,
+        inner_bottom_z_m,
+        rim_z_m: hi.z,
+        inner_top_z_m,
+        source,
+    })
+}
+
+/// True when every edge (by vertex position) is shared by exactly two triangles.
+fn is_closed(mesh: &Mesh) -> bool {
+    let key = |p: Vec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+    let mut edges: HashMap<([u32; 3], [u32; 3]), u32> = HashMap::new();
+    for i in 0..mesh.triangle_count() {
+        let c = mesh.corners(i).map(key);
+        for k in 0..3 {
+            let (a, b) = (c[k], c[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    edges.values().all(|&n| n == 2)
+}
+
+fn fill_field(l: &LiquidDesc) -> &'static str {
+    if l.fill_fraction.is_some() {
+        "liquid.fill_fraction"
+    } else {
+        "liquid.fill_height_m"
+    }
+}
+
+fn resolve_fill(l: &LiquidDesc, c: &ContainerInfo) -> Result<(Fill, Option<FreeSurface>), Invalid> {
+    let full = c.rim_z_m - FULL_BELOW_RIM_M - c.inner_bottom_z_m;
+    let height = match (l.fill_height_m, l.fill_fraction) {
+        (Some(_), Some(_)) => {
+            return Err(Invalid::new(
+                "liquid.fill_fraction",
+                "give either fill_height_m or fill_fraction, not both",
+            ))
+        }
+        (None, None) => {
+            return Err(Invalid::new(
+                "liquid",
+                "missing field `fill_height_m` or `fill_fraction`",
+            ))
+        }
+        (Some(h), None) => non_negative("liquid.fill_height_m", h)?,
+        (None, Some(f)) => {
+            non_negative("liquid.fill_fraction", f)?;
+            if full <= 0.0 {
+                return Err(Invalid::new(
+                    "liquid.fill_fraction",
+                    format!(
+                        "the container is too shallow for \"full\" (2 cm below the rim): inner depth {:.4} m; give fill_height_m",
+                        c.rim_z_m - c.inner_bottom_z_m
+                    ),
+                ));
+            }
+            f * full
+        }
+    };
+    let surface_z = c.inner_bottom_z_m + height;
+    if height > 0.0 && surface_z >= c.inner_top_z_m {
+        return Err(Invalid::new(
+            fill_field(l),
+            format!(
+                "fill above the rim: the surface would lie at z = {surface_z:.4} m, at or above the top of the inner wall ({:.4} m; rim top {:.4} m)",
+                c.inner_top_z_m, c.rim_z_m
+            ),
+        ));
+    }
+    let fill = Fill {
+        fill_height_m: height,
+        fill_fraction: if full > 0.0 { height / full } else { 0.0 },
+        full_height_m: full,
+        surface_z_m: surface_z,
+        surface_radius_m: 0.0,
+    };
+    let surface = (height > 0.0).then_some(FreeSurface::Flat { z_m: surface_z });
+    Ok((fill, surface))
+}
+
+fn build_camera(
+    desc: &SceneDesc,
+    container: &ContainerInfo,
+    fill: &Fill,
+    (w0, h0): (u32, u32),
+) -> Result<PinholeCamera, Invalid> {
+    let c = &desc.camera;
+    let (w, h) = (desc.render.width_px, desc.render.height_px);
+    let (sx, sy) = (w as f32 / w0 as f32, h as f32 / h0 as f32);
+    let fx0 = c.fx_px.unwrap_or(525.0 * w0 as f32 / 640.0);
+    let fx = positive("camera.fx_px", fx0)? * sx;
+    let fy = positive("camera.fy_px", c.fy_px.unwrap_or(fx0))? * sy;
+    let scale_pp = |p: f32, s: f32| (p + 0.5) * s - 0.5;
+    let cx = scale_pp(c.cx_px.unwrap_or((w0 as f32 - 1.0) * 0.5), sx);
+    let cy = scale_pp(c.cy_px.unwrap_or((h0 as f32 - 1.0) * 0.5), sy);
+    finite3("camera.cx_px", [cx, cy, 0.0])?;
+    let k = Intrinsics {
+        width: w,
+        height: h,
+        fx,
+        fy,
+        cx,
+        cy,
+    };
+    let default_target = Vec3::new(
+        0.0,
+        0.0,
+        if fill.fill_height_m > 0.0 {
+            fill.surface_z_m
+        } else {
+            container.inner_bottom_z_m
+        },
+    );
+    let target = match c.target_m {
+        Some(t) => finite3("camera.target_m", t)?,
+        None => default_target,
+    };
+    let orbit = c.angle_from_vertical_deg.is_some() || c.distance_m.is_some();
+    let position = match (c.position_m, orbit) {
+        (Some(_), true) => {
+            return Err(Invalid::new(
+                "camera.position_m",
+                "give either position_m or angle_from_vertical_deg + distance_m, not both",
+            ))
+        }
+        (Some(p), false) => finite3("camera.position_m", p)?,
+        (None, true) => {
+            let a = c
+                .angle_from_vertical_deg
+                .ok_or_else(|| Invalid::new("camera", "missing field `angle_from_vertical_deg`"))?;
+            let d = c
+                .distance_m
+                .ok_or_else(|| Invalid::new("camera", "missing field `distance_m`"))?;
+            if !(a.is_finite() && (0.0..90.0).contains(&a)) {
+                return Err(Invalid::new(
+                    "camera.angle_from_vertical_deg",
+                    format!("must lie in [0, 90) degrees (got {a})"),
+                ));
+            }
+            positive("camera.distance_m", d)?;
+            if !c.azimuth_deg.is_finite() {
+                return Err(Invalid::new("camera.azimuth_deg", "must be finite"));
+            }
+            let (a, az) = (a.to_radians(), c.azimuth_deg.to_radians());
+            target + d * Vec3::new(a.sin() * az.cos(), a.sin() * az.sin(), a.cos())
+        }
+        (None, false) => return Err(Invalid::new(
+            "camera",
+            "missing camera placement: give position_m, or angle_from_vertical_deg and distance_m",
+        )),
+    };
+    let look_at = match c.look_at_m {
+        Some(t) => finite3("camera.look_at_m", t)?,
+        None => target,
+    };
+    PinholeCamera::look_at(k, position, look_at)
+        .ok_or_else(|| Invalid::new("camera.look_at_m", "the camera looks at its own position"))
+}
+
+/// Refuses a camera inside the ceramic (odd number of wall crossings to infinity).
+fn check_camera_outside_wall(
+    c: &ContainerInfo,
+    position: Vec3,
+    desc: &CameraDesc,
+) -> Result<(), Invalid> {
+    if !c.closed {
+        return Ok(()); // parity is meaningless for an open mesh
+    }
+    // An irrational-looking direction avoids grazing edges and vertices of lathe meshes.
+    let dir = Vec3::new(0.48, 0.61, 0.63).normalize();
+    let ray = Ray::new(position.into(), dir.into(), 0.0, f32::INFINITY);
+    let crossings = (0..c.mesh.triangle_count())
+        .filter(|&i| {
+            let [a, b, cc] = c.mesh.corners(i);
+            Triangle {
+                v0: a.into(),
+                v1: b.into(),
+                v2: cc.into(),
+            }
+            .intersect(&ray)
+            .is_finite()
+        })
+        .count();
+    if crossings % 2 == 1 {
+        let field = if desc.position_m.is_some() {
+            "camera.position_m"
+        } else {
+            "camera.distance_m"
+        };
+        return Err(Invalid::new(
+            field,
+            format!(
+                "the camera at ({:.4}, {:.4}, {:.4}) m is inside the container wall",
+                position.x, position.y, position.z
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn build_materials(g: &GlazeDesc, t: &TableDesc) -> Result<Vec<GpuMaterial>, Invalid> {
+    let coat_ior = g.coat_ior;
+    if !(coat_ior.is_finite() && coat_ior >= 1.0) {
+        return Err(Invalid::new(
+            "container.glaze.coat_ior",
+            format!("a refractive index must be ≥ 1 (got {coat_ior})"),
+        ));
+    }
+    let r = g.coat_roughness;
+    if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+        return Err(Invalid::new(
+            "container.glaze.coat_roughness",
+            format!("must lie in (0, 1] (got {r})"),
+        ));
+    }
+    let table = GpuMaterial {
+        kind: material_kind::DIFFUSE,
+        roughness: 1.0,
+        coat_ior: 1.0,
+        checker_size_m: non_negative("table.checker_size_m", t.checker_size_m)?,
+        albedo_rgb: albedo3("table.albedo_rgb", t.albedo_rgb)?,
+        albedo_ir: albedo1("table.albedo_ir", t.albedo_ir)?,
+        albedo2_rgb: albedo3("table.checker_albedo_rgb", t.checker_albedo_rgb)?,
+        albedo2_ir: t.albedo_ir,
+    };
+    let ceramic = GpuMaterial {
+        kind: material_kind::COATED,
+        roughness: r,
+        coat_ior,
+        checker_size_m: 0.0,
+        albedo_rgb: albedo3("container.glaze.albedo_rgb", g.albedo_rgb)?,
+        albedo_ir: albedo1("container.glaze.albedo_ir", g.albedo_ir)?,
+        albedo2_rgb: g.albedo_rgb,
+        albedo2_ir: g.albedo_ir,
+    };
+    let surface = GpuMaterial {
+        kind: material_kind::INTERFACE,
+        roughness: crate::sensor::rgb::LIQUID_SURFACE_ROUGHNESS,
+        coat_ior: 1.0,
+        ..Default::default()
+    };
+    Ok(vec![table, ceramic, surface])
+}
+
+fn air() -> GpuMedium {
+    GpuMedium {
+        n_rgb: 1.0,
+        n_ir: 1.0,
+        ..Default::default()
+    }
+}
+
+/// The liquid's medium record in both bands.
+pub fn liquid_medium(l: &Liquid) -> GpuMedium {
+    let mut m = GpuMedium {
+        n_rgb: l.visible.n(),
+        n_ir: l.ir.n(),
+        ..Default::default()
+    };
+    match l.visible {
+        Optics::Clear { sigma_a_per_m, .. } => m.sigma_a_rgb = sigma_a_per_m,
+        Optics::Diffuse { albedo, .. } => {
+            m.diffuse_rgb = 1;
+            m.albedo_rgb = albedo;
+        }
+    }
+    match l.ir {
+        Optics::Clear { sigma_a_per_m, .. } => m.sigma_a_ir = sigma_a_per_m[0],
+        Optics::Diffuse { albedo, .. } => {
+            m.diffuse_ir = 1;
+            m.albedo_ir = albedo[0];
+        }
+    }
+    m
+}
+
+fn build_lights(lights: &[LightDesc]) -> Result<Vec<GpuLight>, Invalid> {
+    let mut out = Vec::with_capacity(lights.len());
+    for (i, l) in lights.iter().enumerate() {
+        let f = |name: &str| format!("light[{i}].{name}");
+        match l {
+            LightDesc::Point(p) => {
+                let pos = finite3(&f("position_m"), p.position_m)?;
+                let int = finite3(&f("intensity_w_sr"), p.intensity_w_sr)?;
+                if int.min_element() < 0.0 {
+                    return Err(Invalid::new(f("intensity_w_sr"), "must be ≥ 0"));
+                }
+                out.push(GpuLight {
+                    kind: light_kind::POINT,
+                    samples: 1,
+                    position: pos.into(),
+                    intensity: int.into(),
+                    ..Default::default()
+                });
+            }
+            LightDesc::Area(a) => {
+                let c = finite3(&f("center_m"), a.center_m)?;
+                let t = finite3(&f("look_at_m"), a.look_at_m)?;
+                let rad = finite3(&f("radiance_w_sr_m2"), a.radiance_w_sr_m2)?;
+                if rad.min_element() < 0.0 {
+                    return Err(Invalid::new(f("radiance_w_sr_m2"), "must be ≥ 0"));
+                }
+                let w = positive(&f("size_m"), a.size_m[0])?;
+                let h = positive(&f("size_m"), a.size_m[1])?;
+                let samples = in_range(&f("samples"), a.samples, 1, 256)?;
+                let n = (t - c)
+                    .try_normalize()
+                    .ok_or_else(|| Invalid::new(f("look_at_m"), "must differ from center_m"))?;
+                let u = Vec3::Z.cross(n).try_normalize().unwrap_or(Vec3::X);
+                let v = n.cross(u);
+                let (eu, ev) = (u * w, v * h);
+                out.push(GpuLight {
+                    kind: light_kind::RECT,
+                    samples,
+                    position: (c - 0.5 * eu - 0.5 * ev).into(),
+                    intensity: rad.into(),
+                    edge_u: eu.into(),
+                    edge_v: ev.into(),
+                    ..Default::default()
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn table_mesh(t: &TableDesc) -> Result<Option<Mesh>, Invalid> {
+    if !t.enabled {
+        return Ok(None);
+    }
+    let s = 0.5 * positive("table.size_m", t.size_m)?;
+    let positions = vec![
+        Vec3::new(-s, -s, 0.0),
+        Vec3::new(s, -s, 0.0),
+        Vec3::new(s, s, 0.0),
+        Vec3::new(-s, s, 0.0),
+    ];
+    Ok(Some(Mesh {
+        normals: vec![Vec3::Z; 4],
+        positions,
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        labels: vec![Label::Table; 2],
+    }))
+}

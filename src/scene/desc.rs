@@ -1,0 +1,417 @@
+//! Scene files: the serde types of the TOML format. Every table rejects unknown keys, every length
+//! carries its unit in its name, and each field's default and meaning sit beside it. The README's
+//! scene-file reference is written from these comments.
+//!
+//! ```toml
+//! [container]
+//! kind = "mug"                 # mug | pot | bowl | gltf
+//! [liquid]
+//! name = "water"
+//! fill_fraction = 0.75         # of "full" = 2 cm below the rim (paper 1)
+//! [camera]
+//! angle_from_vertical_deg = 40
+//! distance_m = 0.6
+//! [render]
+//! spp = 16
+//! ```
+
+use serde::Deserialize;
+
+/// A whole scene file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDesc {
+    /// The container (required).
+    pub container: ContainerDesc,
+    /// The liquid and how high it stands (required).
+    pub liquid: LiquidDesc,
+    /// The table the container stands on. Default: a 1 m × 1 m light wood-coloured top.
+    #[serde(default)]
+    pub table: TableDesc,
+    /// Light sources. Default: one point light above and to the side, one softbox.
+    #[serde(default = "default_lights", rename = "light")]
+    pub lights: Vec<LightDesc>,
+    /// Light from everything far away (rays that leave the scene).
+    #[serde(default)]
+    pub environment: EnvironmentDesc,
+    /// The RGB camera (required).
+    pub camera: CameraDesc,
+    /// Image size, sampling and seed.
+    #[serde(default)]
+    pub render: RenderDesc,
+}
+
+/// The container, chosen by `kind`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ContainerDesc {
+    /// A coffee mug: tapered inner wall, rounded inner bottom edge and rim.
+    Mug(MugDesc),
+    /// A straight-walled cooking pot.
+    Pot(PotDesc),
+    /// A bowl with a spherical-cap inside on a foot ring.
+    Bowl(BowlDesc),
+    /// A container mesh from a glTF 2.0 file (.gltf or .glb).
+    Gltf(GltfDesc),
+}
+
+/// Glaze of a ceramic container: a diffuse body under a glossy dielectric coat.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct GlazeDesc {
+    /// Diffuse albedo of the body, linear RGB in [0, 1]. Default: off-white `[0.80, 0.78, 0.74]`.
+    pub albedo_rgb: [f32; 3],
+    /// Diffuse albedo at 830 nm in [0, 1]. Default 0.8.
+    pub albedo_ir: f32,
+    /// Refractive index of the glaze, ≥ 1. Default 1.5.
+    pub coat_ior: f32,
+    /// GGX roughness (alpha) of the glaze highlight, in (0, 1]. Default 0.08.
+    pub coat_roughness: f32,
+}
+
+impl Default for GlazeDesc {
+    fn default() -> Self {
+        GlazeDesc {
+            albedo_rgb: [0.80, 0.78, 0.74],
+            albedo_ir: 0.8,
+            coat_ior: 1.5,
+            coat_roughness: 0.08,
+        }
+    }
+}
+
+/// A mug. Defaults: a typical 300 ml coffee mug.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MugDesc {
+    /// Outer radius, metres. Default 0.042.
+    pub outer_radius_m: f32,
+    /// Height, table to rim top, metres. Default 0.095.
+    pub height_m: f32,
+    /// Wall thickness at the rim, metres (the rim is a half-round of this diameter). Default 0.0045.
+    pub wall_thickness_m: f32,
+    /// Bottom thickness, metres: the inner bottom's height. Default 0.007.
+    pub bottom_thickness_m: f32,
+    /// Inward taper of the inner wall towards the bottom, degrees from vertical. Default 3.
+    pub inner_taper_deg: f32,
+    /// Radius of the rounded inner bottom edge, metres. Default 0.008.
+    pub inner_fillet_radius_m: f32,
+    /// Radius of the rounded outer bottom edge, metres. Default 0.002.
+    pub outer_fillet_radius_m: f32,
+    /// Facets around the axis, 16–4096. Default 192.
+    pub segments: u32,
+    /// The glaze.
+    pub glaze: GlazeDesc,
+}
+
+impl Default for MugDesc {
+    fn default() -> Self {
+        MugDesc {
+            outer_radius_m: 0.042,
+            height_m: 0.095,
+            wall_thickness_m: 0.0045,
+            bottom_thickness_m: 0.007,
+            inner_taper_deg: 3.0,
+            inner_fillet_radius_m: 0.008,
+            outer_fillet_radius_m: 0.002,
+            segments: 192,
+            glaze: GlazeDesc::default(),
+        }
+    }
+}
+
+/// A straight pot. Defaults: a medium cooking pot (paper 2's containers).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PotDesc {
+    /// Outer radius, metres. Default 0.08.
+    pub outer_radius_m: f32,
+    /// Height, metres. Default 0.11.
+    pub height_m: f32,
+    /// Wall thickness, metres. Default 0.003.
+    pub wall_thickness_m: f32,
+    /// Bottom thickness, metres. Default 0.004.
+    pub bottom_thickness_m: f32,
+    /// Radius of the rounded inner bottom edge, metres. Default 0.006.
+    pub inner_fillet_radius_m: f32,
+    /// Facets around the axis, 16–4096. Default 192.
+    pub segments: u32,
+    /// The glaze (enamel).
+    pub glaze: GlazeDesc,
+}
+
+impl Default for PotDesc {
+    fn default() -> Self {
+        PotDesc {
+            outer_radius_m: 0.08,
+            height_m: 0.11,
+            wall_thickness_m: 0.003,
+            bottom_thickness_m: 0.004,
+            inner_fillet_radius_m: 0.006,
+            segments: 192,
+            glaze: GlazeDesc::default(),
+        }
+    }
+}
+
+/// A bowl. Defaults: a 16 cm cereal bowl.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BowlDesc {
+    /// Inner radius at the rim, metres. Default 0.08.
+    pub rim_radius_m: f32,
+    /// Inner depth, rim plane to inner bottom, metres (≤ rim radius). Default 0.055.
+    pub depth_m: f32,
+    /// Wall thickness, metres. Default 0.005.
+    pub wall_thickness_m: f32,
+    /// Radius of the foot ring, metres. Default 0.035.
+    pub foot_radius_m: f32,
+    /// Height of the foot ring, metres. Default 0.006.
+    pub foot_height_m: f32,
+    /// Facets around the axis, 16–4096. Default 192.
+    pub segments: u32,
+    /// The glaze.
+    pub glaze: GlazeDesc,
+}
+
+impl Default for BowlDesc {
+    fn default() -> Self {
+        BowlDesc {
+            rim_radius_m: 0.08,
+            depth_m: 0.055,
+            wall_thickness_m: 0.005,
+            foot_radius_m: 0.035,
+            foot_height_m: 0.006,
+            segments: 192,
+            glaze: GlazeDesc::default(),
+        }
+    }
+}
+
+/// Which model axis points up in a glTF file.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum UpAxis {
+    /// +Y up, the glTF 2.0 convention (default).
+    #[default]
+    Y,
+    /// +Z up (many CAD exports).
+    Z,
+}
+
+/// A container from a glTF 2.0 file. Primitives named after a region (`outer_wall`, `inner_wall`,
+/// `inner_bottom`, `rim`; mesh or material name) get that label; others are classified by their
+/// normals. The mesh must be closed for the liquid to be bounded.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GltfDesc {
+    /// Path of the .gltf or .glb file, relative to the scene file (required).
+    pub path: String,
+    /// Metres per model unit. Default 1 (glTF's unit is the metre).
+    #[serde(default = "one")]
+    pub scale_m_per_unit: f32,
+    /// Up axis of the model. Default "y".
+    #[serde(default)]
+    pub up_axis: UpAxis,
+    /// Move the model so its bounding box is centred on the z axis with its bottom on the table.
+    /// Default true.
+    #[serde(default = "yes")]
+    pub center: bool,
+    /// The glaze.
+    #[serde(default)]
+    pub glaze: GlazeDesc,
+}
+
+/// The liquid.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LiquidDesc {
+    /// Name from the liquids library: water, vodka, olive_oil, cola, apple_juice, orange_juice,
+    /// milk, cream, buttermilk (required).
+    pub name: String,
+    /// Fill height above the inner bottom, metres. Give this or `fill_fraction`; 0 = empty.
+    pub fill_height_m: Option<f32>,
+    /// Fill height as a fraction of "full", which paper 1 defines as 2 cm below the rim.
+    pub fill_fraction: Option<f32>,
+}
+
+/// The table: a horizontal square at z = 0 centred under the container.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TableDesc {
+    /// Draw the table at all. Default true.
+    pub enabled: bool,
+    /// Side length, metres. Default 1.0.
+    pub size_m: f32,
+    /// Diffuse albedo, linear RGB. Default `[0.42, 0.30, 0.20]` (light wood).
+    pub albedo_rgb: [f32; 3],
+    /// Diffuse albedo at 830 nm. Default 0.5.
+    pub albedo_ir: f32,
+    /// Checker square size, metres; 0 = plain. Default 0.
+    pub checker_size_m: f32,
+    /// Second checker colour, linear RGB. Default `[0.25, 0.17, 0.11]`.
+    pub checker_albedo_rgb: [f32; 3],
+}
+
+impl Default for TableDesc {
+    fn default() -> Self {
+        TableDesc {
+            enabled: true,
+            size_m: 1.0,
+            albedo_rgb: [0.42, 0.30, 0.20],
+            albedo_ir: 0.5,
+            checker_size_m: 0.0,
+            checker_albedo_rgb: [0.25, 0.17, 0.11],
+        }
+    }
+}
+
+/// A light source, chosen by `kind`. Lights are not visible to the camera themselves.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum LightDesc {
+    /// An isotropic point light.
+    Point(PointLightDesc),
+    /// A one-sided rectangular area light (a softbox or window).
+    Area(AreaLightDesc),
+}
+
+/// A point light.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PointLightDesc {
+    /// Position, metres (required).
+    pub position_m: [f32; 3],
+    /// Radiant intensity, W/sr per linear RGB channel (required).
+    pub intensity_w_sr: [f32; 3],
+}
+
+/// A rectangular area light facing `look_at_m`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AreaLightDesc {
+    /// Centre of the rectangle, metres (required).
+    pub center_m: [f32; 3],
+    /// Point the rectangle faces, metres. Default: the origin.
+    #[serde(default)]
+    pub look_at_m: [f32; 3],
+    /// Width and height of the rectangle, metres (required).
+    pub size_m: [f32; 2],
+    /// Emitted radiance, W/(sr·m²) per linear RGB channel (required).
+    pub radiance_w_sr_m2: [f32; 3],
+    /// Shadow samples per shading point, 1–256. Default 4.
+    #[serde(default = "four")]
+    pub samples: u32,
+}
+
+/// Uniform radiance arriving from far away.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvironmentDesc {
+    /// Radiance, W/(sr·m²) per linear RGB channel. Default `[0.25, 0.26, 0.28]` (a dim room).
+    pub radiance_rgb: [f32; 3],
+}
+
+impl Default for EnvironmentDesc {
+    fn default() -> Self {
+        EnvironmentDesc {
+            radiance_rgb: [0.25, 0.26, 0.28],
+        }
+    }
+}
+
+/// The RGB camera: a pinhole in the OpenCV convention. Place it either by `position_m` (+
+/// `look_at_m`) or by `angle_from_vertical_deg` + `distance_m` around a target.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    /// Camera centre, metres. Excludes the orbit fields.
+    pub position_m: Option<[f32; 3]>,
+    /// Point on the optical axis, metres. Default: the orbit target (see `target_m`).
+    pub look_at_m: Option<[f32; 3]>,
+    /// Viewing angle between the optical axis and the vertical, degrees in [0, 90): paper 1's α.
+    pub angle_from_vertical_deg: Option<f32>,
+    /// Distance from the target, metres.
+    pub distance_m: Option<f32>,
+    /// Direction of the camera around the z axis, degrees from +x. Default -90 (camera on −y).
+    #[serde(default = "minus_ninety")]
+    pub azimuth_deg: f32,
+    /// Point the orbit looks at, metres. Default: the centre of the free surface (or of the inner
+    /// bottom when empty).
+    pub target_m: Option<[f32; 3]>,
+    /// Focal length, pixels at the `[render]` resolution. Default 525 (Kinect v1 RGB at 640x480),
+    /// scaled with the width when the render size differs from 640x480.
+    pub fx_px: Option<f32>,
+    /// Focal length along y, pixels. Default: `fx_px`.
+    pub fy_px: Option<f32>,
+    /// Principal point x, pixels. Default (width − 1) / 2.
+    pub cx_px: Option<f32>,
+    /// Principal point y, pixels. Default (height − 1) / 2.
+    pub cy_px: Option<f32>,
+    /// Exposure: linear scale from radiance to sensor value before the sRGB curve. Default 1.
+    #[serde(default = "one")]
+    pub exposure: f32,
+    /// Sensor read noise, standard deviation in linear [0, 1] units. Default 0 (no noise).
+    #[serde(default)]
+    pub noise_read_std: f32,
+    /// Shot noise: variance per unit of linear signal (σ² = noise_shot_gain · value). Default 0.
+    #[serde(default)]
+    pub noise_shot_gain: f32,
+}
+
+/// Image size and sampling.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderDesc {
+    /// Image width, pixels. Default 640.
+    pub width_px: u32,
+    /// Image height, pixels. Default 480.
+    pub height_px: u32,
+    /// Samples per pixel, stratified over the pixel, 1–65536. Default 16.
+    pub spp: u32,
+    /// Seed of every random number of the render. Default 0.
+    pub seed: u32,
+    /// Longest chain of specular bounces (refraction, reflection) per path, 1–64. Default 8.
+    pub max_bounces: u32,
+}
+
+impl Default for RenderDesc {
+    fn default() -> Self {
+        RenderDesc {
+            width_px: 640,
+            height_px: 480,
+            spp: 16,
+            seed: 0,
+            max_bounces: 8,
+        }
+    }
+}
+
+fn default_lights() -> Vec<LightDesc> {
+    vec![
+        LightDesc::Point(PointLightDesc {
+            position_m: [0.35, -0.25, 0.9],
+            intensity_w_sr: [1.6, 1.55, 1.45],
+        }),
+        LightDesc::Area(AreaLightDesc {
+            center_m: [-0.5, -0.4, 0.6],
+            look_at_m: [0.0, 0.0, 0.05],
+            size_m: [0.4, 0.4],
+            radiance_w_sr_m2: [3.0, 3.0, 3.1],
+            samples: 4,
+        }),
+    ]
+}
+
+fn one() -> f32 {
+    1.0
+}
+fn yes() -> bool {
+    true
+}
+fn four() -> u32 {
+    4
+}
+fn minus_ninety() -> f32 {
+    -90.0
+}

@@ -1,0 +1,214 @@
+//! Scenes: the TOML description ([`desc`]), the liquids library ([`liquids`]), and the compiled,
+//! validated scene ([`build`]) that renderers take.
+//!
+//! Errors name the file, the line and column, and the field: `scenes/bad.toml:7:1:
+//! container.wall_thickness_m: must be a positive finite length (got -0.004)`.
+
+pub mod build;
+pub mod desc;
+pub mod liquids;
+
+pub use build::{ContainerInfo, Fill, Overrides, Scene};
+pub use desc::SceneDesc;
+pub use liquids::Liquid;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Largest scene file accepted, bytes.
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
+
+/// A scene file that cannot be used, with where and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError {
+    /// The scene file.
+    pub file: PathBuf,
+    /// 1-based line of the offending key, when known.
+    pub line: Option<usize>,
+    /// 1-based column, when known.
+    pub column: Option<usize>,
+    /// Dotted path of the field (`container.height_m`, `light[1].size_m`); empty when unknown.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+            if let Some(col) = self.column {
+                write!(f, ":{col}")?;
+            }
+        }
+        if !self.field.is_empty() {
+            write!(f, ": {}", self.field)?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// A validation failure inside the scene: the dotted field path and the problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Invalid {
+    /// Dotted path of the field.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl Invalid {
+    /// A failure of `field`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Invalid {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Reads, parses, validates and compiles the scene file at `path`.
+pub fn load(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
+    let fail = |line, column, field: String, message: String| SceneError {
+        file: path.to_path_buf(),
+        line,
+        column,
+        field,
+        message,
+    };
+    let meta = std::fs::metadata(path)
+        .map_err(|e| fail(None, None, String::new(), format!("cannot read: {e}")))?;
+    if meta.len() > MAX_SCENE_BYTES {
+        return Err(fail(
+            None,
+            None,
+            String::new(),
+            format!(
+                "file is {} bytes; scene files are limited to {MAX_SCENE_BYTES}",
+                meta.len()
+            ),
+        ));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| fail(None, None, String::new(), format!("cannot read: {e}")))?;
+    let keys = KeyIndex::new(&text);
+    let desc: SceneDesc = toml::from_str(&text).map_err(|e| {
+        let (line, col, field) = match e.span() {
+            Some(span) => {
+                let (l, c) = line_col(&text, span.start);
+                (Some(l), Some(c), keys.path_at(span.start))
+            }
+            None => (None, None, String::new()),
+        };
+        fail(line, col, field, e.message().trim().to_string())
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    build::compile(desc, dir, overrides).map_err(|inv| {
+        let (line, col) = keys
+            .locate(&inv.field)
+            .map(|off| line_col(&text, off))
+            .map_or((None, None), |(l, c)| (Some(l), Some(c)));
+        fail(line, col, inv.field, inv.message)
+    })
+}
+
+/// 1-based line and column of byte `offset` in `text`.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+/// Byte spans of every key of a TOML document, by dotted path (`light[1].size_m`).
+struct KeyIndex {
+    entries: Vec<(String, std::ops::Range<usize>)>,
+}
+
+impl KeyIndex {
+    fn new(text: &str) -> KeyIndex {
+        let mut entries = Vec::new();
+        if let Ok(doc) = toml_edit::ImDocument::parse(text.to_string()) {
+            walk_table(doc.as_table(), "", &mut entries);
+        }
+        KeyIndex { entries }
+    }
+
+    /// Offset of the key at `path`, or of its closest existing parent.
+    fn locate(&self, path: &str) -> Option<usize> {
+        let mut p = path.to_string();
+        loop {
+            if let Some((_, span)) = self.entries.iter().find(|(k, _)| *k == p) {
+                return Some(span.start);
+            }
+            let cut = p.rfind(['.', '['])?;
+            p.truncate(cut);
+        }
+    }
+
+    /// Dotted path of the innermost key whose span (key through value) contains `offset`.
+    fn path_at(&self, offset: usize) -> String {
+        self.entries
+            .iter()
+            .filter(|(_, span)| span.contains(&offset))
+            .max_by_key(|(k, _)| k.len())
+            .map(|(k, _)| k.clone())
+            .unwrap_or_default()
+    }
+}
+
+fn join(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() {
+        key.to_string()
+    } else {
+        format!("{prefix}.{key}")
+    }
+}
+
+fn walk_table(
+    table: &toml_edit::Table,
+    prefix: &str,
+    out: &mut Vec<(String, std::ops::Range<usize>)>,
+) {
+    for (key, item) in table.iter() {
+        let path = join(prefix, key);
+        let key_span = table.key(key).and_then(|k| k.span());
+        match item {
+            toml_edit::Item::Table(t) => {
+                if let Some(s) = key_span.or_else(|| t.span()) {
+                    out.push((path.clone(), s));
+                }
+                walk_table(t, &path, out);
+            }
+            toml_edit::Item::ArrayOfTables(a) => {
+                for (i, t) in a.iter().enumerate() {
+                    let p = format!("{path}[{i}]");
+                    if let Some(s) = t.span() {
+                        out.push((p.clone(), s));
+                    }
+                    walk_table(t, &p, out);
+                }
+            }
+            toml_edit::Item::Value(v) => {
+                let span = match (key_span, v.span()) {
+                    (Some(k), Some(v)) => Some(k.start..v.end),
+                    (k, v) => k.or(v),
+                };
+                if let Some(s) = span {
+                    out.push((path.clone(), s));
+                }
+                if let toml_edit::Value::InlineTable(t) = v {
+                    for (k, v) in t.iter() {
+                        if let Some(s) = v.span() {
+                            out.push((join(&path, k), s));
+                        }
+                    }
+                }
+            }
+            toml_edit::Item::None => {}
+        }
+    }
+}

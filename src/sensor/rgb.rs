@@ -1,0 +1,366 @@
+//! The RGB camera: a pinhole that integrates radiance over each pixel with stratified samples.
+//!
+//! Light transport, per camera path: specular chains through clear interfaces (Fresnel-weighted
+//! choice of reflection or refraction, Beer–Lambert absorption in the liquid) up to
+//! `max_bounces`; at the first diffuse or glazed surface, direct light from every light with shadow
+//! rays (attenuated, not bent, by clear liquids), an environment term by one cosine-weighted ray,
+//! and a Fresnel-chosen mirror reflection off glazes and opaque liquid surfaces. Lights are not
+//! seen directly. The output is 8-bit sRGB with optional Poisson–Gaussian sensor noise.
+
+use super::camera::PinholeCamera;
+use super::Frame;
+use crate::gpu_types::{light_kind, material_kind};
+use crate::optics::{fresnel_dielectric, reflect};
+use crate::rng::{stream, SampleRng};
+use crate::trace::cpu::{scatter_interface, Band, Hit, RAY_EPSILON_M};
+use crate::world::World;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::f32::consts::{FRAC_1_PI, PI, TAU};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Roughness of a liquid's free surface for highlights of lights (a calm surface is near mirror).
+pub const LIQUID_SURFACE_ROUGHNESS: f32 = 0.03;
+
+/// Sampling and sensor settings of an RGB render.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RgbSettings {
+    /// Samples per pixel (≥ 1), stratified over the pixel.
+    pub spp: u32,
+    /// Seed of every random number.
+    pub seed: u32,
+    /// Frame index within a sequence (part of the random stream key).
+    pub frame: u32,
+    /// Longest chain of specular bounces per path.
+    pub max_bounces: u32,
+    /// Linear scale from radiance to sensor value.
+    pub exposure: f32,
+    /// Read noise, σ in linear [0, 1] units.
+    pub noise_read_std: f32,
+    /// Shot noise variance per unit of linear signal.
+    pub noise_shot_gain: f32,
+}
+
+/// Counts ray queries (closest hits and shadow segments) for throughput figures.
+#[derive(Default)]
+pub struct RayCounter(AtomicU64);
+
+impl RayCounter {
+    /// Adds `n` rays.
+    pub fn add(&self, n: u64) {
+        self.0.fetch_add(n, Ordering::Relaxed);
+    }
+    /// Rays counted so far.
+    pub fn get(&self) -> u64 {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// Renders the RGB image and its ground truth (first-surface depth and labels at pixel centres).
+/// `on_row` is called once per finished row (for progress bars).
+pub fn render(
+    world: &World,
+    camera: &PinholeCamera,
+    settings: &RgbSettings,
+    rays: &RayCounter,
+    on_row: &(dyn Fn() + Sync),
+) -> Frame {
+    let k = camera.intrinsics;
+    let (w, h) = (k.width as usize, k.height as usize);
+    let rows: Vec<(Vec<[u8; 3]>, Vec<f32>, Vec<u8>)> = (0..h)
+        .into_par_iter()
+        .map(|v| {
+            let mut local_rays = 0u64;
+            let mut rgb = Vec::with_capacity(w);
+            let mut depth = Vec::with_capacity(w);
+            let mut labels = Vec::with_capacity(w);
+            for u in 0..w {
+                let pixel = (v * w + u) as u32;
+                let mut sum = Vec3::ZERO;
+                for s in 0..settings.spp {
+                    let mut rng = SampleRng::new(settings.seed, settings.frame, pixel, s);
+                    let (du, dv) = stratified(s, settings.spp, &mut rng);
+                    let dir = camera.ray_direction(u as f32 - 0.5 + du, v as f32 - 0.5 + dv);
+                    sum += radiance(
+                        world,
+                        camera.position,
+                        dir,
+                        settings,
+                        &mut rng,
+                        &mut local_rays,
+                    );
+                }
+                let linear = sum / settings.spp as f32 * settings.exposure;
+                rgb.push(encode_pixel(linear, settings, pixel));
+                let (z, label) = ground_truth(world, camera, u as f32, v as f32);
+                local_rays += 1;
+                depth.push(z);
+                labels.push(label);
+            }
+            rays.add(local_rays);
+            on_row();
+            (rgb, depth, labels)
+        })
+        .collect();
+    let mut frame = Frame::new(k.width, k.height);
+    for (rgb, depth, labels) in rows {
+        frame.rgb.extend(rgb);
+        frame.depth_gt.extend(depth);
+        frame.labels.extend(labels);
+    }
+    frame
+}
+
+/// First-surface z-depth (metres along the optical axis, 0 for none) and label at pixel (u, v).
+pub fn ground_truth(world: &World, camera: &PinholeCamera, u: f32, v: f32) -> (f32, u8) {
+    let dir = camera.ray_direction(u, v);
+    match world.intersect(camera.position, dir, f32::INFINITY) {
+        Some(hit) => (
+            hit.t * dir.dot(camera.forward()),
+            world.tri_info[hit.prim].label as u8,
+        ),
+        None => (0.0, 0),
+    }
+}
+
+/// Sub-pixel offset in [0, 1)² of sample `s` of `n`: one jittered sample per cell of a
+/// near-square grid, cells visited in order.
+pub fn stratified(s: u32, n: u32, rng: &mut SampleRng) -> (f32, f32) {
+    let nx = (n as f32).sqrt().ceil() as u32;
+    let ny = n.div_ceil(nx);
+    let (cx, cy) = (s % nx, s / nx);
+    (
+        (cx as f32 + rng.next_f32()) / nx as f32,
+        (cy as f32 + rng.next_f32()) / ny as f32,
+    )
+}
+
+/// Radiance arriving at `origin` from direction `-dir`, linear RGB.
+pub fn radiance(
+    world: &World,
+    mut origin: Vec3,
+    mut dir: Vec3,
+    settings: &RgbSettings,
+    rng: &mut SampleRng,
+    rays: &mut u64,
+) -> Vec3 {
+    let env = Vec3::new(
+        world.environment[0],
+        world.environment[1],
+        world.environment[2],
+    );
+    let mut throughput = Vec3::ONE;
+    let mut radiance = Vec3::ZERO;
+    for _ in 0..=settings.max_bounces {
+        *rays += 1;
+        let Some(hit) = world.intersect(origin, dir, f32::INFINITY) else {
+            return radiance + throughput * env;
+        };
+        throughput *= world.absorb(hit.incoming_medium(world), hit.t, Band::Rgb);
+        if world.is_clear_interface(&hit, Band::Rgb) {
+            let s = scatter_interface(world, &hit, dir, Band::Rgb, rng.next_f32());
+            origin = s.origin;
+            dir = s.dir;
+            continue;
+        }
+        let surface = Surface::at(world, &hit, dir);
+        let wo = -dir;
+        let f_view = surface
+            .coat_ior
+            .map_or(0.0, |n| fresnel_dielectric(surface.ns.dot(wo), 1.0 / n));
+        radiance += throughput * shade_diffuse(world, &hit, &surface, wo, f_view, rng, rays);
+        // The glossy coat's mirror reflection carries the rest (weight F), traced deterministically:
+        // a stochastic choice would speckle glazes at low spp.
+        throughput *= f_view;
+        if throughput.max_element() < MIN_THROUGHPUT {
+            break;
+        }
+        let mut r = reflect(dir, surface.ns);
+        if r.dot(hit.normal) <= 0.0 {
+            r = reflect(dir, hit.normal);
+        }
+        origin = hit.point + hit.normal * RAY_EPSILON_M;
+        dir = r;
+    }
+    radiance
+}
+
+/// Paths whose remaining weight falls below this are ended (their contribution is invisible in
+/// 8-bit output).
+const MIN_THROUGHPUT: f32 = 1e-3;
+
+/// Shading parameters of a non-clear surface at a hit.
+struct Surface {
+    /// Diffuse albedo, linear RGB.
+    albedo: Vec3,
+    /// Refractive index of a glossy coat over the diffuse base, if any.
+    coat_ior: Option<f32>,
+    /// GGX alpha of the coat.
+    roughness: f32,
+    /// Shading normal facing the incoming ray.
+    ns: Vec3,
+}
+
+impl Surface {
+    fn at(world: &World, hit: &Hit, dir: Vec3) -> Surface {
+        let info = world.tri_info[hit.prim];
+        let mat = &world.materials[info.material as usize];
+        let ns = hit.shading_normal(world, dir);
+        match mat.kind {
+            material_kind::INTERFACE => {
+                // An opaque liquid: the diffuse medium behind a smooth Fresnel surface.
+                let m = &world.media[hit.outgoing_medium(world) as usize];
+                Surface {
+                    albedo: m.albedo_rgb.into(),
+                    coat_ior: Some(m.n_rgb),
+                    roughness: LIQUID_SURFACE_ROUGHNESS,
+                    ns: hit.normal,
+                }
+            }
+            material_kind::COATED => Surface {
+                albedo: mat.albedo_rgb.into(),
+                coat_ior: Some(mat.coat_ior),
+                roughness: mat.roughness,
+                ns,
+            },
+            _ => {
+                let mut albedo: Vec3 = mat.albedo_rgb.into();
+                if mat.checker_size_m > 0.0 {
+                    let q = (hit.point / mat.checker_size_m).floor();
+                    if (q.x as i64 + q.y as i64).rem_euclid(2) == 1 {
+                        albedo = mat.albedo2_rgb.into();
+                    }
+                }
+                Surface {
+                    albedo,
+                    coat_ior: None,
+                    roughness: 1.0,
+                    ns,
+                }
+            }
+        }
+    }
+}
+
+/// Direct light plus environment at a diffuse (possibly coated) point: the diffuse base seen
+/// through the coat (weight 1 − `f_view`) and the coat's glossy highlights of the lights.
+fn shade_diffuse(
+    world: &World,
+    hit: &Hit,
+    s: &Surface,
+    wo: Vec3,
+    f_view: f32,
+    rng: &mut SampleRng,
+    rays: &mut u64,
+) -> Vec3 {
+    let p = hit.point + hit.normal * RAY_EPSILON_M;
+    let mut l_out = Vec3::ZERO;
+    let mut add_light = |to: Vec3, irradiance_at_normal_incidence: Vec3, rays: &mut u64| {
+        let wi = (to - p).normalize();
+        let cos_l = s.ns.dot(wi);
+        if cos_l <= 0.0 || hit.normal.dot(wi) <= 0.0 {
+            return;
+        }
+        *rays += 1;
+        let t = world.transmittance(p, to, Band::Rgb);
+        if t == Vec3::ZERO {
+            return;
+        }
+        let e = irradiance_at_normal_incidence * t * cos_l;
+        let mut f = s.albedo * FRAC_1_PI;
+        if let Some(n) = s.coat_ior {
+            f *= 1.0 - fresnel_dielectric(cos_l, 1.0 / n);
+            f *= 1.0 - f_view;
+            f += Vec3::splat(ggx_specular(s.ns, wo, wi, s.roughness, n));
+        }
+        l_out += f * e;
+    };
+    for light in &world.lights {
+        match light.kind {
+            light_kind::POINT => {
+                let pos = Vec3::from(light.position);
+                let d2 = (pos - p).length_squared();
+                add_light(pos, Vec3::from(light.intensity) / d2, rays);
+            }
+            _ => {
+                let (eu, ev) = (Vec3::from(light.edge_u), Vec3::from(light.edge_v));
+                let nl = eu.cross(ev);
+                let area = nl.length();
+                let nl = nl / area;
+                let n = light.samples.max(1);
+                for k in 0..n {
+                    let (a, b) = stratified(k, n, rng);
+                    let q = Vec3::from(light.position) + a * eu + b * ev;
+                    let d = q - p;
+                    let d2 = d.length_squared();
+                    let cos_light = -nl.dot(d) / d2.sqrt();
+                    if cos_light > 0.0 {
+                        let e = Vec3::from(light.intensity) * cos_light * area / (d2 * n as f32);
+                        add_light(q, e, rays);
+                    }
+                }
+            }
+        }
+    }
+    // Environment: one cosine-weighted direction; the estimator is albedo · L_env · T.
+    let wi = cosine_sample(s.ns, rng.next_f32(), rng.next_f32());
+    if wi.dot(hit.normal) > 0.0 {
+        *rays += 1;
+        let t = world.transmittance_to_infinity(p, wi, Band::Rgb);
+        let env = Vec3::new(
+            world.environment[0],
+            world.environment[1],
+            world.environment[2],
+        );
+        let coat = s
+            .coat_ior
+            .map_or(1.0, |n| 1.0 - fresnel_dielectric(s.ns.dot(wi), 1.0 / n));
+        l_out += s.albedo * env * t * coat * (1.0 - f_view);
+    }
+    l_out
+}
+
+/// GGX (Trowbridge–Reitz) microfacet BRDF value with Smith shadowing and exact Fresnel.
+pub fn ggx_specular(n: Vec3, wo: Vec3, wi: Vec3, alpha: f32, ior: f32) -> f32 {
+    let h = (wo + wi).normalize_or_zero();
+    let (nv, nl, nh) = (n.dot(wo), n.dot(wi), n.dot(h));
+    if nv <= 0.0 || nl <= 0.0 || nh <= 0.0 {
+        return 0.0;
+    }
+    let a2 = alpha * alpha;
+    let d = a2 / (PI * (nh * nh * (a2 - 1.0) + 1.0).powi(2));
+    let g1 = |c: f32| 2.0 * c / (c + (a2 + (1.0 - a2) * c * c).sqrt());
+    let f = fresnel_dielectric(h.dot(wi), 1.0 / ior);
+    d * g1(nv) * g1(nl) * f / (4.0 * nv * nl)
+}
+
+/// Cosine-weighted direction about unit normal `n` from two uniform numbers.
+pub fn cosine_sample(n: Vec3, u1: f32, u2: f32) -> Vec3 {
+    let r = u1.sqrt();
+    let phi = TAU * u2;
+    let (t, b) = n.any_orthonormal_pair();
+    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
+}
+
+/// Applies exposure-scaled sensor noise and the sRGB curve to a linear pixel value.
+fn encode_pixel(linear: Vec3, settings: &RgbSettings, pixel: u32) -> [u8; 3] {
+    let mut c = linear;
+    if settings.noise_read_std > 0.0 || settings.noise_shot_gain > 0.0 {
+        let mut rng = SampleRng::new(settings.seed, settings.frame, pixel, stream::RGB_NOISE);
+        c = c.map(|x| {
+            let var = settings.noise_read_std.powi(2) + settings.noise_shot_gain * x.max(0.0);
+            x + var.sqrt() * rng.next_gaussian()
+        });
+    }
+    c.to_array().map(|x| (srgb_encode(x) * 255.0 + 0.5) as u8)
+}
+
+/// The sRGB transfer curve (IEC 61966-2-1) of a linear value, clamped to [0, 1].
+pub fn srgb_encode(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}

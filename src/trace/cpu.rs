@@ -1,0 +1,261 @@
+//! The CPU tracer: closest-hit and transmittance queries over the [`World`], and the specular
+//! interface logic shared by every camera. This is the readable oracle the GPU path mirrors.
+
+use crate::gpu_types::{material_kind, GpuMedium};
+use crate::optics::{beer_lambert, fresnel_dielectric, reflect, refract};
+use crate::world::World;
+use glam::{Vec3, Vec3A};
+use obvhs::ray::{Ray, RayHit};
+
+/// Offset of secondary ray origins along the geometric normal, metres. Scenes are ~0.1–4 m across;
+/// 1e-5 m is far above f32 rounding there (~6e-8 m at 1 m) and far below any feature size.
+pub const RAY_EPSILON_M: f32 = 1e-5;
+
+/// Which light the query is about: visible light for the RGB camera, 830 nm for the IR sensor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Band {
+    /// Visible light, three channels (linear RGB).
+    Rgb,
+    /// 830 nm; the three channels carry the same value.
+    Ir,
+}
+
+/// A ray–surface intersection.
+#[derive(Clone, Copy, Debug)]
+pub struct Hit {
+    /// Distance along the (unit) ray, metres.
+    pub t: f32,
+    /// Triangle index (leaf order).
+    pub prim: usize,
+    /// Hit point, metres.
+    pub point: Vec3,
+    /// Unit geometric normal facing the incoming ray.
+    pub normal: Vec3,
+    /// True when the ray arrived on the triangle's front side (the side its normal points to).
+    pub front: bool,
+}
+
+impl Hit {
+    /// Medium the ray travelled through to reach this hit.
+    pub fn incoming_medium(&self, world: &World) -> u32 {
+        let info = world.tri_info[self.prim];
+        if self.front {
+            info.front_medium
+        } else {
+            info.back_medium
+        }
+    }
+
+    /// Medium on the far side of the surface.
+    pub fn outgoing_medium(&self, world: &World) -> u32 {
+        let info = world.tri_info[self.prim];
+        if self.front {
+            info.back_medium
+        } else {
+            info.front_medium
+        }
+    }
+
+    /// Interpolated shading normal, flipped to the incoming side.
+    pub fn shading_normal(&self, world: &World, dir: Vec3) -> Vec3 {
+        let tri = &world.triangles[self.prim];
+        let ray = Ray::new(
+            Vec3A::from(self.point - dir * self.t),
+            dir.into(),
+            0.0,
+            f32::INFINITY,
+        );
+        let bc = tri.compute_barycentric(&ray);
+        let n = world.tri_normals[self.prim].n;
+        let [n0, n1, n2] = n.map(|c| Vec3::new(c[0], c[1], c[2]));
+        let ns = (n0 * (1.0 - bc.x - bc.y) + n1 * bc.x + n2 * bc.y).normalize_or_zero();
+        if ns == Vec3::ZERO {
+            return self.normal;
+        }
+        if ns.dot(self.normal) < 0.0 {
+            -ns
+        } else {
+            ns
+        }
+    }
+}
+
+impl World {
+    /// Closest hit along `origin + t·dir`, `t ∈ (0, t_max)`; `dir` must be a unit vector.
+    pub fn intersect(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
+        let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
+        let mut hit = RayHit::none();
+        if !self
+            .bvh
+            .ray_traverse(ray, &mut hit, |ray, id| self.triangles[id].intersect(ray))
+        {
+            return None;
+        }
+        let prim = hit.primitive_id as usize;
+        let ng: Vec3 = self.geometric_normal(prim).into();
+        let front = ng.dot(dir) < 0.0;
+        Some(Hit {
+            t: hit.t,
+            prim,
+            point: origin + dir * hit.t,
+            normal: if front { ng } else { -ng },
+            front,
+        })
+    }
+
+    /// Refractive index of `medium` in `band`.
+    pub fn ior(&self, medium: u32, band: Band) -> f32 {
+        let m = &self.media[medium as usize];
+        match band {
+            Band::Rgb => m.n_rgb,
+            Band::Ir => m.n_ir,
+        }
+    }
+
+    /// Beer–Lambert transmittance of `distance` metres of `medium` in `band`.
+    pub fn absorb(&self, medium: u32, distance: f32, band: Band) -> Vec3 {
+        let m: &GpuMedium = &self.media[medium as usize];
+        match band {
+            Band::Rgb => Vec3::from(m.sigma_a_rgb).map(|s| beer_lambert(s, distance)),
+            Band::Ir => Vec3::splat(beer_lambert(m.sigma_a_ir, distance)),
+        }
+    }
+
+    /// Whether the surface of `hit` lets light through in `band`: a refracting interface whose
+    /// two media are clear there.
+    pub fn is_clear_interface(&self, hit: &Hit, band: Band) -> bool {
+        let info = self.tri_info[hit.prim];
+        if self.materials[info.material as usize].kind != material_kind::INTERFACE {
+            return false;
+        }
+        let diffuse = |m: u32| {
+            let m = &self.media[m as usize];
+            match band {
+                Band::Rgb => m.diffuse_rgb != 0,
+                Band::Ir => m.diffuse_ir != 0,
+            }
+        };
+        !diffuse(info.front_medium) && !diffuse(info.back_medium)
+    }
+
+    /// Fraction of light that travels from `from` to `to` along the straight segment: 0 behind
+    /// anything opaque, attenuated (not bent) by Fresnel transmission through clear interfaces
+    /// and by absorption in the media between them. Used for shadow rays to lights.
+    pub fn transmittance(&self, from: Vec3, to: Vec3, band: Band) -> Vec3 {
+        let delta = to - from;
+        let mut remaining = delta.length();
+        let dir = delta / remaining;
+        let mut origin = from;
+        let mut t = Vec3::ONE;
+        for _ in 0..16 {
+            let Some(hit) = self.intersect(origin, dir, remaining) else {
+                return t;
+            };
+            if !self.is_clear_interface(&hit, band) {
+                return Vec3::ZERO;
+            }
+            t *= self.absorb(hit.incoming_medium(self), hit.t, band);
+            let eta = self.ior(hit.incoming_medium(self), band)
+                / self.ior(hit.outgoing_medium(self), band);
+            t *= 1.0 - fresnel_dielectric(-dir.dot(hit.normal), eta);
+            origin = hit.point + dir * RAY_EPSILON_M;
+            remaining -= hit.t + RAY_EPSILON_M;
+            if remaining <= 0.0 {
+                return t;
+            }
+        }
+        t
+    }
+
+    /// Transmittance towards infinity along `dir` (environment light), as [`World::transmittance`].
+    pub fn transmittance_to_infinity(&self, from: Vec3, dir: Vec3, band: Band) -> Vec3 {
+        self.transmittance(from, from + dir * 1.0e3, band)
+    }
+}
+
+/// What a ray does at a clear interface: the new direction, its weight, and whether it was
+/// transmitted.
+#[derive(Clone, Copy, Debug)]
+pub struct Scatter {
+    /// New unit direction.
+    pub dir: Vec3,
+    /// New origin, offset off the surface to the side the ray leaves on.
+    pub origin: Vec3,
+    /// True for refraction into the other medium, false for reflection.
+    pub transmitted: bool,
+}
+
+/// Reflects or refracts at a clear interface. `u` picks reflection with probability equal to the
+/// Fresnel reflectance (so the estimator's weight stays 1); `u = 1.0` always refracts (unless the
+/// ray is totally internally reflected).
+pub fn scatter_interface(world: &World, hit: &Hit, dir: Vec3, band: Band, u: f32) -> Scatter {
+    let n1 = world.ior(hit.incoming_medium(world), band);
+    let n2 = world.ior(hit.outgoing_medium(world), band);
+    let eta = n1 / n2;
+    let cos_i = -dir.dot(hit.normal);
+    let f = fresnel_dielectric(cos_i, eta);
+    let refracted = if u >= f {
+        refract(dir, hit.normal, eta)
+    } else {
+        None
+    };
+    match refracted {
+        Some(t) => Scatter {
+            dir: t,
+            origin: hit.point - hit.normal * RAY_EPSILON_M,
+            transmitted: true,
+        },
+        None => Scatter {
+            dir: reflect(dir, hit.normal),
+            origin: hit.point + hit.normal * RAY_EPSILON_M,
+            transmitted: false,
+        },
+    }
+}
+
+/// The end of a refraction-only chain: the first surface that is not a clear interface.
+#[derive(Clone, Copy, Debug)]
+pub struct ChainEnd {
+    /// The hit on the non-clear surface.
+    pub hit: Hit,
+    /// Direction of the last segment.
+    pub dir: Vec3,
+    /// Beer–Lambert and Fresnel transmittance accumulated along the chain.
+    pub throughput: Vec3,
+    /// Number of clear interfaces crossed (or reflected off under TIR).
+    pub interfaces: u32,
+}
+
+/// Follows a ray through clear interfaces, always refracting (reflecting only under total
+/// internal reflection), until it meets a surface that is not a clear interface. This is the
+/// deterministic path a sensor's ray takes to the diffuse point it sees.
+pub fn specular_chain(
+    world: &World,
+    mut origin: Vec3,
+    mut dir: Vec3,
+    band: Band,
+    max_interfaces: u32,
+) -> Option<ChainEnd> {
+    let mut throughput = Vec3::ONE;
+    for interfaces in 0..=max_interfaces {
+        let hit = world.intersect(origin, dir, f32::INFINITY)?;
+        throughput *= world.absorb(hit.incoming_medium(world), hit.t, band);
+        if !world.is_clear_interface(&hit, band) {
+            return Some(ChainEnd {
+                hit,
+                dir,
+                throughput,
+                interfaces,
+            });
+        }
+        let s = scatter_interface(world, &hit, dir, band, 1.0);
+        if s.transmitted {
+            let eta = world.ior(hit.incoming_medium(world), band)
+                / world.ior(hit.outgoing_medium(world), band);
+            throughput *= 1.0 - fresnel_dielectric(-dir.dot(hit.normal), eta);
+        }
+        origin = s.origin;
+        dir = s.dir;
+    }
+    None
+}

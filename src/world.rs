@@ -1,0 +1,131 @@
+//! The compiled scene: flat arrays of triangles, BVH nodes, materials, media and lights that the
+//! CPU tracer reads directly and a GPU can take as they are (all `#[repr(C)]` Pod).
+
+use crate::geometry::{Label, Mesh};
+use crate::gpu_types::{GpuLight, GpuMaterial, GpuMedium, GpuTriInfo, GpuTriNormals};
+use glam::Vec3A;
+use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::bvh2::Bvh2;
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+use std::time::Duration;
+
+/// One mesh's contribution to the world: geometry plus the material and media of each triangle.
+pub struct WorldPart<'a> {
+    /// The triangles (labels come from the mesh).
+    pub mesh: &'a Mesh,
+    /// Material index of each triangle (or one for all, see [`WorldPart::uniform`]).
+    pub material: Vec<u32>,
+    /// Medium in front of each triangle (the side its normal points to).
+    pub front_medium: Vec<u32>,
+    /// Medium behind each triangle.
+    pub back_medium: Vec<u32>,
+}
+
+impl<'a> WorldPart<'a> {
+    /// A part whose triangles all share one material and one pair of media.
+    pub fn uniform(mesh: &'a Mesh, material: u32, front: u32, back: u32) -> Self {
+        let n = mesh.triangle_count();
+        WorldPart {
+            mesh,
+            material: vec![material; n],
+            front_medium: vec![front; n],
+            back_medium: vec![back; n],
+        }
+    }
+}
+
+/// The flat, GPU-ready scene.
+pub struct World {
+    /// Triangles in BVH leaf order: `bvh.nodes` leaves index this array directly.
+    pub triangles: Vec<Triangle>,
+    /// Attributes of each triangle, same order.
+    pub tri_info: Vec<GpuTriInfo>,
+    /// Shading normals of each triangle, same order.
+    pub tri_normals: Vec<GpuTriNormals>,
+    /// The BVH over `triangles` (its `primitive_indices` are the identity after reordering).
+    pub bvh: Bvh2,
+    /// Materials, indexed by `GpuTriInfo::material`.
+    pub materials: Vec<GpuMaterial>,
+    /// Media, indexed by `GpuTriInfo::{front,back}_medium`; 0 is air.
+    pub media: Vec<GpuMedium>,
+    /// Light sources.
+    pub lights: Vec<GpuLight>,
+    /// Environment radiance, linear RGB; [3] is the IR ambient (unused by the RGB camera).
+    pub environment: [f32; 4],
+}
+
+impl World {
+    /// Compiles parts into flat arrays and builds the BVH.
+    pub fn build(
+        parts: &[WorldPart],
+        materials: Vec<GpuMaterial>,
+        media: Vec<GpuMedium>,
+        lights: Vec<GpuLight>,
+        environment: [f32; 4],
+    ) -> World {
+        let mut tris = Vec::new();
+        let mut info = Vec::new();
+        let mut normals = Vec::new();
+        for part in parts {
+            let m = part.mesh;
+            for i in 0..m.triangle_count() {
+                let [a, b, c] = m.corners(i);
+                tris.push(Triangle {
+                    v0: a.into(),
+                    v1: b.into(),
+                    v2: c.into(),
+                });
+                info.push(GpuTriInfo {
+                    material: part.material[i],
+                    label: m.labels[i] as u32,
+                    front_medium: part.front_medium[i],
+                    back_medium: part.back_medium[i],
+                });
+                let n = m.triangles[i].map(|v| {
+                    let n = m.normals[v as usize];
+                    [n.x, n.y, n.z, 0.0]
+                });
+                normals.push(GpuTriNormals { n });
+            }
+        }
+        let mut build_time = Duration::ZERO;
+        let mut bvh = if tris.is_empty() {
+            Bvh2::default()
+        } else {
+            build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut build_time)
+        };
+        // Reorder the triangle arrays into leaf order so leaves index them directly (GPU-friendly).
+        let order = std::mem::take(&mut bvh.primitive_indices);
+        let triangles = order.iter().map(|&i| tris[i as usize]).collect();
+        let tri_info = order.iter().map(|&i| info[i as usize]).collect();
+        let tri_normals = order.iter().map(|&i| normals[i as usize]).collect();
+        bvh.primitive_indices = (0..order.len() as u32).collect();
+        World {
+            triangles,
+            tri_info,
+            tri_normals,
+            bvh,
+            materials,
+            media,
+            lights,
+            environment,
+        }
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Label of triangle `i` (leaf order).
+    pub fn label(&self, i: usize) -> Label {
+        Label::from_id(self.tri_info[i].label).unwrap_or(Label::Background)
+    }
+
+    /// Geometric unit normal of triangle `i` (counter-clockwise winding).
+    pub fn geometric_normal(&self, i: usize) -> Vec3A {
+        let t = &self.triangles[i];
+        (t.v1 - t.v0).cross(t.v2 - t.v0).normalize()
+    }
+}
