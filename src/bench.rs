@@ -8,6 +8,10 @@ use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
 
+/// Passes over the image per primary-ray measurement (≈ 0.1–0.5 s on 2 cores, long enough to
+/// average out scheduling noise).
+const PRIMARY_REPEATS: usize = 20;
+
 /// Results of one benchmark run.
 #[derive(Clone, Debug)]
 pub struct BenchReport {
@@ -42,8 +46,9 @@ pub fn run(scene_path: &Path, width: u32, height: u32, spp: u32, runs: u32) -> R
     let mut best_primary = 0.0f64;
     for _ in 0..runs.max(1) {
         let start = Instant::now();
-        let hits: usize = dirs
-            .par_chunks(width as usize)
+        let hits: usize = (0..PRIMARY_REPEATS)
+            .into_par_iter()
+            .flat_map(|_| dirs.par_chunks(width as usize))
             .map(|row| {
                 row.iter()
                     .filter(|d| {
@@ -57,7 +62,7 @@ pub fn run(scene_path: &Path, width: u32, height: u32, spp: u32, runs: u32) -> R
             .sum();
         let s = start.elapsed().as_secs_f64();
         std::hint::black_box(hits);
-        best_primary = best_primary.max(dirs.len() as f64 / s);
+        best_primary = best_primary.max((dirs.len() * PRIMARY_REPEATS) as f64 / s);
     }
     let mut best_frame = f64::INFINITY;
     let mut frame_rays = 0.0;

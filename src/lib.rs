@@ -32,8 +32,8 @@
 //! let (frame, stats) = liquidsim::pipeline::render_rgb(&scene, &|| {});
 //! assert_eq!(frame.rgb.len(), 64 * 48);
 //! assert!(stats.rays > 0);
-//! // The free surface of the water sits 60 mm above the inner bottom of the default mug.
-//! assert!((scene.fill.fill_height_m - 0.0525).abs() < 1e-6);
+//! // Three quarters of "full" (2 cm below the 95 mm rim of the default mug, above its 7 mm bottom).
+//! assert!((scene.fill.fill_height_m - 0.75 * (0.095 - 0.02 - 0.007)).abs() < 1e-6);
 //! ```
 
 #![warn(missing_docs)]

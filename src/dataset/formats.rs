@@ -67,7 +67,7 @@ pub fn read_depth_exr(path: &Path) -> Result<(u32, u32, Vec<f32>)> {
         .channel_data
         .list
         .iter()
-        .find(|c| c.name == Text::from("Z"))
+        .find(|c| c.name.eq("Z"))
         .with_context(|| format!("{}: no channel Z", path.display()))?;
     let values = match &channel.sample_data {
         FlatSamples::F32(v) => v.clone(),

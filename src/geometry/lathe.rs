@@ -69,11 +69,24 @@ impl ProfilePiece {
 /// Revolves `pieces` into a closed mesh with `segments` facets around the axis.
 pub fn revolve(pieces: &[ProfilePiece], segments: usize) -> Mesh {
     let segments = segments.max(3);
+    // Pieces must meet exactly, and end exactly on the axis, for the mesh to be closed.
+    let mut pieces = pieces.to_vec();
+    for k in 1..pieces.len() {
+        let joint = *pieces[k - 1].points.last().expect("non-empty piece");
+        pieces[k].points[0] = joint;
+    }
+    for piece in &mut pieces {
+        for p in &mut piece.points {
+            if p.x.abs() < 1e-7 {
+                p.x = 0.0;
+            }
+        }
+    }
     let mut mesh = Mesh::default();
     let (sin, cos): (Vec<f32>, Vec<f32>) = (0..segments)
         .map(|j| (TAU * j as f32 / segments as f32).sin_cos())
         .unzip();
-    for piece in pieces {
+    for piece in &pieces {
         let base = mesh.positions.len() as u32;
         for (p, n) in piece.points.iter().zip(&piece.normals) {
             for j in 0..segments {

@@ -404,7 +404,14 @@ fn describe_container(
 
 /// True when every edge (by vertex position) is shared by exactly two triangles.
 fn is_closed(mesh: &Mesh) -> bool {
-    let key = |p: Vec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+    // `+ 0.0` folds −0.0 into 0.0 (vertices on the axis).
+    let key = |p: Vec3| {
+        [
+            (p.x + 0.0).to_bits(),
+            (p.y + 0.0).to_bits(),
+            (p.z + 0.0).to_bits(),
+        ]
+    };
     let mut edges: HashMap<([u32; 3], [u32; 3]), u32> = HashMap::new();
     for i in 0..mesh.triangle_count() {
         let c = mesh.corners(i).map(key);
@@ -725,17 +732,30 @@ fn table_mesh(t: &TableDesc) -> Result<Option<Mesh>, Invalid> {
     if !t.enabled {
         return Ok(None);
     }
-    let s = 0.5 * positive("table.size_m", t.size_m)?;
-    let positions = vec![
-        Vec3::new(-s, -s, 0.0),
-        Vec3::new(s, -s, 0.0),
-        Vec3::new(s, s, 0.0),
-        Vec3::new(-s, s, 0.0),
-    ];
-    Ok(Some(Mesh {
-        normals: vec![Vec3::Z; 4],
-        positions,
-        triangles: vec![[0, 1, 2], [0, 2, 3]],
-        labels: vec![Label::Table; 2],
-    }))
+    let half = 0.5 * positive("table.size_m", t.size_m)?;
+    // Cells per side. Measured: one cell (two triangles) traces faster than a 16x16 grid, since
+    // most primary rays end on the table and find it at once.
+    const CELLS: u32 = 1;
+    let mut mesh = Mesh::default();
+    for j in 0..=CELLS {
+        for i in 0..=CELLS {
+            let (x, y) = (i as f32 / CELLS as f32, j as f32 / CELLS as f32);
+            mesh.positions.push(Vec3::new(
+                (2.0 * x - 1.0) * half,
+                (2.0 * y - 1.0) * half,
+                0.0,
+            ));
+            mesh.normals.push(Vec3::Z);
+        }
+    }
+    let idx = |i: u32, j: u32| j * (CELLS + 1) + i;
+    for j in 0..CELLS {
+        for i in 0..CELLS {
+            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
+            mesh.triangles.push([a, b, c]);
+            mesh.triangles.push([a, c, d]);
+            mesh.labels.extend([Label::Table; 2]);
+        }
+    }
+    Ok(Some(mesh))
 }

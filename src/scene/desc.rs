@@ -299,8 +299,8 @@ pub struct AreaLightDesc {
     pub size_m: [f32; 2],
     /// Emitted radiance, W/(sr·m²) per linear RGB channel (required).
     pub radiance_w_sr_m2: [f32; 3],
-    /// Shadow samples per shading point, 1–256. Default 4.
-    #[serde(default = "four")]
+    /// Shadow samples per shading point, 1–256 (stratified across the pixel's samples as well). Default 2.
+    #[serde(default = "two")]
     pub samples: u32,
 }
 
@@ -398,7 +398,7 @@ fn default_lights() -> Vec<LightDesc> {
             look_at_m: [0.0, 0.0, 0.05],
             size_m: [0.4, 0.4],
             radiance_w_sr_m2: [3.0, 3.0, 3.1],
-            samples: 4,
+            samples: 1,
         }),
     ]
 }
@@ -409,8 +409,8 @@ fn one() -> f32 {
 fn yes() -> bool {
     true
 }
-fn four() -> u32 {
-    4
+fn two() -> u32 {
+    2
 }
 fn minus_ninety() -> f32 {
     -90.0

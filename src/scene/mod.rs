@@ -96,14 +96,19 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
         .map_err(|e| fail(None, None, String::new(), format!("cannot read: {e}")))?;
     let keys = KeyIndex::new(&text);
     let desc: SceneDesc = toml::from_str(&text).map_err(|e| {
-        let (line, col, field) = match e.span() {
-            Some(span) => {
+        let message = e.message().trim().to_string();
+        let (line, col, field) = match (keys.unknown_key(&message, e.span()), e.span()) {
+            (Some((path, offset)), _) => {
+                let (l, c) = line_col(&text, offset);
+                (Some(l), Some(c), path)
+            }
+            (None, Some(span)) => {
                 let (l, c) = line_col(&text, span.start);
                 (Some(l), Some(c), keys.path_at(span.start))
             }
-            None => (None, None, String::new()),
+            (None, None) => (None, None, String::new()),
         };
-        fail(line, col, field, e.message().trim().to_string())
+        fail(line, col, field, message)
     })?;
     let dir = path.parent().unwrap_or(Path::new("."));
     build::compile(desc, dir, overrides).map_err(|inv| {
@@ -147,6 +152,26 @@ impl KeyIndex {
             let cut = p.rfind(['.', '['])?;
             p.truncate(cut);
         }
+    }
+
+    /// For "unknown field `x`" errors (whose span serde may report as the whole table), the
+    /// path and offset of the key `x` inside the reported span.
+    fn unknown_key(
+        &self,
+        message: &str,
+        span: Option<std::ops::Range<usize>>,
+    ) -> Option<(String, usize)> {
+        let rest = message.strip_prefix("unknown field `")?;
+        let name = &rest[..rest.find('`')?];
+        let span = span.unwrap_or(0..usize::MAX);
+        self.entries
+            .iter()
+            .filter(|(k, s)| {
+                let last = k.rsplit(['.', ']']).next().unwrap_or(k);
+                last == name && s.start >= span.start && s.start <= span.end
+            })
+            .map(|(k, s)| (k.clone(), s.start))
+            .next()
     }
 
     /// Dotted path of the innermost key whose span (key through value) contains `offset`.

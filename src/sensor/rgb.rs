@@ -56,6 +56,9 @@ impl RayCounter {
     }
 }
 
+/// One finished image row: colour, ground-truth depth, labels.
+type Row = (Vec<[u8; 3]>, Vec<f32>, Vec<u8>);
+
 /// Renders the RGB image and its ground truth (first-surface depth and labels at pixel centres).
 /// `on_row` is called once per finished row (for progress bars).
 pub fn render(
@@ -67,7 +70,7 @@ pub fn render(
 ) -> Frame {
     let k = camera.intrinsics;
     let (w, h) = (k.width as usize, k.height as usize);
-    let rows: Vec<(Vec<[u8; 3]>, Vec<f32>, Vec<u8>)> = (0..h)
+    let rows: Vec<Row> = (0..h)
         .into_par_iter()
         .map(|v| {
             let mut local_rays = 0u64;
@@ -81,11 +84,16 @@ pub fn render(
                     let mut rng = SampleRng::new(settings.seed, settings.frame, pixel, s);
                     let (du, dv) = stratified(s, settings.spp, &mut rng);
                     let dir = camera.ray_direction(u as f32 - 0.5 + du, v as f32 - 0.5 + dv);
+                    let stratum = Stratum {
+                        index: s,
+                        count: settings.spp,
+                    };
                     sum += radiance(
                         world,
                         camera.position,
                         dir,
                         settings,
+                        stratum,
                         &mut rng,
                         &mut local_rays,
                     );
@@ -135,32 +143,126 @@ pub fn stratified(s: u32, n: u32, rng: &mut SampleRng) -> (f32, f32) {
     )
 }
 
+/// Which of a pixel's samples this is: shading decisions (environment direction, area-light
+/// points) are stratified across the pixel's samples as well as the sub-pixel position.
+#[derive(Clone, Copy, Debug)]
+pub struct Stratum {
+    /// Sample index in `0..count`.
+    pub index: u32,
+    /// Samples per pixel.
+    pub count: u32,
+}
+
+impl Stratum {
+    /// Cell `k` of `per_sample` cells of this sample, as a permuted index over all
+    /// `count · per_sample` cells (multiplication by a prime coprime to the total decorrelates
+    /// the shading strata from the sub-pixel strata), jittered into [0, 1)².
+    fn cell(&self, k: u32, per_sample: u32, prime: u32, rng: &mut SampleRng) -> (f32, f32) {
+        let total = self.count * per_sample;
+        let p = [prime, 31, 37, 41, 43]
+            .into_iter()
+            .find(|p| !total.is_multiple_of(*p))
+            .unwrap_or(1);
+        let i = ((self.index * per_sample + k) as u64 * p as u64 % total as u64) as u32;
+        stratified(i, total, rng)
+    }
+}
+
+/// A pending branch of a camera path (the reflected part at a clear interface).
+#[derive(Clone, Copy)]
+struct Branch {
+    origin: Vec3,
+    dir: Vec3,
+    throughput: Vec3,
+    bounces: u32,
+}
+
+/// Reflected branches kept per camera sample; beyond this, interfaces choose stochastically.
+const MAX_BRANCHES: usize = 8;
+
+/// Pending branches, stored inline (no allocation, no initialisation of unused slots).
+type Branches = smallvec::SmallVec<[Branch; MAX_BRANCHES]>;
+
 /// Radiance arriving at `origin` from direction `-dir`, linear RGB.
+///
+/// At clear interfaces the path splits: the refracted part goes on and the reflected part
+/// (Fresnel weight) is traced as its own branch, so calm liquid surfaces show no speckle.
 pub fn radiance(
     world: &World,
-    mut origin: Vec3,
-    mut dir: Vec3,
+    origin: Vec3,
+    dir: Vec3,
     settings: &RgbSettings,
+    stratum: Stratum,
     rng: &mut SampleRng,
     rays: &mut u64,
+) -> Vec3 {
+    let mut stack = Branches::new();
+    stack.push(Branch {
+        origin,
+        dir,
+        throughput: Vec3::ONE,
+        bounces: 0,
+    });
+    let mut radiance = Vec3::ZERO;
+    while let Some(b) = stack.pop() {
+        radiance += trace_branch(world, b, settings, stratum, rng, rays, &mut stack);
+    }
+    radiance
+}
+
+#[allow(clippy::too_many_arguments)]
+fn trace_branch(
+    world: &World,
+    b: Branch,
+    settings: &RgbSettings,
+    stratum: Stratum,
+    rng: &mut SampleRng,
+    rays: &mut u64,
+    stack: &mut Branches,
 ) -> Vec3 {
     let env = Vec3::new(
         world.environment[0],
         world.environment[1],
         world.environment[2],
     );
-    let mut throughput = Vec3::ONE;
+    let Branch {
+        mut origin,
+        mut dir,
+        mut throughput,
+        bounces,
+    } = b;
     let mut radiance = Vec3::ZERO;
-    for _ in 0..=settings.max_bounces {
+    for bounce in bounces..=settings.max_bounces {
         *rays += 1;
         let Some(hit) = world.intersect(origin, dir, f32::INFINITY) else {
             return radiance + throughput * env;
         };
         throughput *= world.absorb(hit.incoming_medium(world), hit.t, Band::Rgb);
         if world.is_clear_interface(&hit, Band::Rgb) {
-            let s = scatter_interface(world, &hit, dir, Band::Rgb, rng.next_f32());
-            origin = s.origin;
-            dir = s.dir;
+            let eta = world.ior(hit.incoming_medium(world), Band::Rgb)
+                / world.ior(hit.outgoing_medium(world), Band::Rgb);
+            let f = fresnel_dielectric(-dir.dot(hit.normal), eta);
+            let reflected = Branch {
+                origin: hit.point + hit.normal * RAY_EPSILON_M,
+                dir: reflect(dir, hit.normal),
+                throughput: throughput * f,
+                bounces: bounce + 1,
+            };
+            if f >= 1.0 {
+                (origin, dir) = (reflected.origin, reflected.dir); // total internal reflection
+                continue;
+            }
+            if stack.len() < MAX_BRANCHES {
+                if reflected.throughput.max_element() >= MIN_THROUGHPUT {
+                    stack.push(reflected);
+                }
+                let s = scatter_interface(world, &hit, dir, Band::Rgb, 1.0);
+                throughput *= 1.0 - f;
+                (origin, dir) = (s.origin, s.dir);
+            } else {
+                let s = scatter_interface(world, &hit, dir, Band::Rgb, rng.next_f32());
+                (origin, dir) = (s.origin, s.dir);
+            }
             continue;
         }
         let surface = Surface::at(world, &hit, dir);
@@ -168,7 +270,8 @@ pub fn radiance(
         let f_view = surface
             .coat_ior
             .map_or(0.0, |n| fresnel_dielectric(surface.ns.dot(wo), 1.0 / n));
-        radiance += throughput * shade_diffuse(world, &hit, &surface, wo, f_view, rng, rays);
+        radiance +=
+            throughput * shade_diffuse(world, &hit, &surface, wo, f_view, stratum, rng, rays);
         // The glossy coat's mirror reflection carries the rest (weight F), traced deterministically:
         // a stochastic choice would speckle glazes at low spp.
         throughput *= f_view;
@@ -244,12 +347,14 @@ impl Surface {
 
 /// Direct light plus environment at a diffuse (possibly coated) point: the diffuse base seen
 /// through the coat (weight 1 − `f_view`) and the coat's glossy highlights of the lights.
+#[allow(clippy::too_many_arguments)]
 fn shade_diffuse(
     world: &World,
     hit: &Hit,
     s: &Surface,
     wo: Vec3,
     f_view: f32,
+    stratum: Stratum,
     rng: &mut SampleRng,
     rays: &mut u64,
 ) -> Vec3 {
@@ -289,7 +394,7 @@ fn shade_diffuse(
                 let nl = nl / area;
                 let n = light.samples.max(1);
                 for k in 0..n {
-                    let (a, b) = stratified(k, n, rng);
+                    let (a, b) = stratum.cell(k, n, 29, rng);
                     let q = Vec3::from(light.position) + a * eu + b * ev;
                     let d = q - p;
                     let d2 = d.length_squared();
@@ -303,7 +408,8 @@ fn shade_diffuse(
         }
     }
     // Environment: one cosine-weighted direction; the estimator is albedo · L_env · T.
-    let wi = cosine_sample(s.ns, rng.next_f32(), rng.next_f32());
+    let (u1, u2) = stratum.cell(0, 1, 23, rng);
+    let wi = cosine_sample(s.ns, u1, u2);
     if wi.dot(hit.normal) > 0.0 {
         *rays += 1;
         let t = world.transmittance_to_infinity(p, wi, Band::Rgb);

@@ -115,6 +115,9 @@ impl World {
     /// Beer–Lambert transmittance of `distance` metres of `medium` in `band`.
     pub fn absorb(&self, medium: u32, distance: f32, band: Band) -> Vec3 {
         let m: &GpuMedium = &self.media[medium as usize];
+        if medium == crate::gpu_types::MEDIUM_AIR {
+            return Vec3::ONE; // air does not absorb over a few metres
+        }
         match band {
             Band::Rgb => Vec3::from(m.sigma_a_rgb).map(|s| beer_lambert(s, distance)),
             Band::Ir => Vec3::splat(beer_lambert(m.sigma_a_ir, distance)),
@@ -145,6 +148,26 @@ impl World {
         let delta = to - from;
         let mut remaining = delta.length();
         let dir = delta / remaining;
+        // Most shadow rays meet nothing or something opaque: an any-hit query settles those
+        // without the ordered walk through interfaces below.
+        let ray = Ray::new(from.into(), dir.into(), 0.0, remaining);
+        let mut blocker = None;
+        let missed = self.bvh.ray_traverse_miss(ray, |ray, id| {
+            let t = self.triangles[id].intersect(ray);
+            if t < ray.tmax {
+                blocker = Some(id);
+            }
+            t
+        });
+        if missed {
+            return Vec3::ONE;
+        }
+        if let Some(id) = blocker {
+            let kind = self.materials[self.tri_info[id].material as usize].kind;
+            if kind != material_kind::INTERFACE {
+                return Vec3::ZERO;
+            }
+        }
         let mut origin = from;
         let mut t = Vec3::ONE;
         for _ in 0..16 {

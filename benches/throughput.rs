@@ -1,0 +1,13 @@
+//! `cargo bench`: closest-hit rays/s and the RGB frame time on the mug scene (same as
+//! `liquidsim bench`).
+
+fn main() {
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mug_water.toml");
+    match liquidsim::bench::run(&scene, 640, 480, 16, 3) {
+        Ok(report) => println!("{report}"),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(1);
+        }
+    }
+}

@@ -1,0 +1,35 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use liquidsim::scene::{self, Overrides, Scene};
+use std::path::{Path, PathBuf};
+
+/// Writes `text` as `name` in a fresh temporary folder and returns (folder guard, path).
+pub fn scene_file(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(name);
+    std::fs::write(&path, text).unwrap();
+    (dir, path)
+}
+
+/// Loads a scene from TOML text at the given size and spp.
+pub fn load_text(text: &str, w: u32, h: u32, spp: u32) -> Scene {
+    let (_dir, path) = scene_file("scene.toml", text);
+    load(&path, w, h, spp)
+}
+
+/// Loads a scene file at the given size and spp.
+pub fn load(path: &Path, w: u32, h: u32, spp: u32) -> Scene {
+    let ov = Overrides {
+        width_px: Some(w),
+        height_px: Some(h),
+        spp: Some(spp),
+        seed: None,
+    };
+    scene::load(path, &ov).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The repository root (for shipped scenes).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
