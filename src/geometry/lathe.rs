@@ -129,6 +129,10 @@ fn push_oriented(mesh: &mut Mesh, tri: [u32; 3], outward: Vec2, label: Label) {
     mesh.labels.push(label);
 }
 
+/// Sub-segments of straight walls: a few rings keep the triangles' bounding boxes compact for the
+/// BVH (one ring would make every wall triangle as tall as the cup).
+const STRAIGHT_STEPS: usize = 4;
+
 /// Dimensions of a cup-like container: a flat-bottomed lathe solid with a straight outer wall, an
 /// inner wall that may taper towards the bottom, a rounded inner bottom edge and a rounded rim.
 #[derive(Clone, Debug, PartialEq)]
@@ -263,7 +267,7 @@ impl CupProfile {
             Label::OuterWall,
             Vec2::new(ro, fo),
             Vec2::new(ro, h - 0.5 * w),
-            8,
+            STRAIGHT_STEPS,
         ));
         p.push(ProfilePiece::arc(
             Label::Rim,
@@ -278,7 +282,7 @@ impl CupProfile {
             Label::InnerWall,
             Vec2::new(rit, h - 0.5 * w),
             Vec2::new(rib, zb + fi),
-            16,
+            STRAIGHT_STEPS,
         ));
         if fi > 0.0 {
             p.push(ProfilePiece::arc(

@@ -1,6 +1,7 @@
 //! The CPU tracer: closest-hit and transmittance queries over the [`World`], and the specular
 //! interface logic shared by every camera. This is the readable oracle the GPU path mirrors.
 
+use super::bvh;
 use crate::gpu_types::{material_kind, GpuMedium};
 use crate::optics::{beer_lambert, fresnel_dielectric, reflect, refract};
 use crate::world::World;
@@ -84,23 +85,83 @@ impl World {
     /// Closest hit along `origin + t·dir`, `t ∈ (0, t_max)`; `dir` must be a unit vector.
     pub fn intersect(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
         let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
-        let mut hit = RayHit::none();
-        if !self
-            .bvh
-            .ray_traverse(ray, &mut hit, |ray, id| self.triangles[id].intersect(ray))
-        {
-            return None;
-        }
-        let prim = hit.primitive_id as usize;
+        let (t, prim) = self.closest_hit(ray)?;
         let ng: Vec3 = self.geometric_normal(prim).into();
         let front = ng.dot(dir) < 0.0;
         Some(Hit {
-            t: hit.t,
+            t,
             prim,
-            point: origin + dir * hit.t,
+            point: origin + dir * t,
             normal: if front { ng } else { -ng },
             front,
         })
+    }
+
+    /// The closest triangle along `ray`: (t, triangle index).
+    pub fn closest_hit(&self, ray: Ray) -> Option<(f32, usize)> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { self.closest_hit_avx2(ray) };
+        }
+        self.closest_hit_portable(ray)
+    }
+
+    /// Some triangle along `ray` (the first one the traversal meets, not the closest), if any.
+    pub fn any_hit(&self, ray: Ray) -> Option<usize> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { self.any_hit_avx2(ray) };
+        }
+        self.any_hit_portable(ray)
+    }
+
+    #[inline(always)]
+    fn closest_hit_portable(&self, mut ray: Ray) -> Option<(f32, usize)> {
+        if self.bvh.max_depth >= bvh::MAX_STACK {
+            let mut hit = RayHit::none();
+            return self
+                .bvh
+                .ray_traverse(ray, &mut hit, |ray, id| self.triangles[id].intersect(ray))
+                .then_some((hit.t, hit.primitive_id as usize));
+        }
+        let id = bvh::traverse(&self.bvh.nodes, &mut ray, false, |ray, id| {
+            self.triangles[id].intersect(ray)
+        })?;
+        Some((ray.tmax, id))
+    }
+
+    #[inline(always)]
+    fn any_hit_portable(&self, mut ray: Ray) -> Option<usize> {
+        if self.bvh.max_depth >= bvh::MAX_STACK {
+            let mut blocker = None;
+            self.bvh.ray_traverse_miss(ray, |ray, id| {
+                let t = self.triangles[id].intersect(ray);
+                if t < ray.tmax {
+                    blocker = Some(id);
+                }
+                t
+            });
+            return blocker;
+        }
+        bvh::traverse(&self.bvh.nodes, &mut ray, true, |ray, id| {
+            self.triangles[id].intersect(ray)
+        })
+    }
+
+    // The same traversal compiled for AVX2: obvhs' box tests need fewer instructions with VEX
+    // encoding. Rust never contracts a·b + c into FMA, so results are bit-identical.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn closest_hit_avx2(&self, ray: Ray) -> Option<(f32, usize)> {
+        self.closest_hit_portable(ray)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn any_hit_avx2(&self, ray: Ray) -> Option<usize> {
+        self.any_hit_portable(ray)
     }
 
     /// Refractive index of `medium` in `band`.
@@ -151,22 +212,12 @@ impl World {
         // Most shadow rays meet nothing or something opaque: an any-hit query settles those
         // without the ordered walk through interfaces below.
         let ray = Ray::new(from.into(), dir.into(), 0.0, remaining);
-        let mut blocker = None;
-        let missed = self.bvh.ray_traverse_miss(ray, |ray, id| {
-            let t = self.triangles[id].intersect(ray);
-            if t < ray.tmax {
-                blocker = Some(id);
-            }
-            t
-        });
-        if missed {
+        let Some(blocker) = self.any_hit(ray) else {
             return Vec3::ONE;
-        }
-        if let Some(id) = blocker {
-            let kind = self.materials[self.tri_info[id].material as usize].kind;
-            if kind != material_kind::INTERFACE {
-                return Vec3::ZERO;
-            }
+        };
+        let kind = self.materials[self.tri_info[blocker].material as usize].kind;
+        if kind != material_kind::INTERFACE {
+            return Vec3::ZERO;
         }
         let mut origin = from;
         let mut t = Vec3::ONE;

@@ -1,0 +1,100 @@
+//! Stack traversal of obvhs' binary BVH (`Bvh2`) over the world's flat node array: the loop the
+//! WGSL traversal mirrors. Nodes are visited near child first; the stack is a fixed array that
+//! is never cleared (obvhs' own traversal zero-fills a 96-entry stack per ray).
+
+use obvhs::bvh2::node::Bvh2Node;
+use obvhs::ray::Ray;
+use std::mem::MaybeUninit;
+
+/// Deepest tree this traversal handles; deeper trees use obvhs' own traversal.
+pub const MAX_STACK: usize = 64;
+
+/// Entry distance of `ray` into `node`'s box, or +∞ if it misses (slab test).
+#[inline(always)]
+fn enter(node: &Bvh2Node, ray: &Ray) -> f32 {
+    let t1 = (node.aabb.min - ray.origin) * ray.inv_direction;
+    let t2 = (node.aabb.max - ray.origin) * ray.inv_direction;
+    let t_near = t1.min(t2).max_element();
+    let t_far = t1.max(t2).min_element();
+    if t_far >= t_near && t_far >= 0.0 {
+        t_near
+    } else {
+        f32::INFINITY
+    }
+}
+
+/// Walks the tree. `hit(ray, i)` tests primitive `i` and returns its distance (+∞ on a miss);
+/// a closer hit shortens `ray.tmax`. With `any`, the walk stops at the first hit. Returns the
+/// index of the closest (or first) primitive hit.
+#[inline(always)]
+pub fn traverse<F: FnMut(&Ray, usize) -> f32>(
+    nodes: &[Bvh2Node],
+    ray: &mut Ray,
+    any: bool,
+    mut hit: F,
+) -> Option<usize> {
+    let root = nodes.first()?;
+    if enter(root, ray) >= ray.tmax {
+        return None;
+    }
+    let mut best = None;
+    let mut leaf = |node: &Bvh2Node, ray: &mut Ray| -> bool {
+        for i in node.first_index..node.first_index + node.prim_count {
+            let t = hit(ray, i as usize);
+            if t < ray.tmax {
+                ray.tmax = t;
+                best = Some(i as usize);
+                if any {
+                    return true;
+                }
+            }
+        }
+        false
+    };
+    if root.prim_count > 0 {
+        leaf(root, ray);
+        return best;
+    }
+    let mut stack = [MaybeUninit::<u32>::uninit(); MAX_STACK];
+    let mut depth = 0usize;
+    let mut current = root.first_index as usize;
+    loop {
+        let (mut near, mut far) = (&nodes[current], &nodes[current + 1]);
+        let (mut t_near, mut t_far) = (enter(near, ray), enter(far, ray));
+        if t_near > t_far {
+            std::mem::swap(&mut near, &mut far);
+            std::mem::swap(&mut t_near, &mut t_far);
+        }
+        let mut go_near = t_near < ray.tmax;
+        if go_near && near.prim_count > 0 {
+            if leaf(near, ray) {
+                return best;
+            }
+            go_near = false;
+        }
+        let mut go_far = t_far < ray.tmax;
+        if go_far && far.prim_count > 0 {
+            if leaf(far, ray) {
+                return best;
+            }
+            go_far = false;
+        }
+        current = match (go_near, go_far) {
+            (true, true) => {
+                stack[depth] = MaybeUninit::new(far.first_index);
+                depth += 1;
+                near.first_index as usize
+            }
+            (true, false) => near.first_index as usize,
+            (false, true) => far.first_index as usize,
+            (false, false) => {
+                if depth == 0 {
+                    return best;
+                }
+                depth -= 1;
+                // SAFETY: entries below `depth` were written by the push above.
+                unsafe { stack[depth].assume_init() as usize }
+            }
+        };
+    }
+}
