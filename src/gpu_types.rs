@@ -131,3 +131,28 @@ const _: () = assert!(std::mem::size_of::<GpuMedium>() == 48);
 const _: () = assert!(std::mem::size_of::<GpuLight>() == 80);
 const _: () = assert!(std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>() == 48);
 const _: () = assert!(std::mem::size_of::<obvhs::triangle::Triangle>() == 48);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::offset_of;
+
+    /// The offsets `shaders/types.wgsl` relies on (vec3 + scalar share a 16-byte slot).
+    #[test]
+    fn layouts_match_the_wgsl_mirror() {
+        assert_eq!(offset_of!(GpuTriInfo, back_medium), 12);
+        assert_eq!(offset_of!(GpuMaterial, albedo_rgb), 16);
+        assert_eq!(offset_of!(GpuMaterial, albedo_ir), 28);
+        assert_eq!(offset_of!(GpuMaterial, albedo2_rgb), 32);
+        assert_eq!(offset_of!(GpuMaterial, albedo2_ir), 44);
+        assert_eq!(offset_of!(GpuMedium, sigma_a_rgb), 16);
+        assert_eq!(offset_of!(GpuMedium, sigma_a_ir), 28);
+        assert_eq!(offset_of!(GpuMedium, albedo_rgb), 32);
+        assert_eq!(offset_of!(GpuMedium, albedo_ir), 44);
+        assert_eq!(offset_of!(GpuLight, position), 16);
+        assert_eq!(offset_of!(GpuLight, intensity), 32);
+        assert_eq!(offset_of!(GpuLight, edge_u), 48);
+        assert_eq!(offset_of!(GpuLight, edge_v), 64);
+        assert_eq!(std::mem::align_of::<obvhs::bvh2::node::Bvh2Node>(), 16);
+    }
+}

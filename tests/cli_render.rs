@@ -262,3 +262,25 @@ fn bad_command_line_values_are_refused() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("no/such/scene.toml"));
     assert!(!out.exists());
 }
+
+#[test]
+fn output_does_not_depend_on_the_thread_count() {
+    let (dir, scene) = common::scene_file("threads.toml", BASE);
+    for (name, threads) in [("one", "1"), ("two", "2"), ("three", "3")] {
+        let o = liquidsim()
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("render")
+            .arg(&scene)
+            .arg("--out")
+            .arg(dir.path().join(name))
+            .args(["--width", "64", "--height", "48", "--spp", "3", "--quiet"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let read = |n: &str, f: &str| std::fs::read(dir.path().join(n).join(f)).unwrap();
+    for f in ["rgb.png", "depth_gt.exr", "labels.png"] {
+        assert_eq!(read("one", f), read("two", f), "{f}");
+        assert_eq!(read("one", f), read("three", f), "{f}");
+    }
+}

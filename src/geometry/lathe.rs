@@ -453,3 +453,58 @@ impl BowlProfile {
         pieces
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::assets;
+
+    #[test]
+    fn revolved_containers_are_closed_and_outward() {
+        for (name, mesh) in [
+            ("mug", assets::default_mug(64)),
+            ("pot", assets::default_pot(64)),
+            ("bowl", assets::default_bowl(64)),
+        ] {
+            assert_eq!(mesh.open_edge_count(), 0, "{name} has open edges");
+            // Outward normals give a positive enclosed volume.
+            assert!(mesh.volume() > 0.0, "{name}");
+            for label in [
+                Label::OuterWall,
+                Label::InnerWall,
+                Label::InnerBottom,
+                Label::Rim,
+            ] {
+                assert!(mesh.labels.contains(&label), "{name} lacks {label:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn straight_pot_wall_volume_matches_the_closed_form() {
+        // No fillets, no taper: the ceramic is a cylinder minus the cavity, plus the half-round
+        // rim (Pappus: area π(w/2)²/2, centroid at radius R − w/2 by symmetry).
+        let p = CupProfile {
+            outer_radius_m: 0.08,
+            height_m: 0.11,
+            wall_thickness_m: 0.004,
+            bottom_thickness_m: 0.005,
+            inner_taper_deg: 0.0,
+            inner_fillet_radius_m: 0.0,
+            outer_fillet_radius_m: 0.0,
+        };
+        p.check().unwrap();
+        let n = 720;
+        let mesh = revolve(&p.pieces(64), n);
+        let (r, w, h, b) = (0.08f64, 0.004f64, 0.11f64, 0.005f64);
+        let body = h - w / 2.0;
+        let ri = r - w;
+        let half_disc = std::f64::consts::PI * (w / 2.0).powi(2) / 2.0;
+        let centroid = r - w / 2.0;
+        let expected = std::f64::consts::PI * (r * r * body - ri * ri * (body - b))
+            + std::f64::consts::TAU * centroid * half_disc;
+        // Faceting: 720 segments and 128 steps per half-round lose ~1e-5 of the volume.
+        let rel = (mesh.volume() - expected).abs() / expected;
+        assert!(rel < 1e-4, "volume {} vs {expected} ({rel})", mesh.volume());
+    }
+}

@@ -127,6 +127,29 @@ impl Mesh {
         self.labels.extend_from_slice(&other.labels);
     }
 
+    /// Number of edges (vertices matched by exact position) not shared by exactly two triangles:
+    /// 0 for a closed, manifold surface.
+    pub fn open_edge_count(&self) -> usize {
+        // `+ 0.0` folds −0.0 into 0.0 (vertices on the axis).
+        let key = |p: Vec3| {
+            [
+                (p.x + 0.0).to_bits(),
+                (p.y + 0.0).to_bits(),
+                (p.z + 0.0).to_bits(),
+            ]
+        };
+        let mut edges: std::collections::HashMap<([u32; 3], [u32; 3]), u32> =
+            std::collections::HashMap::new();
+        for i in 0..self.triangle_count() {
+            let c = self.corners(i).map(key);
+            for k in 0..3 {
+                let (a, b) = (c[k], c[(k + 1) % 3]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        edges.values().filter(|&&n| n != 2).count()
+    }
+
     /// Enclosed volume in m³ by the divergence theorem (exact for a closed, outward-oriented mesh).
     pub fn volume(&self) -> f64 {
         (0..self.triangle_count())

@@ -8,6 +8,7 @@ use crate::geometry::{self, gltf, BowlProfile, CupProfile, FreeSurface, Label, M
 use crate::gpu_types::*;
 use crate::sensor::rgb::RgbSettings;
 use crate::sensor::{Intrinsics, PinholeCamera};
+use crate::trace::bvh::intersect_triangle;
 use crate::world::{World, WorldPart};
 use glam::Vec3;
 use obvhs::ray::Ray;
@@ -372,7 +373,7 @@ fn describe_container(
     );
     let t = tris
         .iter()
-        .map(|t| t.intersect(&ray))
+        .map(|t| intersect_triangle(t, &ray))
         .fold(f32::INFINITY, f32::min);
     if !t.is_finite() || lo.z > hi.z + 1.0 - t {
         return Err(Invalid::new(
@@ -393,34 +394,13 @@ fn describe_container(
     };
     Ok(ContainerInfo {
         kind,
-        closed: is_closed(&mesh),
+        closed: mesh.open_edge_count() == 0,
         mesh,
         inner_bottom_z_m,
         rim_z_m: hi.z,
         inner_top_z_m,
         source,
     })
-}
-
-/// True when every edge (by vertex position) is shared by exactly two triangles.
-fn is_closed(mesh: &Mesh) -> bool {
-    // `+ 0.0` folds −0.0 into 0.0 (vertices on the axis).
-    let key = |p: Vec3| {
-        [
-            (p.x + 0.0).to_bits(),
-            (p.y + 0.0).to_bits(),
-            (p.z + 0.0).to_bits(),
-        ]
-    };
-    let mut edges: HashMap<([u32; 3], [u32; 3]), u32> = HashMap::new();
-    for i in 0..mesh.triangle_count() {
-        let c = mesh.corners(i).map(key);
-        for k in 0..3 {
-            let (a, b) = (c[k], c[(k + 1) % 3]);
-            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
-        }
-    }
-    edges.values().all(|&n| n == 2)
 }
 
 fn fill_field(l: &LiquidDesc) -> &'static str {
@@ -576,13 +556,12 @@ fn check_camera_outside_wall(
     let crossings = (0..c.mesh.triangle_count())
         .filter(|&i| {
             let [a, b, cc] = c.mesh.corners(i);
-            Triangle {
+            let tri = Triangle {
                 v0: a.into(),
                 v1: b.into(),
                 v2: cc.into(),
-            }
-            .intersect(&ray)
-            .is_finite()
+            };
+            intersect_triangle(&tri, &ray).is_finite()
         })
         .count();
     if crossings % 2 == 1 {

@@ -4,6 +4,7 @@
 
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::ray::Ray;
+use obvhs::triangle::Triangle;
 use std::mem::MaybeUninit;
 
 /// Deepest tree this traversal handles; deeper trees use obvhs' own traversal.
@@ -96,5 +97,34 @@ pub fn traverse<F: FnMut(&Ray, usize) -> f32>(
                 unsafe { stack[depth].assume_init() as usize }
             }
         };
+    }
+}
+
+/// Ray–triangle distance (Möller–Trumbore), +∞ on a miss. Edges and corners count as inside
+/// (`u, v, w ≥ 0` with IEEE comparisons, so −0 passes): a ray through an edge shared by two
+/// triangles hits at least one of them. (obvhs' version rejects a barycentric of −0, which lets
+/// axis-aligned rays through lathe seams.)
+#[inline(always)]
+pub fn intersect_triangle(tri: &Triangle, ray: &Ray) -> f32 {
+    let e1 = tri.v1 - tri.v0;
+    let e2 = tri.v2 - tri.v0;
+    let p = ray.direction.cross(e2);
+    let det = e1.dot(p);
+    if det == 0.0 {
+        return f32::INFINITY; // parallel to the plane
+    }
+    let inv = 1.0 / det;
+    let s = ray.origin - tri.v0;
+    let u = s.dot(p) * inv;
+    let q = s.cross(e1);
+    let v = ray.direction.dot(q) * inv;
+    if !(u >= 0.0 && v >= 0.0 && u + v <= 1.0) {
+        return f32::INFINITY;
+    }
+    let t = e2.dot(q) * inv;
+    if t > ray.tmin && t <= ray.tmax {
+        t
+    } else {
+        f32::INFINITY
     }
 }

@@ -123,11 +123,13 @@ impl World {
             let mut hit = RayHit::none();
             return self
                 .bvh
-                .ray_traverse(ray, &mut hit, |ray, id| self.triangles[id].intersect(ray))
+                .ray_traverse(ray, &mut hit, |ray, id| {
+                    bvh::intersect_triangle(&self.triangles[id], ray)
+                })
                 .then_some((hit.t, hit.primitive_id as usize));
         }
         let id = bvh::traverse(&self.bvh.nodes, &mut ray, false, |ray, id| {
-            self.triangles[id].intersect(ray)
+            bvh::intersect_triangle(&self.triangles[id], ray)
         })?;
         Some((ray.tmax, id))
     }
@@ -137,7 +139,7 @@ impl World {
         if self.bvh.max_depth >= bvh::MAX_STACK {
             let mut blocker = None;
             self.bvh.ray_traverse_miss(ray, |ray, id| {
-                let t = self.triangles[id].intersect(ray);
+                let t = bvh::intersect_triangle(&self.triangles[id], ray);
                 if t < ray.tmax {
                     blocker = Some(id);
                 }
@@ -146,7 +148,7 @@ impl World {
             return blocker;
         }
         bvh::traverse(&self.bvh.nodes, &mut ray, true, |ray, id| {
-            self.triangles[id].intersect(ray)
+            bvh::intersect_triangle(&self.triangles[id], ray)
         })
     }
 
