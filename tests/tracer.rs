@@ -243,10 +243,10 @@ spp = 4
         let cos = to_light.z / dist2.sqrt();
         let i = frame.index(u, v);
         assert_eq!(frame.labels[i], Label::Table as u8);
-        for c in 0..3 {
+        for (c, rho) in albedo.iter().enumerate() {
             // L = (ρ/π) · I cos θ / d²; the pixel is its sRGB code, ±1 for 8-bit rounding and
             // the pixel footprint (the radiance varies by < 0.5 % across one pixel here).
-            let l = albedo[c] / std::f32::consts::PI * 0.5 * cos / dist2;
+            let l = rho / std::f32::consts::PI * 0.5 * cos / dist2;
             let expected = srgb(l) * 255.0;
             let got = frame.rgb[i][c] as f32;
             assert!(

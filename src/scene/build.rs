@@ -13,7 +13,6 @@ use crate::world::{World, WorldPart};
 use glam::Vec3;
 use obvhs::ray::Ray;
 use obvhs::triangle::Triangle;
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// "Full" is this far below the rim (paper 1, section IV), metres.
