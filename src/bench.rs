@@ -4,9 +4,26 @@
 use crate::pipeline;
 use crate::scene::{self, Overrides};
 use anyhow::Result;
+use obvhs::ray::{Ray, RayHit};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
+
+/// Closest-hit rays per second for `dirs` (one image, `PRIMARY_REPEATS` passes, all threads).
+fn primary_rate(
+    dirs: &[glam::Vec3],
+    width: u32,
+    trace: &(dyn Fn(glam::Vec3) -> bool + Sync),
+) -> f64 {
+    let start = Instant::now();
+    let hits: usize = (0..PRIMARY_REPEATS)
+        .into_par_iter()
+        .flat_map(|_| dirs.par_chunks(width as usize))
+        .map(|row| row.iter().filter(|d| trace(**d)).count())
+        .sum();
+    std::hint::black_box(hits);
+    (dirs.len() * PRIMARY_REPEATS) as f64 / start.elapsed().as_secs_f64()
+}
 
 /// Passes over the image per primary-ray measurement (≈ 0.1–0.5 s on 2 cores, long enough to
 /// average out scheduling noise).
@@ -19,6 +36,8 @@ pub struct BenchReport {
     pub triangles: usize,
     /// Primary closest-hit rays per second (all threads).
     pub primary_rays_per_s: f64,
+    /// The same rays through obvhs' own traversal and triangle test (reference column).
+    pub obvhs_primary_rays_per_s: f64,
     /// Seconds per RGB frame at the requested size and spp (best of the runs).
     pub rgb_frame_s: f64,
     /// All rays per second during the RGB frame (closest hits and shadow segments).
@@ -43,26 +62,24 @@ pub fn run(scene_path: &Path, width: u32, height: u32, spp: u32, runs: u32) -> R
         .flat_map(|v| (0..width).map(move |u| (u, v)))
         .map(|(u, v)| cam.ray_direction(u as f32, v as f32))
         .collect();
+    let world = &scene.world;
+    let ours = |d: glam::Vec3| {
+        world
+            .closest_hit(Ray::new(cam.position.into(), d.into(), 0.0, f32::INFINITY))
+            .is_some()
+    };
+    let reference = |d: glam::Vec3| {
+        let ray = Ray::new(cam.position.into(), d.into(), 0.0, f32::INFINITY);
+        let mut hit = RayHit::none();
+        world
+            .bvh
+            .ray_traverse(ray, &mut hit, |r, id| world.triangles[id].intersect(r))
+    };
     let mut best_primary = 0.0f64;
+    let mut best_reference = 0.0f64;
     for _ in 0..runs.max(1) {
-        let start = Instant::now();
-        let hits: usize = (0..PRIMARY_REPEATS)
-            .into_par_iter()
-            .flat_map(|_| dirs.par_chunks(width as usize))
-            .map(|row| {
-                row.iter()
-                    .filter(|d| {
-                        scene
-                            .world
-                            .intersect(cam.position, **d, f32::INFINITY)
-                            .is_some()
-                    })
-                    .count()
-            })
-            .sum();
-        let s = start.elapsed().as_secs_f64();
-        std::hint::black_box(hits);
-        best_primary = best_primary.max((dirs.len() * PRIMARY_REPEATS) as f64 / s);
+        best_primary = best_primary.max(primary_rate(&dirs, width, &ours));
+        best_reference = best_reference.max(primary_rate(&dirs, width, &reference));
     }
     let mut best_frame = f64::INFINITY;
     let mut frame_rays = 0.0;
@@ -76,6 +93,7 @@ pub fn run(scene_path: &Path, width: u32, height: u32, spp: u32, runs: u32) -> R
     Ok(BenchReport {
         triangles: scene.world.triangle_count(),
         primary_rays_per_s: best_primary,
+        obvhs_primary_rays_per_s: best_reference,
         rgb_frame_s: best_frame,
         rgb_rays_per_s: frame_rays,
         threads: rayon::current_num_threads(),
@@ -93,8 +111,9 @@ impl std::fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "primary closest-hit rays: {:.1} Mrays/s ({w}x{h})",
-            self.primary_rays_per_s / 1e6
+            "primary closest-hit rays: {:.1} Mrays/s ({w}x{h}); obvhs' own traversal and triangle test on the same rays: {:.1} Mrays/s",
+            self.primary_rays_per_s / 1e6,
+            self.obvhs_primary_rays_per_s / 1e6
         )?;
         write!(
             f,

@@ -18,6 +18,9 @@ use std::path::{Path, PathBuf};
 /// "Full" is this far below the rim (paper 1, section IV), metres.
 pub const FULL_BELOW_RIM_M: f32 = 0.02;
 
+/// Largest image accepted, pixels (8192²: ~0.6 GB of colour, depth and labels).
+pub const MAX_PIXELS: u64 = 8192 * 8192;
+
 /// Facets per quarter circle of the profile's rounded edges.
 const ARC_STEPS: usize = 8;
 
@@ -164,6 +167,21 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
     }
     if let Some(s) = ov.seed {
         desc.render.seed = s;
+    }
+    let pixels = desc.render.width_px as u64 * desc.render.height_px as u64;
+    if pixels > MAX_PIXELS {
+        let field = if ov.width_px.is_some() || ov.height_px.is_some() {
+            "--width"
+        } else {
+            "render.width_px"
+        };
+        return Err(Invalid::new(
+            field,
+            format!(
+                "{}x{} is {pixels} pixels; at most {MAX_PIXELS} (8192x8192) fit in memory with their ground truth",
+                desc.render.width_px, desc.render.height_px
+            ),
+        ));
     }
     let spp_field = if ov.spp.is_some() {
         "--spp"
