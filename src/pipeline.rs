@@ -8,7 +8,7 @@ use crate::sensor::Frame;
 use anyhow::Result;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// What a render took.
 #[derive(Clone, Copy, Debug)]
@@ -117,9 +117,4 @@ pub fn meta(scene: &Scene, scene_path: &Path, stats: &RenderStats) -> Value {
             "rays": stats.rays,
         },
     })
-}
-
-/// A duration as seconds with millisecond precision, for summaries.
-pub fn seconds(d: Duration) -> String {
-    format!("{:.3} s", d.as_secs_f64())
 }

@@ -2,60 +2,29 @@
 //! profiles with their default dimensions by `liquidsim assets`.
 
 use super::gltf::export_glb;
-use super::lathe::revolve;
-use super::{BowlProfile, CupProfile, Mesh};
+use super::lathe::{revolve, ARC_STEPS};
+use super::Mesh;
 use crate::scene::desc::{BowlDesc, MugDesc, PotDesc};
 use anyhow::Result;
 use std::path::{Path, PathBuf};
-
-/// Facets per quarter circle, as in scene compilation.
-const ARC_STEPS: usize = 8;
 
 /// Facets around the axis of the shipped assets (fewer than the procedural default of 192, to
 /// keep the committed files small: ~0.35 MB each).
 pub const ASSET_SEGMENTS: usize = 128;
 
-/// The default mug as a mesh with `segments` facets (a `kind = "mug"` scene builds it with 192).
+/// The default mug with `segments` facets (a `kind = "mug"` scene builds it with 192).
 pub fn default_mug(segments: usize) -> Mesh {
-    let m = MugDesc::default();
-    let p = CupProfile {
-        outer_radius_m: m.outer_radius_m,
-        height_m: m.height_m,
-        wall_thickness_m: m.wall_thickness_m,
-        bottom_thickness_m: m.bottom_thickness_m,
-        inner_taper_deg: m.inner_taper_deg,
-        inner_fillet_radius_m: m.inner_fillet_radius_m,
-        outer_fillet_radius_m: m.outer_fillet_radius_m,
-    };
-    revolve(&p.pieces(ARC_STEPS), segments)
+    revolve(&MugDesc::default().profile().pieces(ARC_STEPS), segments)
 }
 
-/// The default pot as a mesh with `segments` facets.
+/// The default pot with `segments` facets.
 pub fn default_pot(segments: usize) -> Mesh {
-    let m = PotDesc::default();
-    let p = CupProfile {
-        outer_radius_m: m.outer_radius_m,
-        height_m: m.height_m,
-        wall_thickness_m: m.wall_thickness_m,
-        bottom_thickness_m: m.bottom_thickness_m,
-        inner_taper_deg: 0.0,
-        inner_fillet_radius_m: m.inner_fillet_radius_m,
-        outer_fillet_radius_m: 0.0,
-    };
-    revolve(&p.pieces(ARC_STEPS), segments)
+    revolve(&PotDesc::default().profile().pieces(ARC_STEPS), segments)
 }
 
-/// The default bowl as a mesh with `segments` facets.
+/// The default bowl with `segments` facets.
 pub fn default_bowl(segments: usize) -> Mesh {
-    let b = BowlDesc::default();
-    let p = BowlProfile {
-        rim_radius_m: b.rim_radius_m,
-        depth_m: b.depth_m,
-        wall_thickness_m: b.wall_thickness_m,
-        foot_radius_m: b.foot_radius_m,
-        foot_height_m: b.foot_height_m,
-    };
-    revolve(&p.pieces(ARC_STEPS), segments)
+    revolve(&BowlDesc::default().profile().pieces(ARC_STEPS), segments)
 }
 
 /// Writes `mug.glb`, `pot.glb` and `bowl.glb` into `dir`.

@@ -129,6 +129,35 @@ fn push_oriented(mesh: &mut Mesh, tri: [u32; 3], outward: Vec2, label: Label) {
     mesh.labels.push(label);
 }
 
+/// Facets per quarter circle of a profile's rounded edges.
+pub const ARC_STEPS: usize = 8;
+
+/// A container's meridian profile: checkable dimensions that yield profile pieces.
+pub trait Profile {
+    /// Checks that the dimensions describe a real solid; returns (field, problem) on failure.
+    fn check(&self) -> Result<(), (&'static str, String)>;
+    /// The meridian profile, `arc_steps` facets per quarter circle.
+    fn pieces(&self, arc_steps: usize) -> Vec<ProfilePiece>;
+}
+
+impl Profile for CupProfile {
+    fn check(&self) -> Result<(), (&'static str, String)> {
+        CupProfile::check(self)
+    }
+    fn pieces(&self, arc_steps: usize) -> Vec<ProfilePiece> {
+        CupProfile::pieces(self, arc_steps)
+    }
+}
+
+impl Profile for BowlProfile {
+    fn check(&self) -> Result<(), (&'static str, String)> {
+        BowlProfile::check(self)
+    }
+    fn pieces(&self, arc_steps: usize) -> Vec<ProfilePiece> {
+        BowlProfile::pieces(self, arc_steps)
+    }
+}
+
 /// Sub-segments of straight walls: a few rings keep the triangles' bounding boxes compact for the
 /// BVH (one ring would make every wall triangle as tall as the cup).
 const STRAIGHT_STEPS: usize = 4;

@@ -4,7 +4,8 @@
 use super::desc::*;
 use super::liquids::{self, Liquid, Optics};
 use super::Invalid;
-use crate::geometry::{self, gltf, BowlProfile, CupProfile, FreeSurface, Label, Mesh};
+use crate::geometry::lathe::{Profile, ARC_STEPS};
+use crate::geometry::{self, gltf, FreeSurface, Label, Mesh};
 use crate::gpu_types::*;
 use crate::sensor::rgb::RgbSettings;
 use crate::sensor::{Intrinsics, PinholeCamera};
@@ -20,9 +21,6 @@ pub const FULL_BELOW_RIM_M: f32 = 0.02;
 
 /// Largest image accepted, pixels (8192²: ~0.6 GB of colour, depth and labels).
 pub const MAX_PIXELS: u64 = 8192 * 8192;
-
-/// Facets per quarter circle of the profile's rounded edges.
-const ARC_STEPS: usize = 8;
 
 /// Command-line overrides of `[render]` settings, applied before validation.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -288,61 +286,39 @@ const MAT_TABLE: u32 = 0;
 const MAT_CERAMIC: u32 = 1;
 const MAT_LIQUID_SURFACE: u32 = 2;
 
-fn segments(field: &str, s: u32) -> Result<usize, Invalid> {
-    Ok(in_range(field, s, 16, 4096)? as usize)
-}
-
 fn profile_error((field, message): (&'static str, String)) -> Invalid {
     Invalid::new(format!("container.{field}"), message)
 }
 
 type ContainerParts = (Mesh, GlazeDesc, &'static str, Option<PathBuf>);
 
+/// A checked lathe profile revolved with `segments` facets.
+fn lathe(profile: &impl Profile, segments: u32) -> Result<Mesh, Invalid> {
+    profile.check().map_err(profile_error)?;
+    let n = in_range("container.segments", segments, 16, 4096)? as usize;
+    Ok(geometry::lathe::revolve(&profile.pieces(ARC_STEPS), n))
+}
+
 fn container_mesh(desc: &ContainerDesc, dir: &Path) -> Result<ContainerParts, Invalid> {
     Ok(match desc {
-        ContainerDesc::Mug(m) => {
-            let p = CupProfile {
-                outer_radius_m: m.outer_radius_m,
-                height_m: m.height_m,
-                wall_thickness_m: m.wall_thickness_m,
-                bottom_thickness_m: m.bottom_thickness_m,
-                inner_taper_deg: m.inner_taper_deg,
-                inner_fillet_radius_m: m.inner_fillet_radius_m,
-                outer_fillet_radius_m: m.outer_fillet_radius_m,
-            };
-            p.check().map_err(profile_error)?;
-            let n = segments("container.segments", m.segments)?;
-            let mesh = geometry::lathe::revolve(&p.pieces(ARC_STEPS), n);
-            (mesh, m.glaze.clone(), "mug", None)
-        }
-        ContainerDesc::Pot(m) => {
-            let p = CupProfile {
-                outer_radius_m: m.outer_radius_m,
-                height_m: m.height_m,
-                wall_thickness_m: m.wall_thickness_m,
-                bottom_thickness_m: m.bottom_thickness_m,
-                inner_taper_deg: 0.0,
-                inner_fillet_radius_m: m.inner_fillet_radius_m,
-                outer_fillet_radius_m: 0.0,
-            };
-            p.check().map_err(profile_error)?;
-            let n = segments("container.segments", m.segments)?;
-            let mesh = geometry::lathe::revolve(&p.pieces(ARC_STEPS), n);
-            (mesh, m.glaze.clone(), "pot", None)
-        }
-        ContainerDesc::Bowl(b) => {
-            let p = BowlProfile {
-                rim_radius_m: b.rim_radius_m,
-                depth_m: b.depth_m,
-                wall_thickness_m: b.wall_thickness_m,
-                foot_radius_m: b.foot_radius_m,
-                foot_height_m: b.foot_height_m,
-            };
-            p.check().map_err(profile_error)?;
-            let n = segments("container.segments", b.segments)?;
-            let mesh = geometry::lathe::revolve(&p.pieces(ARC_STEPS), n);
-            (mesh, b.glaze.clone(), "bowl", None)
-        }
+        ContainerDesc::Mug(m) => (
+            lathe(&m.profile(), m.segments)?,
+            m.glaze.clone(),
+            "mug",
+            None,
+        ),
+        ContainerDesc::Pot(m) => (
+            lathe(&m.profile(), m.segments)?,
+            m.glaze.clone(),
+            "pot",
+            None,
+        ),
+        ContainerDesc::Bowl(b) => (
+            lathe(&b.profile(), b.segments)?,
+            b.glaze.clone(),
+            "bowl",
+            None,
+        ),
         ContainerDesc::Gltf(g) => {
             positive("container.scale_m_per_unit", g.scale_m_per_unit)?;
             let path = dir.join(&g.path);

@@ -15,6 +15,7 @@
 //! spp = 16
 //! ```
 
+use crate::geometry::{BowlProfile, CupProfile};
 use serde::Deserialize;
 
 /// A whole scene file.
@@ -120,6 +121,21 @@ impl Default for MugDesc {
     }
 }
 
+impl MugDesc {
+    /// The lathe profile these dimensions describe.
+    pub fn profile(&self) -> CupProfile {
+        CupProfile {
+            outer_radius_m: self.outer_radius_m,
+            height_m: self.height_m,
+            wall_thickness_m: self.wall_thickness_m,
+            bottom_thickness_m: self.bottom_thickness_m,
+            inner_taper_deg: self.inner_taper_deg,
+            inner_fillet_radius_m: self.inner_fillet_radius_m,
+            outer_fillet_radius_m: self.outer_fillet_radius_m,
+        }
+    }
+}
+
 /// A straight pot. Defaults: a medium cooking pot (paper 2's containers).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -154,6 +170,21 @@ impl Default for PotDesc {
     }
 }
 
+impl PotDesc {
+    /// The lathe profile: a mug profile without taper or outer fillet.
+    pub fn profile(&self) -> CupProfile {
+        CupProfile {
+            outer_radius_m: self.outer_radius_m,
+            height_m: self.height_m,
+            wall_thickness_m: self.wall_thickness_m,
+            bottom_thickness_m: self.bottom_thickness_m,
+            inner_taper_deg: 0.0,
+            inner_fillet_radius_m: self.inner_fillet_radius_m,
+            outer_fillet_radius_m: 0.0,
+        }
+    }
+}
+
 /// A bowl. Defaults: a 16 cm cereal bowl.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -184,6 +215,19 @@ impl Default for BowlDesc {
             foot_height_m: 0.006,
             segments: 192,
             glaze: GlazeDesc::default(),
+        }
+    }
+}
+
+impl BowlDesc {
+    /// The lathe profile these dimensions describe.
+    pub fn profile(&self) -> BowlProfile {
+        BowlProfile {
+            rim_radius_m: self.rim_radius_m,
+            depth_m: self.depth_m,
+            wall_thickness_m: self.wall_thickness_m,
+            foot_radius_m: self.foot_radius_m,
+            foot_height_m: self.foot_height_m,
         }
     }
 }
