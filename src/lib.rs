@@ -40,6 +40,7 @@
 
 pub mod bench;
 pub mod dataset;
+pub mod depth;
 pub mod geometry;
 pub mod gpu_types;
 pub mod optics;

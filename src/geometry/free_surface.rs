@@ -27,6 +27,13 @@ impl FreeSurface {
         }
     }
 
+    /// Surface slope (∂h/∂x, ∂h/∂y) at (x, y).
+    pub fn gradient_at(&self, _x: f32, _y: f32) -> (f32, f32) {
+        match self {
+            FreeSurface::Flat { .. } => (0.0, 0.0),
+        }
+    }
+
     /// Signed height of `p` above the surface, metres (negative below, in the liquid).
     pub fn signed_height(&self, p: Vec3) -> f32 {
         p.z - self.height_at(p.x, p.y)

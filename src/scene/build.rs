@@ -83,6 +83,8 @@ pub struct Scene {
     pub surface: Option<FreeSurface>,
     /// The RGB camera.
     pub camera: PinholeCamera,
+    /// The structured-light rig, when the scene has a `[sensor]`.
+    pub rig: Option<crate::sensor::rig::Rig>,
     /// RGB render settings.
     pub rgb: RgbSettings,
     /// The flat world.
@@ -214,7 +216,20 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
     if let Some(w) = &wetting {
         fill.surface_radius_m = w.surface_radius();
     }
-    let camera = build_camera(&desc, &container, &fill, (w0, h0))?;
+    let mut camera = build_camera(&desc, &container, &fill, (w0, h0))?;
+    let rig = match &desc.sensor {
+        Some(sensor) => {
+            // `[camera]` places the rig's IR camera; the RGB camera rides along its x axis.
+            let look_at = camera.position + camera.forward();
+            let rig = crate::sensor::rig::build(sensor, camera.position, look_at)?;
+            camera.position = rig.ir.position + rig.ir.rotation.x_axis * rig.params.rgb_offset_m;
+            camera.rotation = rig.ir.rotation;
+            check_camera_outside_wall(&container, rig.projector, &desc.camera)?;
+            check_camera_outside_wall(&container, rig.ir.position, &desc.camera)?;
+            Some(rig)
+        }
+        None => None,
+    };
     check_camera_outside_wall(&container, camera.position, &desc.camera)?;
 
     let materials = build_materials(&glaze, &desc.table)?;
@@ -276,6 +291,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
         fill,
         surface,
         camera,
+        rig,
         rgb,
         world,
     })

@@ -40,6 +40,71 @@ pub struct SceneDesc {
     /// Image size, sampling and seed.
     #[serde(default)]
     pub render: RenderDesc,
+    /// The structured-light depth sensor. Absent: RGB only. Present: `[camera]` places the rig
+    /// (its IR camera) and the RGB camera sits `rgb_offset_m` along the IR camera's x axis.
+    pub sensor: Option<SensorDesc>,
+}
+
+/// A sensor model with its published numbers.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorProfile {
+    /// Microsoft Kinect v1 (PrimeSense): 75 mm baseline, f ≈ 580 px, 0.5–4 m.
+    #[default]
+    KinectV1,
+    /// ASUS Xtion PRO LIVE (same PrimeSense design): 75 mm baseline, f ≈ 570 px, 0.8–3.5 m.
+    Xtion,
+}
+
+/// How depth is computed from the IR image.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DepthMode {
+    /// Block matching of the IR image against the reference image, as the sensor does.
+    #[default]
+    BlockMatching,
+    /// Disparity straight from the traced projector coordinates (quantised, no matching).
+    Ideal,
+}
+
+/// The structured-light sensor. Every number defaults to the profile's value.
+#[derive(Clone, Debug, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SensorDesc {
+    /// Sensor model. Default `kinect_v1`.
+    #[serde(default)]
+    pub profile: SensorProfile,
+    /// Depth computation. Default `block_matching`.
+    #[serde(default)]
+    pub depth_mode: DepthMode,
+    /// IR camera to projector distance along the IR camera's +x, metres. Profile: 0.075.
+    pub baseline_m: Option<f32>,
+    /// IR camera to RGB camera distance along the IR camera's +x, metres. Profile: 0.025.
+    pub rgb_offset_m: Option<f32>,
+    /// IR/depth image width, pixels. Profile: 640.
+    pub ir_width_px: Option<u32>,
+    /// IR/depth image height, pixels. Profile: 480.
+    pub ir_height_px: Option<u32>,
+    /// IR focal length, pixels. Profile: 580 (Kinect v1), 570 (Xtion).
+    pub ir_fx_px: Option<f32>,
+    /// IR focal length along y, pixels. Default: `ir_fx_px`.
+    pub ir_fy_px: Option<f32>,
+    /// IR principal point x, pixels. Default (width − 1)/2.
+    pub ir_cx_px: Option<f32>,
+    /// IR principal point y, pixels. Default (height − 1)/2.
+    pub ir_cy_px: Option<f32>,
+    /// Distance of the reference plane the sensor matches against, metres, inside the range.
+    /// Default 1.0.
+    pub z_ref_m: Option<f32>,
+    /// Disparity quantisation step, pixels. Profile: 1/8.
+    pub disparity_step_px: Option<f32>,
+    /// Nearest depth reported, metres. Profile: 0.5 (Kinect v1), 0.8 (Xtion).
+    pub min_range_m: Option<f32>,
+    /// Farthest depth reported, metres. Profile: 4.0 (Kinect v1), 3.5 (Xtion).
+    pub max_range_m: Option<f32>,
+    /// Largest vertical offset between camera and projector image rows that still matches,
+    /// pixels (the sensor matches along rows only). Default 1.0.
+    pub max_row_mismatch_px: Option<f32>,
 }
 
 /// The container, chosen by `kind`.

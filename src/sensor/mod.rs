@@ -1,7 +1,9 @@
 //! Sensors: the cameras that look at the scene and the images they produce.
 
 pub mod camera;
+pub mod connection;
 pub mod rgb;
+pub mod rig;
 
 pub use camera::{Intrinsics, PinholeCamera};
 

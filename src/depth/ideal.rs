@@ -1,0 +1,92 @@
+//! `ideal` depth: the disparity taken straight from the traced projector coordinates of each IR
+//! pixel (quantised, no matching). Fast, and the oracle for the block matcher.
+//!
+//! Per pixel: the IR camera's ray is followed through clear interfaces to the diffuse point P it
+//! sees; P is connected to the projector (explicit specular connection through the free surface);
+//! the projector ray's normalised image x gives the disparity f·(x_c − x_p), as the sensor would
+//! measure it by matching along the row. Pixels whose projector row differs from the camera row by
+//! more than `max_row_mismatch_px`, that the projector does not light, or whose depth falls outside
+//! the range read 0.
+
+use super::DepthImage;
+use crate::geometry::FreeSurface;
+use crate::gpu_types::MEDIUM_LIQUID;
+use crate::sensor::connection::{connect, Connection};
+use crate::sensor::rig::Rig;
+use crate::trace::{specular_chain, Band, ChainEnd};
+use crate::world::World;
+use rayon::prelude::*;
+
+/// What the IR pixel (u, v) sees of the projector: the diffuse point and its connection.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelPath {
+    /// The camera ray's end on a diffuse surface.
+    pub end: ChainEnd,
+    /// The projector's light at that point, if it gets there.
+    pub light: Option<Connection>,
+}
+
+/// Traces IR pixel (u, v) (continuous coordinates) to its diffuse point and the projector.
+pub fn trace_pixel(
+    world: &World,
+    surface: Option<&FreeSurface>,
+    rig: &Rig,
+    u: f32,
+    v: f32,
+) -> Option<PixelPath> {
+    let dir = rig.ir.ray_direction(u, v);
+    let end = specular_chain(world, rig.ir.position, dir, Band::Ir, 8)?;
+    let in_liquid = end.hit.incoming_medium(world) == MEDIUM_LIQUID;
+    let light = connect(
+        world,
+        surface,
+        end.hit.point,
+        end.hit.normal,
+        in_liquid,
+        rig.projector,
+        Band::Ir,
+    )
+    .filter(|c| end.hit.normal.dot(-c.dir_at_p) > 0.0);
+    Some(PixelPath { end, light })
+}
+
+/// The sensor's depth at pixel (u, v) from the traced projector coordinates, 0 if none.
+pub fn pixel_depth(world: &World, surface: Option<&FreeSurface>, rig: &Rig, u: u32, v: u32) -> f32 {
+    let Some(PixelPath {
+        light: Some(light), ..
+    }) = trace_pixel(world, surface, rig, u as f32, v as f32)
+    else {
+        return 0.0;
+    };
+    let k = rig.ir.intrinsics;
+    let d = rig.ir.rotation.transpose() * light.dir_from_source;
+    if d.z <= 0.0 {
+        return 0.0;
+    }
+    let (xp, yp) = (d.x / d.z, d.y / d.z);
+    let (xc, yc) = ((u as f32 - k.cx) / k.fx, (v as f32 - k.cy) / k.fy);
+    if (k.fy * (yc - yp)).abs() > rig.params.max_row_mismatch_px {
+        return 0.0; // the pattern arrives on another row: the row-wise matcher finds nothing
+    }
+    let disparity = k.fx * (xc - xp) - k.fx * rig.params.baseline_m / rig.params.z_ref_m;
+    let z = rig.depth_from_disparity(rig.quantise(disparity));
+    if (rig.params.min_range_m..=rig.params.max_range_m).contains(&z) {
+        z
+    } else {
+        0.0
+    }
+}
+
+/// The whole `ideal` depth image.
+pub fn render(world: &World, surface: Option<&FreeSurface>, rig: &Rig) -> DepthImage {
+    let k = rig.ir.intrinsics;
+    let z = (0..k.height)
+        .into_par_iter()
+        .flat_map_iter(|v| (0..k.width).map(move |u| pixel_depth(world, surface, rig, u, v)))
+        .collect();
+    DepthImage {
+        width: k.width,
+        height: k.height,
+        z,
+    }
+}

@@ -1,0 +1,171 @@
+//! The structured-light rig: IR camera at the rig origin, projector `baseline_m` along the IR
+//! camera's +x axis, RGB camera `rgb_offset_m` along the same axis, all with the IR camera's
+//! orientation (design.md, Kinect v1 defaults).
+
+use super::camera::{Intrinsics, PinholeCamera};
+use crate::scene::desc::{DepthMode, SensorDesc, SensorProfile};
+use crate::scene::Invalid;
+use glam::Vec3;
+use serde::Serialize;
+
+/// Resolved sensor numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SensorParams {
+    /// Profile name.
+    pub profile: &'static str,
+    /// Depth computation.
+    #[serde(skip)]
+    pub depth_mode: DepthMode,
+    /// IR camera to projector, metres (+x of the IR camera).
+    pub baseline_m: f32,
+    /// IR camera to RGB camera, metres (+x of the IR camera).
+    pub rgb_offset_m: f32,
+    /// Reference plane distance, metres.
+    pub z_ref_m: f32,
+    /// Disparity quantisation step, pixels.
+    pub disparity_step_px: f32,
+    /// Nearest reported depth, metres.
+    pub min_range_m: f32,
+    /// Farthest reported depth, metres.
+    pub max_range_m: f32,
+    /// Largest row offset between camera and projector images that still matches, pixels.
+    pub max_row_mismatch_px: f32,
+}
+
+/// The posed rig.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rig {
+    /// Sensor numbers.
+    pub params: SensorParams,
+    /// The IR (depth) camera.
+    pub ir: PinholeCamera,
+    /// Projector centre, metres (world).
+    pub projector: Vec3,
+}
+
+impl Rig {
+    /// Depth along the IR optical axis from a disparity `d` in pixels relative to the reference
+    /// plane: 1/z = 1/z_ref + d/(f·b), with d > 0 for points nearer than the reference.
+    pub fn depth_from_disparity(&self, d: f32) -> f32 {
+        let fb = self.ir.intrinsics.fx * self.params.baseline_m;
+        1.0 / (1.0 / self.params.z_ref_m + d / fb)
+    }
+
+    /// Disparity in pixels relative to the reference plane of a point at depth `z`.
+    pub fn disparity_from_depth(&self, z: f32) -> f32 {
+        let fb = self.ir.intrinsics.fx * self.params.baseline_m;
+        fb * (1.0 / z - 1.0 / self.params.z_ref_m)
+    }
+
+    /// Rounds a disparity to the sensor's step.
+    pub fn quantise(&self, d: f32) -> f32 {
+        let s = self.params.disparity_step_px;
+        (d / s).round() * s
+    }
+
+    /// Depth step between neighbouring disparity levels at depth `z`: ≈ z²·step/(f·b).
+    pub fn depth_step_at(&self, z: f32) -> f32 {
+        let fb = self.ir.intrinsics.fx * self.params.baseline_m;
+        z * z * self.params.disparity_step_px / fb
+    }
+}
+
+fn positive(field: &str, v: f32) -> Result<f32, Invalid> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Invalid::new(
+            field,
+            format!("must be positive and finite (got {v})"),
+        ))
+    }
+}
+
+/// Resolves `desc` against its profile and poses the rig with its IR camera at `ir_position`
+/// looking at `look_at`.
+pub fn build(desc: &SensorDesc, ir_position: Vec3, look_at: Vec3) -> Result<Rig, Invalid> {
+    let (name, f0, near, far) = match desc.profile {
+        SensorProfile::KinectV1 => ("kinect_v1", 580.0, 0.5, 4.0),
+        SensorProfile::Xtion => ("xtion", 570.0, 0.8, 3.5),
+    };
+    let w = desc.ir_width_px.unwrap_or(640);
+    let h = desc.ir_height_px.unwrap_or(480);
+    for (field, v) in [("sensor.ir_width_px", w), ("sensor.ir_height_px", h)] {
+        if !(16..=4096).contains(&v) {
+            return Err(Invalid::new(
+                field,
+                format!("must lie in 16..=4096 (got {v})"),
+            ));
+        }
+    }
+    let fx = positive("sensor.ir_fx_px", desc.ir_fx_px.unwrap_or(f0))?;
+    let fy = positive("sensor.ir_fy_px", desc.ir_fy_px.unwrap_or(fx))?;
+    let cx = desc.ir_cx_px.unwrap_or((w as f32 - 1.0) * 0.5);
+    let cy = desc.ir_cy_px.unwrap_or((h as f32 - 1.0) * 0.5);
+    if !(cx.is_finite() && (0.0..w as f32).contains(&cx)) {
+        return Err(Invalid::new(
+            "sensor.ir_cx_px",
+            format!("must lie inside the image (got {cx})"),
+        ));
+    }
+    if !(cy.is_finite() && (0.0..h as f32).contains(&cy)) {
+        return Err(Invalid::new(
+            "sensor.ir_cy_px",
+            format!("must lie inside the image (got {cy})"),
+        ));
+    }
+    let baseline = positive("sensor.baseline_m", desc.baseline_m.unwrap_or(0.075))?;
+    let rgb_offset = desc.rgb_offset_m.unwrap_or(0.025);
+    if !rgb_offset.is_finite() {
+        return Err(Invalid::new("sensor.rgb_offset_m", "must be finite"));
+    }
+    let min_range = positive("sensor.min_range_m", desc.min_range_m.unwrap_or(near))?;
+    let max_range = positive("sensor.max_range_m", desc.max_range_m.unwrap_or(far))?;
+    if min_range >= max_range {
+        return Err(Invalid::new(
+            "sensor.max_range_m",
+            format!("must exceed min_range_m ({max_range} ≤ {min_range})"),
+        ));
+    }
+    let z_ref = positive("sensor.z_ref_m", desc.z_ref_m.unwrap_or(1.0))?;
+    if !(min_range..=max_range).contains(&z_ref) {
+        return Err(Invalid::new(
+            "sensor.z_ref_m",
+            format!("must lie in the range [{min_range}, {max_range}] m (got {z_ref})"),
+        ));
+    }
+    let step = positive(
+        "sensor.disparity_step_px",
+        desc.disparity_step_px.unwrap_or(0.125),
+    )?;
+    let mismatch = positive(
+        "sensor.max_row_mismatch_px",
+        desc.max_row_mismatch_px.unwrap_or(1.0),
+    )?;
+    let k = Intrinsics {
+        width: w,
+        height: h,
+        fx,
+        fy,
+        cx,
+        cy,
+    };
+    let ir = PinholeCamera::look_at(k, ir_position, look_at)
+        .ok_or_else(|| Invalid::new("camera.look_at_m", "the camera looks at its own position"))?;
+    let projector = ir.position + ir.rotation.x_axis * baseline;
+    Ok(Rig {
+        params: SensorParams {
+            profile: name,
+            depth_mode: desc.depth_mode,
+            baseline_m: baseline,
+            rgb_offset_m: rgb_offset,
+            z_ref_m: z_ref,
+            disparity_step_px: step,
+            min_range_m: min_range,
+            max_range_m: max_range,
+            max_row_mismatch_px: mismatch,
+        },
+        ir,
+        projector,
+    })
+}

@@ -1,0 +1,140 @@
+//! The structured-light sensor against paper 1's refraction model: the raw height of a liquid
+//! in the simulated depth matches h_r = h·(1 − cos α/√(n² − sin² α)) for clear liquids and the
+//! true height for opaque ones.
+
+mod common;
+
+use glam::Vec3;
+use liquidsim::depth::{ideal, DepthImage};
+use liquidsim::geometry::Label;
+use liquidsim::scene::Scene;
+use liquidsim::sensor::rgb::ground_truth;
+use liquidsim::trace::{specular_chain, Band};
+
+const BASELINE: f32 = 0.075;
+
+/// Radius of the default mug's flat inner bottom (inside the rounded edge), metres.
+const FLAT_BOTTOM_RADIUS_M: f32 = 0.024;
+
+/// A mug of `liquid` at `fill` of full, the rig's baseline midpoint at `angle_deg` from the
+/// vertical above the surface centre, `distance_m` away.
+fn scene(liquid: &str, fill: f32, angle_deg: f32, distance_m: f32, mode: &str) -> Scene {
+    // First find the surface height, then aim the rig so that the baseline's midpoint (not the
+    // IR camera) looks at the surface centre: the surface centre is then on the perpendicular
+    // bisector of the baseline, where paper 1's formula is exact.
+    let probe = common::load_text(
+        &text(liquid, fill, angle_deg, distance_m, mode, 0.0),
+        32,
+        24,
+        1,
+    );
+    let z_s = probe.fill.surface_z_m;
+    common::load_text(
+        &text(liquid, fill, angle_deg, distance_m, mode, z_s),
+        32,
+        24,
+        1,
+    )
+}
+
+fn text(liquid: &str, fill: f32, angle: f32, distance: f32, mode: &str, z_s: f32) -> String {
+    format!(
+        r#"
+[container]
+kind = "mug"
+[liquid]
+name = "{liquid}"
+fill_fraction = {fill}
+[camera]
+angle_from_vertical_deg = {angle}
+distance_m = {distance}
+target_m = [{x}, 0.0, {z_s}]
+[sensor]
+profile = "kinect_v1"
+depth_mode = "{mode}"
+"#,
+        x = -0.5 * BASELINE
+    )
+}
+
+/// Median height above the inner bottom of the depth readings on the liquid's region, over the
+/// pixels whose view goes through the surface onto the flat inner bottom (paper 1's model is
+/// about the bottom seen through the surface; pixels that see the refracted wall are left out,
+/// which the test can tell from its own trace of the camera ray).
+fn raw_height(scene: &Scene, depth: &DepthImage) -> Option<(f32, usize)> {
+    let rig = scene.rig.as_ref().unwrap();
+    let k = rig.ir.intrinsics;
+    let mut heights = Vec::new();
+    for v in 0..k.height {
+        for u in 0..k.width {
+            let z = depth.z[(v * k.width + u) as usize];
+            let (_, label) = ground_truth(&scene.world, &rig.ir, u as f32, v as f32);
+            if z <= 0.0 || label != Label::LiquidSurface as u8 {
+                continue;
+            }
+            if !scene.liquid.opaque_ir() {
+                let dir = rig.ir.ray_direction(u as f32, v as f32);
+                let end = specular_chain(&scene.world, rig.ir.position, dir, Band::Ir, 8).unwrap();
+                let flat = end.hit.point.truncate().length() < FLAT_BOTTOM_RADIUS_M;
+                if scene.world.label(end.hit.prim) != Label::InnerBottom || !flat {
+                    continue;
+                }
+            }
+            let ray = Vec3::new((u as f32 - k.cx) / k.fx, (v as f32 - k.cy) / k.fy, 1.0);
+            let p = rig.ir.position + rig.ir.rotation * (ray * z);
+            heights.push(p.z - scene.container.inner_bottom_z_m);
+        }
+    }
+    if heights.len() < 20 {
+        return None;
+    }
+    heights.sort_by(f32::total_cmp);
+    Some((heights[heights.len() / 2], heights.len()))
+}
+
+fn expected_raw_height(h: f32, n: f32, alpha_deg: f32) -> f32 {
+    let a = alpha_deg.to_radians();
+    h * (1.0 - a.cos() / (n * n - a.sin().powi(2)).sqrt())
+}
+
+#[test]
+fn ideal_mode_raw_height_follows_paper_one() {
+    let distance = 0.7;
+    let mut checked = 0;
+    for (liquid, n) in [
+        ("water", Some(1.3281f32)),
+        ("olive_oil", Some(1.463)),
+        ("milk", None),
+    ] {
+        for fill in [0.25f32, 0.5, 0.75, 1.0] {
+            for angle in [20.0f32, 30.0, 40.0, 50.0] {
+                let s = scene(liquid, fill, angle, distance, "ideal");
+                let rig = s.rig.unwrap();
+                let depth = ideal::render(&s.world, s.surface.as_ref(), &rig);
+                let Some((measured, count)) = raw_height(&s, &depth) else {
+                    eprintln!("{liquid} {fill} {angle}°: surface not seen");
+                    continue;
+                };
+                let h = s.fill.fill_height_m;
+                let expected = n.map_or(h, |n| expected_raw_height(h, n, angle));
+                let step = rig.depth_step_at(distance);
+                eprintln!(
+                    "{liquid} fill {fill} α {angle}°: h {:.1} mm, raw {:.2} mm, model {:.2} mm, step {:.2} mm, {count} px",
+                    h * 1e3,
+                    measured * 1e3,
+                    expected * 1e3,
+                    step * 1e3
+                );
+                assert!(
+                    (measured - expected).abs() <= 1.5e-3 + step,
+                    "{liquid} fill {fill} α {angle}°: raw {measured} vs {expected}"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(
+        checked >= 24,
+        "only {checked} configurations had a visible surface"
+    );
+}
