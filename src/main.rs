@@ -43,6 +43,9 @@ enum Command {
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
+        /// Also write the sensor depth as a point cloud (`cloud.ply`).
+        #[arg(long)]
+        cloud: bool,
     },
     /// Measure closest-hit rays/s and the time of an RGB frame.
     Bench {
@@ -90,6 +93,7 @@ fn run(cli: Cli) -> Result<()> {
             spp,
             seed,
             quiet,
+            cloud,
         } => {
             let ov = Overrides {
                 width_px: width,
@@ -111,7 +115,23 @@ fn run(cli: Cli) -> Result<()> {
             };
             let (frame, stats) = pipeline::render_rgb(&scene, &|| bar.inc(1));
             bar.finish_and_clear();
-            let dir = pipeline::write_sample(&scene, &path, &frame, &stats, &out)?;
+            let sensor = pipeline::render_sensor(&scene);
+            let dir = pipeline::write_sample(
+                &scene,
+                &path,
+                &frame,
+                sensor.as_ref(),
+                &stats,
+                &out,
+                cloud,
+            )?;
+            if let Some(s) = &sensor {
+                println!(
+                    "depth sensor frame in {:.2} s ({:.0} % valid depth)",
+                    s.seconds,
+                    100.0 * s.frame.depth.valid_fraction()
+                );
+            }
             println!(
                 "rendered {}x{} at {} spp in {:.2} s ({:.1} Mrays/s) -> {}",
                 frame.width,

@@ -4,8 +4,10 @@ use crate::dataset::{formats, writer::SampleDir};
 use crate::geometry::Label;
 use crate::scene::Scene;
 use crate::sensor::rgb::{self, RayCounter};
+use crate::sensor::structured_light::SensorFrame;
 use crate::sensor::Frame;
 use anyhow::Result;
+use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -38,21 +40,109 @@ pub fn render_rgb(scene: &Scene, on_row: &(dyn Fn() + Sync)) -> (Frame, RenderSt
     (frame, stats)
 }
 
-/// Writes `frame` as a sample folder at `out` (`rgb.png`, `depth_gt.exr`, `labels.png`,
-/// `meta.json`), all or nothing.
+/// The depth sensor's part of a sample.
+pub struct SensorOutputs {
+    /// IR image and sensor depth.
+    pub frame: SensorFrame,
+    /// First-surface depth in the IR camera, metres (0 = nothing).
+    pub depth_gt: Vec<f32>,
+    /// Labels in the IR camera.
+    pub labels: Vec<u8>,
+    /// Wall-clock time of the sensor frame (IR image and depth), seconds.
+    pub seconds: f64,
+}
+
+/// Captures the scene's depth sensor, if it has one: IR image, sensor depth and the IR camera's
+/// ground truth.
+pub fn render_sensor(scene: &Scene) -> Option<SensorOutputs> {
+    let sensor = scene.sensor.as_ref()?;
+    let start = Instant::now();
+    let frame = sensor.capture(&scene.world, scene.surface.as_ref());
+    let seconds = start.elapsed().as_secs_f64();
+    let ir = &sensor.rig.ir;
+    let k = ir.intrinsics;
+    let (depth_gt, labels): (Vec<f32>, Vec<u8>) = (0..k.height)
+        .into_par_iter()
+        .flat_map_iter(|v| {
+            (0..k.width).map(move |u| rgb::ground_truth(&scene.world, ir, u as f32, v as f32))
+        })
+        .unzip();
+    Some(SensorOutputs {
+        frame,
+        depth_gt,
+        labels,
+        seconds,
+    })
+}
+
+/// Writes a sample folder at `out`, all or nothing: `rgb.png`, `meta.json` and the ground truth;
+/// with a sensor also `ir.png`, `depth.exr`, `depth_mm.png` (and `cloud.ply` if `cloud`), the
+/// IR camera's truth as `depth_gt.exr`/`labels.png` and the RGB camera's as
+/// `rgb_depth_gt.exr`/`rgb_labels.png` (design.md).
 pub fn write_sample(
     scene: &Scene,
     scene_path: &Path,
     frame: &Frame,
+    sensor: Option<&SensorOutputs>,
     stats: &RenderStats,
     out: &Path,
+    cloud: bool,
 ) -> Result<PathBuf> {
     let dir = SampleDir::create(out)?;
     let (w, h) = (frame.width, frame.height);
+    let mut files = serde_json::Map::new();
+    let mut note = |name: &str, camera: &str| {
+        files.insert(name.to_string(), json!(camera));
+    };
     formats::write_rgb8(&dir.file("rgb.png"), w, h, &frame.rgb)?;
-    formats::write_depth_exr(&dir.file("depth_gt.exr"), w, h, &frame.depth_gt)?;
-    formats::write_gray8(&dir.file("labels.png"), w, h, &frame.labels)?;
-    formats::write_json(&dir.file("meta.json"), &meta(scene, scene_path, stats))?;
+    note("rgb.png", "rgb");
+    match (sensor, scene.sensor.as_ref()) {
+        (Some(s), Some(sl)) => {
+            let k = sl.rig.ir.intrinsics;
+            let (iw, ih) = (k.width, k.height);
+            formats::write_depth_exr(&dir.file("rgb_depth_gt.exr"), w, h, &frame.depth_gt)?;
+            formats::write_gray8(&dir.file("rgb_labels.png"), w, h, &frame.labels)?;
+            formats::write_gray16(&dir.file("ir.png"), iw, ih, &s.frame.ir.to_u16())?;
+            formats::write_depth_exr(&dir.file("depth.exr"), iw, ih, &s.frame.depth.z)?;
+            formats::write_gray16(
+                &dir.file("depth_mm.png"),
+                iw,
+                ih,
+                &s.frame.depth.millimetres(),
+            )?;
+            formats::write_depth_exr(&dir.file("depth_gt.exr"), iw, ih, &s.depth_gt)?;
+            formats::write_gray8(&dir.file("labels.png"), iw, ih, &s.labels)?;
+            for (f, c) in [
+                ("rgb_depth_gt.exr", "rgb"),
+                ("rgb_labels.png", "rgb"),
+                ("ir.png", "ir"),
+                ("depth.exr", "ir"),
+                ("depth_mm.png", "ir"),
+                ("depth_gt.exr", "ir"),
+                ("labels.png", "ir"),
+            ] {
+                note(f, c);
+            }
+            if cloud {
+                formats::write_ply(&dir.file("cloud.ply"), &s.frame.depth, &k)?;
+                note("cloud.ply", "ir");
+            }
+        }
+        _ => {
+            formats::write_depth_exr(&dir.file("depth_gt.exr"), w, h, &frame.depth_gt)?;
+            formats::write_gray8(&dir.file("labels.png"), w, h, &frame.labels)?;
+            note("depth_gt.exr", "rgb");
+            note("labels.png", "rgb");
+        }
+    }
+    files.insert("meta.json".into(), Value::Null);
+    let mut meta = meta(scene, scene_path, stats);
+    meta["files"] = Value::Object(files);
+    if let (Some(s), Some(_)) = (sensor, scene.sensor.as_ref()) {
+        meta["depth"]["seconds"] = json!(s.seconds);
+        meta["depth"]["valid_fraction"] = json!(s.frame.depth.valid_fraction());
+    }
+    formats::write_json(&dir.file("meta.json"), &meta)?;
     dir.commit()
 }
 
@@ -66,19 +156,75 @@ pub fn meta(scene: &Scene, scene_path: &Path, stats: &RenderStats) -> Value {
         .iter()
         .map(|l| ((*l as u8).to_string(), json!(l.name())))
         .collect();
+    let mut cameras = serde_json::Map::new();
+    cameras.insert(
+        "rgb".into(),
+        json!({
+            "width": k.width, "height": k.height,
+            "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
+            "T_world_camera": scene.camera.world_from_camera_row_major(),
+            "model": "pinhole",
+        }),
+    );
+    let mut depth = Value::Null;
+    if let Some(sl) = &scene.sensor {
+        let ir = &sl.rig.ir;
+        let ki = ir.intrinsics;
+        cameras.insert(
+            "ir".into(),
+            json!({
+                "width": ki.width, "height": ki.height,
+                "fx": ki.fx, "fy": ki.fy, "cx": ki.cx, "cy": ki.cy,
+                "T_world_camera": ir.world_from_camera_row_major(),
+                "model": "pinhole",
+            }),
+        );
+        let mut proj = *ir;
+        proj.position = sl.rig.projector;
+        cameras.insert(
+            "projector".into(),
+            json!({
+                "T_world_camera": proj.world_from_camera_row_major(),
+                "pattern": {
+                    "seed": sl.pattern_settings.seed,
+                    "dots": sl.pattern_settings.dots,
+                    "dot_sigma_px": sl.pattern_settings.dot_sigma_px,
+                    "centre_dot_gain": sl.pattern_settings.centre_gain,
+                    "pincushion": sl.pattern_settings.pincushion,
+                    "half_extent": sl.pattern_settings.half_extent,
+                    "png": scene.desc.sensor.as_ref().and_then(|d| d.pattern_png.clone()),
+                },
+            }),
+        );
+        let p = &sl.rig.params;
+        depth = json!({
+            "mode": match p.depth_mode {
+                crate::scene::desc::DepthMode::Ideal => "ideal",
+                crate::scene::desc::DepthMode::BlockMatching => "block_matching",
+            },
+            "profile": p.profile,
+            "baseline_m": p.baseline_m,
+            "rgb_offset_m": p.rgb_offset_m,
+            "disparity_step_px": p.disparity_step_px,
+            "z_ref_m": p.z_ref_m,
+            "min_range_m": p.min_range_m,
+            "max_range_m": p.max_range_m,
+            "max_row_mismatch_px": p.max_row_mismatch_px,
+            "window_px": sl.matcher.window_px,
+            "min_correlation": sl.matcher.min_correlation,
+            "ir_spp": sl.ir.spp,
+            "ir_peak_at_1m": sl.ir.peak_at_1m,
+            "ir_ambient": sl.ir.ambient,
+            "ir_noise": sl.ir.noise,
+        });
+    }
     json!({
         "liquidsim_version": env!("CARGO_PKG_VERSION"),
         "seed": scene.rgb.seed,
         "frame": scene.rgb.frame,
         "scene": scene_path.display().to_string(),
-        "cameras": {
-            "rgb": {
-                "width": k.width, "height": k.height,
-                "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
-                "T_world_camera": scene.camera.world_from_camera_row_major(),
-                "model": "pinhole",
-            }
-        },
+        "cameras": cameras,
+        "depth": depth,
         "liquid": {
             "name": l.name,
             "n_589nm": l.n_589nm,
@@ -104,9 +250,7 @@ pub fn meta(scene: &Scene, scene_path: &Path, stats: &RenderStats) -> Value {
             "source": c.source.as_ref().map(|p| p.display().to_string()),
         },
         "labels": labels,
-        "files": {
-            "rgb.png": "rgb", "depth_gt.exr": "rgb", "labels.png": "rgb", "meta.json": null,
-        },
+        "files": {},
         "render": {
             "spp": scene.rgb.spp,
             "max_bounces": scene.rgb.max_bounces,

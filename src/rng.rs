@@ -47,6 +47,10 @@ impl SampleRng {
 pub mod stream {
     /// Stream of the RGB sensor noise of a pixel.
     pub const RGB_NOISE: u32 = 0xFFFF_0001;
+    /// Stream of the IR speckle and detector noise of a pixel.
+    pub const IR_NOISE: u32 = 0xFFFF_0002;
+    /// Stream of the IR noise of the reference image.
+    pub const IR_REFERENCE_NOISE: u32 = 0xFFFF_0003;
 }
 
 #[cfg(test)]

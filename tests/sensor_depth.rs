@@ -5,7 +5,7 @@
 mod common;
 
 use glam::Vec3;
-use liquidsim::depth::{ideal, DepthImage};
+use liquidsim::depth::DepthImage;
 use liquidsim::geometry::Label;
 use liquidsim::scene::Scene;
 use liquidsim::sensor::rgb::ground_truth;
@@ -22,12 +22,9 @@ fn scene(liquid: &str, fill: f32, angle_deg: f32, distance_m: f32, mode: &str) -
     // First find the surface height, then aim the rig so that the baseline's midpoint (not the
     // IR camera) looks at the surface centre: the surface centre is then on the perpendicular
     // bisector of the baseline, where paper 1's formula is exact.
-    let probe = common::load_text(
-        &text(liquid, fill, angle_deg, distance_m, mode, 0.0),
-        32,
-        24,
-        1,
-    );
+    let probe_text = text(liquid, fill, angle_deg, distance_m, mode, 0.0);
+    let probe_text = &probe_text[..probe_text.find("[sensor]").unwrap()];
+    let probe = common::load_text(probe_text, 32, 24, 1);
     let z_s = probe.fill.surface_z_m;
     common::load_text(
         &text(liquid, fill, angle_deg, distance_m, mode, z_s),
@@ -62,7 +59,7 @@ depth_mode = "{mode}"
 /// about the bottom seen through the surface; pixels that see the refracted wall are left out,
 /// which the test can tell from its own trace of the camera ray).
 fn raw_height(scene: &Scene, depth: &DepthImage) -> Option<(f32, usize)> {
-    let rig = scene.rig.as_ref().unwrap();
+    let rig = &scene.sensor.as_ref().unwrap().rig;
     let k = rig.ir.intrinsics;
     let mut heights = Vec::new();
     for v in 0..k.height {
@@ -99,6 +96,15 @@ fn expected_raw_height(h: f32, n: f32, alpha_deg: f32) -> f32 {
 
 #[test]
 fn ideal_mode_raw_height_follows_paper_one() {
+    raw_height_follows_paper_one("ideal");
+}
+
+#[test]
+fn block_matching_raw_height_follows_paper_one() {
+    raw_height_follows_paper_one("block_matching");
+}
+
+fn raw_height_follows_paper_one(mode: &str) {
     let distance = 0.7;
     let mut checked = 0;
     for (liquid, n) in [
@@ -108,9 +114,10 @@ fn ideal_mode_raw_height_follows_paper_one() {
     ] {
         for fill in [0.25f32, 0.5, 0.75, 1.0] {
             for angle in [20.0f32, 30.0, 40.0, 50.0] {
-                let s = scene(liquid, fill, angle, distance, "ideal");
-                let rig = s.rig.unwrap();
-                let depth = ideal::render(&s.world, s.surface.as_ref(), &rig);
+                let s = scene(liquid, fill, angle, distance, mode);
+                let sensor = s.sensor.as_ref().unwrap();
+                let rig = sensor.rig;
+                let depth = sensor.capture(&s.world, s.surface.as_ref()).depth;
                 let Some((measured, count)) = raw_height(&s, &depth) else {
                     eprintln!("{liquid} {fill} {angle}°: surface not seen");
                     continue;
@@ -119,7 +126,7 @@ fn ideal_mode_raw_height_follows_paper_one() {
                 let expected = n.map_or(h, |n| expected_raw_height(h, n, angle));
                 let step = rig.depth_step_at(distance);
                 eprintln!(
-                    "{liquid} fill {fill} α {angle}°: h {:.1} mm, raw {:.2} mm, model {:.2} mm, step {:.2} mm, {count} px",
+                    "{mode} {liquid} fill {fill} α {angle}°: h {:.1} mm, raw {:.2} mm, model {:.2} mm, step {:.2} mm, {count} px",
                     h * 1e3,
                     measured * 1e3,
                     expected * 1e3,

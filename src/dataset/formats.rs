@@ -83,3 +83,36 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     text.push('\n');
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
+
+/// Writes the valid depth readings as a binary little-endian PLY point cloud (x, y, z float32,
+/// metres, IR camera frame: OpenCV axes).
+pub fn write_ply(
+    path: &Path,
+    depth: &crate::depth::DepthImage,
+    k: &crate::sensor::Intrinsics,
+) -> Result<()> {
+    use std::io::Write;
+    let mut points = Vec::new();
+    for v in 0..depth.height {
+        for u in 0..depth.width {
+            let z = depth.z[(v * depth.width + u) as usize];
+            if z > 0.0 {
+                let p = k.unproject(u as f32, v as f32) * z;
+                points.extend_from_slice(&[p.x, p.y, p.z]);
+            }
+        }
+    }
+    let mut f = std::io::BufWriter::new(
+        std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?,
+    );
+    write!(
+        f,
+        "ply\nformat binary_little_endian 1.0\ncomment liquidsim sensor depth, IR camera frame, metres\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
+        points.len() / 3
+    )?;
+    for c in points {
+        f.write_all(&c.to_le_bytes())?;
+    }
+    f.flush()
+        .with_context(|| format!("writing {}", path.display()))
+}

@@ -1,6 +1,7 @@
 //! Depth as the sensor computes it: disparity against a reference plane, quantised to the
 //! sensor's step, converted to z along the IR camera's optical axis (0 = no reading).
 
+pub mod block_match;
 pub mod ideal;
 
 /// A depth image in the IR camera, row-major.

@@ -83,8 +83,8 @@ pub struct Scene {
     pub surface: Option<FreeSurface>,
     /// The RGB camera.
     pub camera: PinholeCamera,
-    /// The structured-light rig, when the scene has a `[sensor]`.
-    pub rig: Option<crate::sensor::rig::Rig>,
+    /// The structured-light sensor, when the scene has a `[sensor]`.
+    pub sensor: Option<crate::sensor::structured_light::StructuredLight>,
     /// RGB render settings.
     pub rgb: RgbSettings,
     /// The flat world.
@@ -274,6 +274,15 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
         parts.push(WorldPart::uniform(t, MAT_TABLE, MEDIUM_AIR, MEDIUM_AIR));
     }
     let world = World::build(&parts, materials, media, lights, [env.x, env.y, env.z, 0.0]);
+    let sensor = match (&desc.sensor, rig) {
+        (Some(d), Some(rig)) => Some(crate::sensor::structured_light::StructuredLight::new(
+            d,
+            rig,
+            dir,
+            desc.render.seed,
+        )?),
+        _ => None,
+    };
     let c = &desc.camera;
     let rgb = RgbSettings {
         spp: desc.render.spp,
@@ -291,7 +300,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
         fill,
         surface,
         camera,
-        rig,
+        sensor,
         rgb,
         world,
     })

@@ -68,7 +68,7 @@ pub enum DepthMode {
 }
 
 /// The structured-light sensor. Every number defaults to the profile's value.
-#[derive(Clone, Debug, Deserialize, PartialEq, Default)]
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SensorDesc {
     /// Sensor model. Default `kinect_v1`.
@@ -105,6 +105,71 @@ pub struct SensorDesc {
     /// Largest vertical offset between camera and projector image rows that still matches,
     /// pixels (the sensor matches along rows only). Default 1.0.
     pub max_row_mismatch_px: Option<f32>,
+    /// IR samples per pixel, stratified, 1–64. Default 1.
+    #[serde(default = "one_u32")]
+    pub ir_spp: u32,
+    /// Seed of the dot pattern (fixed per device; independent of the render seed). Default 0.
+    #[serde(default)]
+    pub pattern_seed: u32,
+    /// Dots over the 3x3 tiles, 900–200 000. Default 30 000.
+    #[serde(default = "thirty_thousand")]
+    pub pattern_dots: u32,
+    /// Gaussian radius of a dot, IR pixels, 0.2–5. Default 0.7.
+    #[serde(default = "dot_sigma")]
+    pub dot_sigma_px: f32,
+    /// Brightness of the tile-centre dots over the ordinary ones, ≥ 1. Default 2.
+    #[serde(default = "two_f32")]
+    pub centre_dot_gain: f32,
+    /// Pincushion coefficient of the pattern, |k| < 1. Default 0.02.
+    #[serde(default = "pincushion")]
+    pub pincushion: f32,
+    /// A grey PNG to project instead of the generated pattern (relative to the scene file); it
+    /// spans the IR camera's field plus 10 % and must be at least as wide as the IR image.
+    pub pattern_png: Option<String>,
+    /// IR value (10-bit) of a full dot on a white surface facing the projector at 1 m; values clip
+    /// at 1023, so near surfaces saturate as on the device. Default 2000.
+    #[serde(default = "peak")]
+    pub peak_at_1m: f32,
+    /// Ambient IR on a white surface, 10-bit units. Default 20.
+    #[serde(default = "ambient")]
+    pub ambient_ir: f32,
+    /// Speckle and detector noise on the IR image. Default true.
+    #[serde(default = "yes")]
+    pub ir_noise: bool,
+    /// Block-matching window side, odd, 3–31 pixels. Default 9.
+    #[serde(default = "nine")]
+    pub window_px: u32,
+    /// Lowest accepted correlation of a match, in (0, 1). Default 0.5.
+    #[serde(default = "half")]
+    pub min_correlation: f32,
+}
+
+fn one_u32() -> u32 {
+    1
+}
+fn thirty_thousand() -> u32 {
+    30_000
+}
+fn dot_sigma() -> f32 {
+    0.7
+}
+fn two_f32() -> f32 {
+    2.0
+}
+fn pincushion() -> f32 {
+    0.02
+}
+fn peak() -> f32 {
+    2000.0
+}
+fn ambient() -> f32 {
+    20.0
+}
+fn nine() -> u32 {
+    9
+}
+fn half() -> f32 {
+    0.5
 }
 
 /// The container, chosen by `kind`.

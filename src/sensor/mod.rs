@@ -2,8 +2,11 @@
 
 pub mod camera;
 pub mod connection;
+pub mod ir;
+pub mod projector;
 pub mod rgb;
 pub mod rig;
+pub mod structured_light;
 
 pub use camera::{Intrinsics, PinholeCamera};
 

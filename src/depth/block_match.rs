@@ -1,0 +1,224 @@
+//! Depth as the sensor computes it: the IR image is matched along rows against a reference image
+//! of a plane at `z_ref` (zero-mean normalised cross-correlation over a square window), the
+//! best integer shift is refined by a parabola through its neighbours, quantised to the sensor's
+//! disparity step and turned into depth. A pixel reads 0 when its window has too little texture,
+//! its best correlation is low, a second, distinct shift matches nearly as well (uniqueness), the
+//! reference pixel it lands on matches back to another shift (left-right check), or the depth is
+//! out of range.
+
+use super::DepthImage;
+use crate::sensor::ir::IrImage;
+use crate::sensor::rig::Rig;
+use rayon::prelude::*;
+
+/// Matcher settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MatchSettings {
+    /// Window side, pixels (odd). Kinect: 9.
+    pub window_px: usize,
+    /// Lowest accepted correlation of the best shift.
+    pub min_correlation: f32,
+    /// Lowest accepted standard deviation of the image window, 10-bit units.
+    pub min_texture: f32,
+    /// The best shift must beat every shift more than one pixel away by this much correlation.
+    pub uniqueness_margin: f32,
+    /// Largest disagreement of the left-right check, pixels.
+    pub left_right_px: f32,
+}
+
+impl Default for MatchSettings {
+    fn default() -> Self {
+        MatchSettings {
+            window_px: 9,
+            min_correlation: 0.5,
+            min_texture: 2.0,
+            uniqueness_margin: 0.02,
+            left_right_px: 1.0,
+        }
+    }
+}
+
+/// Sums over windows via an integral image (f64 to keep 640x480 sums of squares exact enough).
+struct Integral {
+    w: usize,
+    sum: Vec<f64>,
+    sq: Vec<f64>,
+}
+
+impl Integral {
+    fn new(v: &[f32], w: usize, h: usize) -> Integral {
+        let mut sum = vec![0.0; (w + 1) * (h + 1)];
+        let mut sq = vec![0.0; (w + 1) * (h + 1)];
+        for y in 0..h {
+            let (mut rs, mut rq) = (0.0, 0.0);
+            for x in 0..w {
+                let a = v[y * w + x] as f64;
+                rs += a;
+                rq += a * a;
+                sum[(y + 1) * (w + 1) + x + 1] = sum[y * (w + 1) + x + 1] + rs;
+                sq[(y + 1) * (w + 1) + x + 1] = sq[y * (w + 1) + x + 1] + rq;
+            }
+        }
+        Integral { w, sum, sq }
+    }
+
+    /// (mean, standard deviation) over the window [x0, x1) × [y0, y1).
+    fn stats(&self, x0: usize, x1: usize, y0: usize, y1: usize) -> (f32, f32) {
+        let s = self.w + 1;
+        let rect = |t: &[f64]| t[y1 * s + x1] - t[y0 * s + x1] - t[y1 * s + x0] + t[y0 * s + x0];
+        let n = ((x1 - x0) * (y1 - y0)) as f64;
+        let mean = rect(&self.sum) / n;
+        let var = (rect(&self.sq) / n - mean * mean).max(0.0);
+        (mean as f32, var.sqrt() as f32)
+    }
+}
+
+/// Block-matched depth of `image` against `reference` (both from the rig's IR camera).
+pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings) -> DepthImage {
+    let (w, h) = (image.width as usize, image.height as usize);
+    let r = s.window_px / 2;
+    let fb = rig.ir.intrinsics.fx * rig.params.baseline_m;
+    // The reference pixel seeing the same projector ray is u + δ, δ = f·b·(1/z_ref − 1/z).
+    let shift = |z: f32| fb * (1.0 / rig.params.z_ref_m - 1.0 / z);
+    let d_min = shift(rig.params.min_range_m).floor() as i64 - 1;
+    let d_max = shift(rig.params.max_range_m).ceil() as i64 + 1;
+    let shifts = (d_max - d_min + 1) as usize;
+    let ii = Integral::new(&image.values, w, h);
+    let ir = Integral::new(&reference.values, w, h);
+    let z = (0..h)
+        .into_par_iter()
+        .flat_map_iter(|v| {
+            let mut row = vec![0.0f32; w];
+            if v >= r && v + r < h {
+                let scores = row_scores(image, reference, &ii, &ir, v, r, d_min, shifts);
+                for (u, out) in row.iter_mut().enumerate() {
+                    *out = pick(&scores, u, w, r, d_min, shifts, &ii, v, s)
+                        .map(|delta| {
+                            let d = rig.quantise(-delta);
+                            rig.depth_from_disparity(d)
+                        })
+                        .filter(|z| (rig.params.min_range_m..=rig.params.max_range_m).contains(z))
+                        .unwrap_or(0.0);
+                }
+            }
+            row
+        })
+        .collect();
+    DepthImage {
+        width: image.width,
+        height: image.height,
+        z,
+    }
+}
+
+/// ZNCC of every pixel of row `v` at every shift: `scores[u · shifts + k]` for shift `d_min + k`
+/// (−2 where the shifted window leaves the image or a window is flat).
+#[allow(clippy::too_many_arguments)]
+fn row_scores(
+    image: &IrImage,
+    reference: &IrImage,
+    ii: &Integral,
+    ir: &Integral,
+    v: usize,
+    r: usize,
+    d_min: i64,
+    shifts: usize,
+) -> Vec<f32> {
+    let w = image.width as usize;
+    let n = ((2 * r + 1) * (2 * r + 1)) as f32;
+    let mut scores = vec![-2.0f32; w * shifts];
+    let mut column = vec![0.0f32; w];
+    for k in 0..shifts {
+        let delta = d_min + k as i64;
+        // Column sums of I(u, y)·R(u + δ, y) over the window's rows.
+        for (u, c) in column.iter_mut().enumerate() {
+            let ur = u as i64 + delta;
+            *c = if ur < 0 || ur >= w as i64 {
+                0.0
+            } else {
+                (v - r..=v + r)
+                    .map(|y| image.values[y * w + u] * reference.values[y * w + ur as usize])
+                    .sum()
+            };
+        }
+        // Slide the window along the row.
+        let mut acc: f32 = column[..(2 * r + 1).min(w)].iter().sum();
+        for u in r..w.saturating_sub(r) {
+            if u > r {
+                acc += column[u + r] - column[u - r - 1];
+            }
+            let (lo, hi) = (u as i64 - r as i64 + delta, u as i64 + r as i64 + delta);
+            if lo < 0 || hi >= w as i64 {
+                continue;
+            }
+            let (mi, si) = ii.stats(u - r, u + r + 1, v - r, v + r + 1);
+            let (mr, sr) = ir.stats(lo as usize, hi as usize + 1, v - r, v + r + 1);
+            if si <= 0.0 || sr <= 0.0 {
+                continue;
+            }
+            scores[u * shifts + k] = (acc - n * mi * mr) / (n * si * sr);
+        }
+    }
+    scores
+}
+
+/// The refined shift of pixel `u`, if it passes the validity checks.
+#[allow(clippy::too_many_arguments)]
+fn pick(
+    scores: &[f32],
+    u: usize,
+    w: usize,
+    r: usize,
+    d_min: i64,
+    shifts: usize,
+    ii: &Integral,
+    v: usize,
+    s: &MatchSettings,
+) -> Option<f32> {
+    if u < r || u + r >= w {
+        return None;
+    }
+    let (_, texture) = ii.stats(u - r, u + r + 1, v - r, v + r + 1);
+    if texture < s.min_texture {
+        return None;
+    }
+    let row = &scores[u * shifts..(u + 1) * shifts];
+    let (best_k, &best) = row.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    if best < s.min_correlation {
+        return None;
+    }
+    let second = row
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k.abs_diff(best_k) > 1)
+        .map(|(_, v)| *v)
+        .fold(-2.0f32, f32::max);
+    if second > best - s.uniqueness_margin {
+        return None;
+    }
+    // Left-right: the reference pixel u + δ must match back to (nearly) the same shift.
+    let delta = d_min + best_k as i64;
+    let ur = u as i64 + delta;
+    let back = (0..shifts)
+        .filter_map(|k| {
+            let ui = ur - (d_min + k as i64);
+            (ui >= 0 && (ui as usize) < w).then(|| (k, scores[ui as usize * shifts + k]))
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    if (back.0 as f32 - best_k as f32).abs() > s.left_right_px {
+        return None;
+    }
+    // Parabola through the neighbours.
+    let sub = if best_k > 0 && best_k + 1 < shifts {
+        let (a, b, c) = (row[best_k - 1], best, row[best_k + 1]);
+        let denom = a - 2.0 * b + c;
+        if a > -2.0 && c > -2.0 && denom < 0.0 {
+            (0.5 * (a - c) / denom).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    Some(delta as f32 + sub)
+}

@@ -1,0 +1,214 @@
+//! The whole structured-light sensor: rig, projector pattern, IR camera settings, matcher and
+//! the reference image of a plane at `z_ref` (rendered once by the same IR pipeline and reused
+//! for every frame).
+
+use super::ir::{self, IrImage, IrSettings};
+use super::projector::{Pattern, PatternSettings};
+use super::rig::Rig;
+use crate::depth::block_match::{self, MatchSettings};
+use crate::depth::{ideal, DepthImage};
+use crate::geometry::{FreeSurface, Label, Mesh};
+use crate::gpu_types::{material_kind, GpuMaterial, GpuMedium};
+use crate::scene::desc::{DepthMode, SensorDesc};
+use crate::scene::Invalid;
+use crate::world::{World, WorldPart};
+use std::path::Path;
+
+/// A configured sensor with its reference image.
+pub struct StructuredLight {
+    /// The posed rig.
+    pub rig: Rig,
+    /// The projected pattern.
+    pub pattern: Pattern,
+    /// IR radiometry and noise.
+    pub ir: IrSettings,
+    /// Block matcher settings.
+    pub matcher: MatchSettings,
+    /// Pattern settings (recorded in `meta.json`).
+    pub pattern_settings: PatternSettings,
+    /// IR image of the reference plane.
+    pub reference: IrImage,
+}
+
+/// What the sensor gives for one frame.
+pub struct SensorFrame {
+    /// The IR image.
+    pub ir: IrImage,
+    /// Sensor depth (0 = no reading).
+    pub depth: DepthImage,
+}
+
+fn check(field: &str, ok: bool, message: String) -> Result<(), Invalid> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Invalid::new(field, message))
+    }
+}
+
+impl StructuredLight {
+    /// Validates the pattern, IR and matcher settings of `desc` and renders the reference image.
+    /// `dir` resolves a relative `pattern_png`; `seed` keys the IR noise.
+    pub fn new(desc: &SensorDesc, rig: Rig, dir: &Path, seed: u32) -> Result<Self, Invalid> {
+        check(
+            "sensor.ir_spp",
+            (1..=64).contains(&desc.ir_spp),
+            format!("must lie in 1..=64 (got {})", desc.ir_spp),
+        )?;
+        check(
+            "sensor.pattern_dots",
+            (900..=200_000).contains(&desc.pattern_dots),
+            format!("must lie in 900..=200000 (got {})", desc.pattern_dots),
+        )?;
+        check(
+            "sensor.dot_sigma_px",
+            desc.dot_sigma_px.is_finite() && (0.2..=5.0).contains(&desc.dot_sigma_px),
+            format!("must lie in [0.2, 5] pixels (got {})", desc.dot_sigma_px),
+        )?;
+        check(
+            "sensor.centre_dot_gain",
+            desc.centre_dot_gain.is_finite() && desc.centre_dot_gain >= 1.0,
+            format!("must be ≥ 1 (got {})", desc.centre_dot_gain),
+        )?;
+        check(
+            "sensor.pincushion",
+            desc.pincushion.is_finite() && desc.pincushion.abs() < 1.0,
+            format!("must lie in (−1, 1) (got {})", desc.pincushion),
+        )?;
+        for (field, v) in [
+            ("sensor.peak_at_1m", desc.peak_at_1m),
+            ("sensor.ambient_ir", desc.ambient_ir),
+        ] {
+            check(
+                field,
+                v.is_finite() && (0.0..=1.0e6).contains(&v),
+                format!("must be finite and ≥ 0 (got {v})"),
+            )?;
+        }
+        check(
+            "sensor.window_px",
+            desc.window_px % 2 == 1 && (3..=31).contains(&desc.window_px),
+            format!("must be odd and in 3..=31 (got {})", desc.window_px),
+        )?;
+        check(
+            "sensor.min_correlation",
+            desc.min_correlation.is_finite()
+                && desc.min_correlation > 0.0
+                && desc.min_correlation < 1.0,
+            format!("must lie in (0, 1) (got {})", desc.min_correlation),
+        )?;
+        let k = rig.ir.intrinsics;
+        // The pattern covers the IR field of view plus 10 %.
+        let half_extent = [
+            1.1 * (k.width as f32 * 0.5) / k.fx,
+            1.1 * (k.height as f32 * 0.5) / k.fy,
+        ];
+        let pattern_settings = PatternSettings {
+            seed: desc.pattern_seed,
+            dots: desc.pattern_dots,
+            dot_sigma_px: desc.dot_sigma_px,
+            centre_gain: desc.centre_dot_gain,
+            pincushion: desc.pincushion,
+            half_extent,
+        };
+        let pattern = match &desc.pattern_png {
+            Some(p) => Pattern::from_png(&dir.join(p), half_extent, k.width)
+                .map_err(|e| Invalid::new("sensor.pattern_png", e))?,
+            None => Pattern::generate(&pattern_settings, k.fx),
+        };
+        let ir = IrSettings {
+            spp: desc.ir_spp,
+            seed,
+            frame: 0,
+            peak_at_1m: desc.peak_at_1m,
+            ambient: desc.ambient_ir,
+            noise: desc.ir_noise,
+        };
+        let matcher = MatchSettings {
+            window_px: desc.window_px as usize,
+            min_correlation: desc.min_correlation,
+            ..MatchSettings::default()
+        };
+        let reference = render_reference(&rig, &pattern, &ir);
+        Ok(StructuredLight {
+            rig,
+            pattern,
+            ir,
+            matcher,
+            pattern_settings,
+            reference,
+        })
+    }
+
+    /// Captures one frame of `world`.
+    pub fn capture(&self, world: &World, surface: Option<&FreeSurface>) -> SensorFrame {
+        let ir = ir::render(world, surface, &self.rig, &self.pattern, &self.ir);
+        let depth = match self.rig.params.depth_mode {
+            DepthMode::Ideal => ideal::render(world, surface, &self.rig),
+            DepthMode::BlockMatching => {
+                block_match::depth(&ir, &self.reference, &self.rig, &self.matcher)
+            }
+        };
+        SensorFrame { ir, depth }
+    }
+}
+
+/// A white plane facing the IR camera at `z_ref` along its optical axis, in an otherwise empty
+/// world: what the sensor's factory calibration recorded.
+pub fn reference_world(rig: &Rig) -> World {
+    let cam = &rig.ir;
+    let z = rig.params.z_ref_m;
+    let centre = cam.position + cam.forward() * z;
+    let k = cam.intrinsics;
+    let (hx, hy) = (
+        2.0 * z * k.width as f32 / k.fx,
+        2.0 * z * k.height as f32 / k.fy,
+    );
+    let (right, down) = (cam.rotation.x_axis * hx, cam.rotation.y_axis * hy);
+    let positions = vec![
+        centre - right - down,
+        centre + right - down,
+        centre + right + down,
+        centre - right + down,
+    ];
+    // Counter-clockwise seen from the camera: the normal points back at it.
+    let mesh = Mesh {
+        normals: vec![-cam.forward(); 4],
+        positions,
+        triangles: vec![[0, 2, 1], [0, 3, 2]],
+        labels: vec![Label::Table; 2],
+    };
+    let white = GpuMaterial {
+        kind: material_kind::DIFFUSE,
+        roughness: 1.0,
+        coat_ior: 1.0,
+        albedo_rgb: [1.0; 3],
+        albedo_ir: 1.0,
+        albedo2_rgb: [1.0; 3],
+        albedo2_ir: 1.0,
+        ..Default::default()
+    };
+    let air = GpuMedium {
+        n_rgb: 1.0,
+        n_ir: 1.0,
+        ..Default::default()
+    };
+    World::build(
+        &[WorldPart::uniform(&mesh, 0, 0, 0)],
+        vec![white],
+        vec![air, air],
+        vec![],
+        [0.0; 4],
+    )
+}
+
+fn render_reference(rig: &Rig, pattern: &Pattern, ir: &IrSettings) -> IrImage {
+    let world = reference_world(rig);
+    // The device stores its reference pattern once, averaged at calibration: no frame noise.
+    let settings = IrSettings {
+        frame: crate::rng::stream::IR_REFERENCE_NOISE,
+        noise: false,
+        ..*ir
+    };
+    ir::render(&world, None, rig, pattern, &settings)
+}
