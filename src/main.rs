@@ -3,6 +3,7 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use liquidsim::dataset::writer::SampleDir;
 use liquidsim::scene::{self, Overrides};
 use liquidsim::{bench, pipeline};
 use std::path::PathBuf;
@@ -102,6 +103,8 @@ fn run(cli: Cli) -> Result<()> {
                 seed,
             };
             let scene = scene::load(&path, &ov)?;
+            // Claim the output folder first: an unusable one fails before a long render.
+            let sample_dir = SampleDir::create(&out)?;
             let rows = scene.camera.intrinsics.height as u64;
             let bar = if quiet {
                 ProgressBar::hidden()
@@ -116,15 +119,8 @@ fn run(cli: Cli) -> Result<()> {
             let (frame, stats) = pipeline::render_rgb(&scene, &|| bar.inc(1));
             bar.finish_and_clear();
             let sensor = pipeline::render_sensor(&scene);
-            let dir = pipeline::write_sample(
-                &scene,
-                &path,
-                &frame,
-                sensor.as_ref(),
-                &stats,
-                &out,
-                cloud,
-            )?;
+            let dir =
+                pipeline::write_sample(&scene, &path, &frame, sensor.as_ref(), sample_dir, cloud)?;
             if let Some(s) = &sensor {
                 println!(
                     "depth sensor frame in {:.2} s ({:.0} % valid depth)",

@@ -75,7 +75,8 @@ pub fn render_sensor(scene: &Scene) -> Option<SensorOutputs> {
     })
 }
 
-/// Writes a sample folder at `out`, all or nothing: `rgb.png`, `meta.json` and the ground truth;
+/// Writes a sample into `dir` (made with [`SampleDir::create`] before rendering, so that an
+/// unusable output folder is reported at once) and commits it, all or nothing: `rgb.png`, `meta.json` and the ground truth;
 /// with a sensor also `ir.png`, `depth.exr`, `depth_mm.png` (and `cloud.ply` if `cloud`), the
 /// IR camera's truth as `depth_gt.exr`/`labels.png` and the RGB camera's as
 /// `rgb_depth_gt.exr`/`rgb_labels.png` (design.md).
@@ -84,11 +85,9 @@ pub fn write_sample(
     scene_path: &Path,
     frame: &Frame,
     sensor: Option<&SensorOutputs>,
-    stats: &RenderStats,
-    out: &Path,
+    dir: SampleDir,
     cloud: bool,
 ) -> Result<PathBuf> {
-    let dir = SampleDir::create(out)?;
     let (w, h) = (frame.width, frame.height);
     let mut files = serde_json::Map::new();
     let mut note = |name: &str, camera: &str| {
@@ -136,18 +135,19 @@ pub fn write_sample(
         }
     }
     files.insert("meta.json".into(), Value::Null);
-    let mut meta = meta(scene, scene_path, stats);
+    let mut meta = meta(scene, scene_path);
     meta["files"] = Value::Object(files);
     if let (Some(s), Some(_)) = (sensor, scene.sensor.as_ref()) {
-        meta["depth"]["seconds"] = json!(s.seconds);
         meta["depth"]["valid_fraction"] = json!(s.frame.depth.valid_fraction());
     }
+    shortest_floats(&mut meta);
     formats::write_json(&dir.file("meta.json"), &meta)?;
     dir.commit()
 }
 
-/// The `meta.json` record of a sample (schema in design.md).
-pub fn meta(scene: &Scene, scene_path: &Path, stats: &RenderStats) -> Value {
+/// The `meta.json` record of a sample (schema in design.md). It holds no timings, so the same
+/// scene and seed give the same bytes.
+pub fn meta(scene: &Scene, scene_path: &Path) -> Value {
     let k = scene.camera.intrinsics;
     let l = scene.liquid;
     let c = &scene.container;
@@ -245,7 +245,7 @@ pub fn meta(scene: &Scene, scene_path: &Path, stats: &RenderStats) -> Value {
             "kind": c.kind,
             "inner_bottom_z_m": c.inner_bottom_z_m,
             "rim_z_m": c.rim_z_m,
-            "inner_radius_m": f.surface_radius_m,
+            "inner_radius_m": (f.fill_height_m > 0.0).then_some(f.surface_radius_m),
             "triangles": c.mesh.triangle_count(),
             "source": c.source.as_ref().map(|p| p.display().to_string()),
         },
@@ -257,8 +257,24 @@ pub fn meta(scene: &Scene, scene_path: &Path, stats: &RenderStats) -> Value {
             "exposure": scene.rgb.exposure,
             "noise_read_std": scene.rgb.noise_read_std,
             "noise_shot_gain": scene.rgb.noise_shot_gain,
-            "seconds": stats.seconds,
-            "rays": stats.rays,
         },
     })
+}
+
+/// Rewrites every number that came from an f32 with the shortest decimal that reads back as the
+/// same f32 (`1.3333`, not `1.333299994468689`).
+fn shortest_floats(v: &mut Value) {
+    match v {
+        Value::Number(n) if n.is_f64() => {
+            if let Some(x) = n.as_f64() {
+                let short: f64 = format!("{}", x as f32).parse().unwrap_or(x);
+                if let Some(m) = serde_json::Number::from_f64(short) {
+                    *n = m;
+                }
+            }
+        }
+        Value::Array(a) => a.iter_mut().for_each(shortest_floats),
+        Value::Object(o) => o.values_mut().for_each(shortest_floats),
+        _ => {}
+    }
 }

@@ -53,6 +53,8 @@ pub struct World {
     pub lights: Vec<GpuLight>,
     /// Environment radiance, linear RGB; [3] is the IR ambient (unused by the RGB camera).
     pub environment: [f32; 4],
+    /// Depth of the BVH (root = 1); a stack of this many entries suffices for traversal.
+    pub bvh_depth: usize,
 }
 
 impl World {
@@ -101,6 +103,7 @@ impl World {
         let tri_info = order.iter().map(|&i| info[i as usize]).collect();
         let tri_normals = order.iter().map(|&i| normals[i as usize]).collect();
         bvh.primitive_indices = (0..order.len() as u32).collect();
+        let bvh_depth = tree_depth(&bvh.nodes);
         World {
             triangles,
             tri_info,
@@ -110,6 +113,7 @@ impl World {
             media,
             lights,
             environment,
+            bvh_depth,
         }
     }
 
@@ -128,4 +132,22 @@ impl World {
         let t = &self.triangles[i];
         (t.v1 - t.v0).cross(t.v2 - t.v0).normalize()
     }
+}
+
+/// Depth of a Bvh2 node array (inner nodes have their two children at `first_index`, +1).
+fn tree_depth(nodes: &[obvhs::bvh2::node::Bvh2Node]) -> usize {
+    if nodes.is_empty() {
+        return 0;
+    }
+    let mut deepest = 0;
+    let mut stack = vec![(0usize, 1usize)];
+    while let Some((i, d)) = stack.pop() {
+        deepest = deepest.max(d);
+        let n = &nodes[i];
+        if n.prim_count == 0 {
+            stack.push((n.first_index as usize, d + 1));
+            stack.push((n.first_index as usize + 1, d + 1));
+        }
+    }
+    deepest
 }

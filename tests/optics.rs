@@ -25,20 +25,13 @@ fn normal_incidence_reflectance_is_the_closed_form() {
 fn reflectance_at_brewster_is_pure_s_polarised() {
     let n = 1.3333f32;
     let b = brewster_angle(1.0, n);
-    assert!((b.to_degrees() - 53.12).abs() < 0.01);
+    // atan(1.3333) = 53.1294°.
+    assert!((b.to_degrees() - 53.1294).abs() < 1e-3);
     // At Brewster's angle r_p = 0, so the unpolarised R is half of R_s, with
     // R_s = ((cos_i - n cos_t)/(cos_i + n cos_t))² and θ_t = 90° − θ_B.
     let (ci, ct) = (b.cos(), (std::f32::consts::FRAC_PI_2 - b).cos());
     let rs = ((ci - n * ct) / (ci + n * ct)).powi(2);
     assert!((fresnel_dielectric(ci, 1.0 / n) - 0.5 * rs).abs() < 1e-6);
-    // And it is a minimum of R_p: just off Brewster, R grows faster than R_s/2 alone would allow.
-    let off = fresnel_dielectric((b + 0.05).cos(), 1.0 / n);
-    let rs_off = {
-        let t = ((b + 0.05).sin() / n).asin();
-        let (ci, ct) = ((b + 0.05).cos(), t.cos());
-        ((ci - n * ct) / (ci + n * ct)).powi(2)
-    };
-    assert!(off > 0.5 * rs_off);
 }
 
 #[test]

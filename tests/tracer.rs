@@ -77,6 +77,45 @@ fn bvh_closest_and_any_hit_agree_with_brute_force() {
     );
 }
 
+#[test]
+fn axis_aligned_rays_find_what_brute_force_finds() {
+    // Rays along the axes through vertices and seams of the lathe mesh and the surface fan: the
+    // cases where a ray's inverse direction and edge handling matter.
+    let scene = common::load_text(MUG_WATER, 64, 48, 1);
+    let world = &scene.world;
+    let z_s = scene.fill.surface_z_m;
+    let dirs = [
+        Vec3::X,
+        Vec3::NEG_X,
+        Vec3::Y,
+        Vec3::NEG_Y,
+        Vec3::Z,
+        Vec3::NEG_Z,
+    ];
+    let mut checked = 0;
+    for o in [
+        Vec3::new(0.0, 0.0, z_s - 0.01),
+        Vec3::new(0.0, 0.0, 0.2),
+        Vec3::new(0.0, 0.0, 0.03),
+        Vec3::new(0.01, 0.0, z_s - 0.005),
+        Vec3::new(0.0, -0.3, 0.05),
+    ] {
+        for d in dirs {
+            let expected = brute_force(world, o, d).map(|(t, _)| t);
+            let got = world
+                .closest_hit(Ray::new(o.into(), d.into(), 0.0, f32::INFINITY))
+                .map(|(t, _)| t);
+            match (expected, got) {
+                (Some(a), Some(b)) => assert!((a - b).abs() < 1e-5, "{o} {d}: {a} vs {b}"),
+                (None, None) => {}
+                (a, b) => panic!("{o} along {d}: brute force {a:?}, BVH {b:?}"),
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 30);
+}
+
 /// Edges of a triangle soup keyed by exact vertex positions.
 fn open_edges(tris: &[[Vec3; 3]]) -> usize {
     use std::collections::HashMap;

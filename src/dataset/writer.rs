@@ -1,6 +1,7 @@
 //! Atomic sample folders: every file of a sample is written into a hidden temporary folder beside
 //! the destination, which replaces the destination only once all files are complete. A failure
-//! (full disk, unwritable folder, interrupted render) leaves no partial sample behind.
+//! (full disk, unwritable folder, interrupted render) leaves no partial sample behind, and an
+//! existing sample folder is only ever replaced whole.
 
 use anyhow::{bail, Context, Result};
 use std::fs;
@@ -27,7 +28,7 @@ impl SampleDir {
             .with_context(|| format!("cannot create folder {}", parent.display()))?;
         let name = target
             .file_name()
-            .with_context(|| format!("{} has no folder name", target.display()))?
+            .with_context(|| format!("{}: give the sample a folder name", target.display()))?
             .to_string_lossy()
             .into_owned();
         let temp = parent.join(format!(".{name}.partial-{}", std::process::id()));
@@ -48,21 +49,25 @@ impl SampleDir {
         self.temp.join(name)
     }
 
-    /// Moves the finished sample into place. An existing folder is replaced file by file (each
-    /// rename is atomic); files of an earlier render that this one does not write are kept.
+    /// Moves the finished sample into place. An existing folder is replaced as a whole: it is
+    /// renamed aside, the new one renamed in, and only then the old one removed; if the swap
+    /// fails, the old folder is put back.
     pub fn commit(mut self) -> Result<PathBuf> {
-        if !self.target.exists() {
+        if self.target.exists() {
+            let aside = self.temp.with_extension("old");
+            fs::rename(&self.target, &aside)
+                .with_context(|| format!("cannot replace {}", self.target.display()))?;
+            if let Err(e) = fs::rename(&self.temp, &self.target) {
+                fs::rename(&aside, &self.target).ok();
+                return Err(e).with_context(|| {
+                    format!("cannot move the sample into {}", self.target.display())
+                });
+            }
+            fs::remove_dir_all(&aside).ok();
+        } else {
             fs::rename(&self.temp, &self.target).with_context(|| {
                 format!("cannot move the sample into {}", self.target.display())
             })?;
-        } else {
-            for entry in fs::read_dir(&self.temp)? {
-                let entry = entry?;
-                let dest = self.target.join(entry.file_name());
-                fs::rename(entry.path(), &dest)
-                    .with_context(|| format!("cannot write {}", dest.display()))?;
-            }
-            fs::remove_dir(&self.temp).ok();
         }
         self.committed = true;
         Ok(self.target.clone())

@@ -129,6 +129,11 @@ fn push_oriented(mesh: &mut Mesh, tri: [u32; 3], outward: Vec2, label: Label) {
     mesh.labels.push(label);
 }
 
+/// Smallest container dimension accepted, metres (below it f32 geometry loses its shape).
+pub const MIN_LENGTH_M: f32 = 1e-4;
+/// Largest container dimension accepted, metres.
+pub const MAX_LENGTH_M: f32 = 10.0;
+
 /// Facets per quarter circle of a profile's rounded edges.
 pub const ARC_STEPS: usize = 8;
 
@@ -218,6 +223,12 @@ impl CupProfile {
             if !(v.is_finite() && v > 0.0) {
                 return Err((field, format!("must be a positive finite length (got {v})")));
             }
+            if !(MIN_LENGTH_M..=MAX_LENGTH_M).contains(&v) {
+                return Err((
+                    field,
+                    format!("must lie between {MIN_LENGTH_M} and {MAX_LENGTH_M} m (got {v})"),
+                ));
+            }
         }
         for (field, v) in [
             ("inner_fillet_radius_m", self.inner_fillet_radius_m),
@@ -243,9 +254,25 @@ impl CupProfile {
             ));
         }
         if self.bottom_thickness_m + self.inner_fillet_radius_m >= self.inner_top_z() {
+            // Blame the biggest of the three contributions relative to the height.
+            let field = if self.inner_fillet_radius_m > self.bottom_thickness_m
+                && self.inner_fillet_radius_m > 0.25 * self.height_m
+            {
+                "inner_fillet_radius_m"
+            } else if self.bottom_thickness_m > 0.5 * self.height_m {
+                "bottom_thickness_m"
+            } else {
+                "height_m"
+            };
             return Err((
-                "bottom_thickness_m",
-                "bottom and inner fillet leave no inner wall below the rim".into(),
+                field,
+                format!(
+                    "bottom_thickness_m ({}) + inner_fillet_radius_m ({}) leave no inner wall below the rim at {} m (height_m {} minus half the wall)",
+                    self.bottom_thickness_m,
+                    self.inner_fillet_radius_m,
+                    self.inner_top_z(),
+                    self.height_m
+                ),
             ));
         }
         if self.outer_fillet_radius_m >= self.bottom_thickness_m.min(self.wall_thickness_m) {
@@ -388,6 +415,12 @@ impl BowlProfile {
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err((field, format!("must be a positive finite length (got {v})")));
+            }
+            if !(MIN_LENGTH_M..=MAX_LENGTH_M).contains(&v) {
+                return Err((
+                    field,
+                    format!("must lie between {MIN_LENGTH_M} and {MAX_LENGTH_M} m (got {v})"),
+                ));
             }
         }
         if !(self.foot_height_m.is_finite() && self.foot_height_m >= 0.0) {

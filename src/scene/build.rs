@@ -19,6 +19,9 @@ use std::path::{Path, PathBuf};
 /// "Full" is this far below the rim (paper 1, section IV), metres.
 pub const FULL_BELOW_RIM_M: f32 = 0.02;
 
+/// Farthest camera accepted, metres (f32 scenes lose precision beyond).
+pub const MAX_CAMERA_DISTANCE_M: f32 = 1000.0;
+
 /// Largest image accepted, pixels (8192²: ~0.6 GB of colour, depth and labels).
 pub const MAX_PIXELS: u64 = 8192 * 8192;
 
@@ -369,7 +372,7 @@ fn describe_container(
     kind: &'static str,
     source: Option<PathBuf>,
 ) -> Result<ContainerInfo, Invalid> {
-    let (lo, hi) = mesh
+    let (_, hi) = mesh
         .bounds()
         .ok_or_else(|| Invalid::new("container", "the container has no triangles"))?;
     let tris: Vec<Triangle> = (0..mesh.triangle_count())
@@ -389,17 +392,27 @@ fn describe_container(
         0.0,
         f32::INFINITY,
     );
-    let t = tris
+    let closest = tris
         .iter()
-        .map(|t| intersect_triangle(t, &ray))
-        .fold(f32::INFINITY, f32::min);
-    if !t.is_finite() || lo.z > hi.z + 1.0 - t {
+        .enumerate()
+        .map(|(i, t)| (intersect_triangle(t, &ray), i))
+        .filter(|(t, _)| t.is_finite())
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let Some((_, hit)) = closest else {
         return Err(Invalid::new(
             "container",
-            "no inner bottom on the container's axis (is the container centred on z?)",
+            "no inner bottom on the container's axis (a glTF container must be centred on z; set center = true)",
         ));
-    }
-    let inner_bottom_z_m = hi.z + 1.0 - t;
+    };
+    // Exact height of the hit triangle's plane on the axis (f64), free of the probe ray's
+    // rounding.
+    let [a, b, c] = mesh.corners(hit).map(|p| p.as_dvec3());
+    let n = (b - a).cross(c - a);
+    let inner_bottom_z_m = if n.z.abs() > 1e-12 {
+        (a.z + (n.x * a.x + n.y * a.y) / n.z) as f32
+    } else {
+        a.z as f32
+    };
     let inner_top_z_m = (0..mesh.triangle_count())
         .filter(|&i| mesh.labels[i] == Label::InnerWall)
         .flat_map(|i| mesh.corners(i))
@@ -525,7 +538,16 @@ fn build_camera(
                 "give either position_m or angle_from_vertical_deg + distance_m, not both",
             ))
         }
-        (Some(p), false) => finite3("camera.position_m", p)?,
+        (Some(p), false) => {
+            let p = finite3("camera.position_m", p)?;
+            if p.length() > MAX_CAMERA_DISTANCE_M {
+                return Err(Invalid::new(
+                    "camera.position_m",
+                    format!("must lie within {MAX_CAMERA_DISTANCE_M} m of the origin"),
+                ));
+            }
+            p
+        }
         (None, true) => {
             let a = c
                 .angle_from_vertical_deg
@@ -540,6 +562,12 @@ fn build_camera(
                 ));
             }
             positive("camera.distance_m", d)?;
+            if d > MAX_CAMERA_DISTANCE_M {
+                return Err(Invalid::new(
+                    "camera.distance_m",
+                    format!("must be at most {MAX_CAMERA_DISTANCE_M} m (got {d})"),
+                ));
+            }
             if !c.azimuth_deg.is_finite() {
                 return Err(Invalid::new("camera.azimuth_deg", "must be finite"));
             }

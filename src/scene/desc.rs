@@ -173,8 +173,11 @@ fn half() -> f32 {
 }
 
 /// The container, chosen by `kind`.
+///
+/// Read through a flat form ([`RawContainer`]) so that a wrong value anywhere in the table is
+/// reported at its own key: serde's internally tagged enums lose the keys' positions.
 #[derive(Clone, Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(try_from = "RawContainer")]
 pub enum ContainerDesc {
     /// A coffee mug: tapered inner wall, rounded inner bottom edge and rim.
     Mug(MugDesc),
@@ -440,9 +443,10 @@ impl Default for TableDesc {
     }
 }
 
-/// A light source, chosen by `kind`. Lights are not visible to the camera themselves.
+/// A light source, chosen by `kind`. Lights are not visible to the camera themselves. Read
+/// through the flat [`RawLight`] for exact error positions.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(try_from = "RawLight")]
 pub enum LightDesc {
     /// An isotropic point light.
     Point(PointLightDesc),
@@ -473,8 +477,9 @@ pub struct AreaLightDesc {
     pub size_m: [f32; 2],
     /// Emitted radiance, W/(sr·m²) per linear RGB channel (required).
     pub radiance_w_sr_m2: [f32; 3],
-    /// Shadow samples per shading point, 1–256 (stratified across the pixel's samples as well). Default 2.
-    #[serde(default = "two")]
+    /// Shadow samples per shading point, 1–256 (stratified across the pixel's samples as well).
+    /// Default 1.
+    #[serde(default = "one_u32")]
     pub samples: u32,
 }
 
@@ -583,9 +588,256 @@ fn one() -> f32 {
 fn yes() -> bool {
     true
 }
-fn two() -> u32 {
-    2
-}
 fn minus_ninety() -> f32 {
     -90.0
+}
+
+/// Container kinds.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ContainerKind {
+    /// See [`MugDesc`].
+    Mug,
+    /// See [`PotDesc`].
+    Pot,
+    /// See [`BowlDesc`].
+    Bowl,
+    /// See [`GltfDesc`].
+    Gltf,
+}
+
+/// The `[container]` table as written: every field of every kind, each optional.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawContainer {
+    kind: ContainerKind,
+    outer_radius_m: Option<f32>,
+    height_m: Option<f32>,
+    wall_thickness_m: Option<f32>,
+    bottom_thickness_m: Option<f32>,
+    inner_taper_deg: Option<f32>,
+    inner_fillet_radius_m: Option<f32>,
+    outer_fillet_radius_m: Option<f32>,
+    rim_radius_m: Option<f32>,
+    depth_m: Option<f32>,
+    foot_radius_m: Option<f32>,
+    foot_height_m: Option<f32>,
+    segments: Option<u32>,
+    path: Option<String>,
+    scale_m_per_unit: Option<f32>,
+    up_axis: Option<UpAxis>,
+    center: Option<bool>,
+    glaze: Option<GlazeDesc>,
+}
+
+/// Refuses fields given for a kind they do not apply to; names them in backticks so the loader
+/// can point at their line.
+fn only(kind: &str, allowed: &[&str], given: &[(&str, bool)]) -> Result<(), String> {
+    match given
+        .iter()
+        .find(|(name, set)| *set && !allowed.contains(name))
+    {
+        Some((name, _)) => Err(format!(
+            "field `{name}` does not apply to kind = \"{kind}\""
+        )),
+        None => Ok(()),
+    }
+}
+
+impl TryFrom<RawContainer> for ContainerDesc {
+    type Error = String;
+
+    fn try_from(r: RawContainer) -> Result<Self, String> {
+        let given = [
+            ("outer_radius_m", r.outer_radius_m.is_some()),
+            ("height_m", r.height_m.is_some()),
+            ("wall_thickness_m", r.wall_thickness_m.is_some()),
+            ("bottom_thickness_m", r.bottom_thickness_m.is_some()),
+            ("inner_taper_deg", r.inner_taper_deg.is_some()),
+            ("inner_fillet_radius_m", r.inner_fillet_radius_m.is_some()),
+            ("outer_fillet_radius_m", r.outer_fillet_radius_m.is_some()),
+            ("rim_radius_m", r.rim_radius_m.is_some()),
+            ("depth_m", r.depth_m.is_some()),
+            ("foot_radius_m", r.foot_radius_m.is_some()),
+            ("foot_height_m", r.foot_height_m.is_some()),
+            ("segments", r.segments.is_some()),
+            ("path", r.path.is_some()),
+            ("scale_m_per_unit", r.scale_m_per_unit.is_some()),
+            ("up_axis", r.up_axis.is_some()),
+            ("center", r.center.is_some()),
+        ];
+        let glaze = r.glaze.unwrap_or_default();
+        Ok(match r.kind {
+            ContainerKind::Mug => {
+                only(
+                    "mug",
+                    &[
+                        "outer_radius_m",
+                        "height_m",
+                        "wall_thickness_m",
+                        "bottom_thickness_m",
+                        "inner_taper_deg",
+                        "inner_fillet_radius_m",
+                        "outer_fillet_radius_m",
+                        "segments",
+                    ],
+                    &given,
+                )?;
+                let d = MugDesc::default();
+                ContainerDesc::Mug(MugDesc {
+                    outer_radius_m: r.outer_radius_m.unwrap_or(d.outer_radius_m),
+                    height_m: r.height_m.unwrap_or(d.height_m),
+                    wall_thickness_m: r.wall_thickness_m.unwrap_or(d.wall_thickness_m),
+                    bottom_thickness_m: r.bottom_thickness_m.unwrap_or(d.bottom_thickness_m),
+                    inner_taper_deg: r.inner_taper_deg.unwrap_or(d.inner_taper_deg),
+                    inner_fillet_radius_m: r
+                        .inner_fillet_radius_m
+                        .unwrap_or(d.inner_fillet_radius_m),
+                    outer_fillet_radius_m: r
+                        .outer_fillet_radius_m
+                        .unwrap_or(d.outer_fillet_radius_m),
+                    segments: r.segments.unwrap_or(d.segments),
+                    glaze,
+                })
+            }
+            ContainerKind::Pot => {
+                only(
+                    "pot",
+                    &[
+                        "outer_radius_m",
+                        "height_m",
+                        "wall_thickness_m",
+                        "bottom_thickness_m",
+                        "inner_fillet_radius_m",
+                        "segments",
+                    ],
+                    &given,
+                )?;
+                let d = PotDesc::default();
+                ContainerDesc::Pot(PotDesc {
+                    outer_radius_m: r.outer_radius_m.unwrap_or(d.outer_radius_m),
+                    height_m: r.height_m.unwrap_or(d.height_m),
+                    wall_thickness_m: r.wall_thickness_m.unwrap_or(d.wall_thickness_m),
+                    bottom_thickness_m: r.bottom_thickness_m.unwrap_or(d.bottom_thickness_m),
+                    inner_fillet_radius_m: r
+                        .inner_fillet_radius_m
+                        .unwrap_or(d.inner_fillet_radius_m),
+                    segments: r.segments.unwrap_or(d.segments),
+                    glaze,
+                })
+            }
+            ContainerKind::Bowl => {
+                only(
+                    "bowl",
+                    &[
+                        "rim_radius_m",
+                        "depth_m",
+                        "wall_thickness_m",
+                        "foot_radius_m",
+                        "foot_height_m",
+                        "segments",
+                    ],
+                    &given,
+                )?;
+                let d = BowlDesc::default();
+                ContainerDesc::Bowl(BowlDesc {
+                    rim_radius_m: r.rim_radius_m.unwrap_or(d.rim_radius_m),
+                    depth_m: r.depth_m.unwrap_or(d.depth_m),
+                    wall_thickness_m: r.wall_thickness_m.unwrap_or(d.wall_thickness_m),
+                    foot_radius_m: r.foot_radius_m.unwrap_or(d.foot_radius_m),
+                    foot_height_m: r.foot_height_m.unwrap_or(d.foot_height_m),
+                    segments: r.segments.unwrap_or(d.segments),
+                    glaze,
+                })
+            }
+            ContainerKind::Gltf => {
+                only(
+                    "gltf",
+                    &["path", "scale_m_per_unit", "up_axis", "center"],
+                    &given,
+                )?;
+                ContainerDesc::Gltf(GltfDesc {
+                    path: r
+                        .path
+                        .ok_or("missing field `path` (the .gltf or .glb file)")?,
+                    scale_m_per_unit: r.scale_m_per_unit.unwrap_or(1.0),
+                    up_axis: r.up_axis.unwrap_or_default(),
+                    center: r.center.unwrap_or(true),
+                    glaze,
+                })
+            }
+        })
+    }
+}
+
+/// Light kinds.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum LightKind {
+    /// See [`PointLightDesc`].
+    Point,
+    /// See [`AreaLightDesc`].
+    Area,
+}
+
+/// A `[[light]]` table as written.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLight {
+    kind: LightKind,
+    position_m: Option<[f32; 3]>,
+    intensity_w_sr: Option<[f32; 3]>,
+    center_m: Option<[f32; 3]>,
+    look_at_m: Option<[f32; 3]>,
+    size_m: Option<[f32; 2]>,
+    radiance_w_sr_m2: Option<[f32; 3]>,
+    samples: Option<u32>,
+}
+
+impl TryFrom<RawLight> for LightDesc {
+    type Error = String;
+
+    fn try_from(r: RawLight) -> Result<Self, String> {
+        let given = [
+            ("position_m", r.position_m.is_some()),
+            ("intensity_w_sr", r.intensity_w_sr.is_some()),
+            ("center_m", r.center_m.is_some()),
+            ("look_at_m", r.look_at_m.is_some()),
+            ("size_m", r.size_m.is_some()),
+            ("radiance_w_sr_m2", r.radiance_w_sr_m2.is_some()),
+            ("samples", r.samples.is_some()),
+        ];
+        let missing = |name: &str| format!("missing field `{name}`");
+        Ok(match r.kind {
+            LightKind::Point => {
+                only("point", &["position_m", "intensity_w_sr"], &given)?;
+                LightDesc::Point(PointLightDesc {
+                    position_m: r.position_m.ok_or_else(|| missing("position_m"))?,
+                    intensity_w_sr: r.intensity_w_sr.ok_or_else(|| missing("intensity_w_sr"))?,
+                })
+            }
+            LightKind::Area => {
+                only(
+                    "area",
+                    &[
+                        "center_m",
+                        "look_at_m",
+                        "size_m",
+                        "radiance_w_sr_m2",
+                        "samples",
+                    ],
+                    &given,
+                )?;
+                LightDesc::Area(AreaLightDesc {
+                    center_m: r.center_m.ok_or_else(|| missing("center_m"))?,
+                    look_at_m: r.look_at_m.unwrap_or_default(),
+                    size_m: r.size_m.ok_or_else(|| missing("size_m"))?,
+                    radiance_w_sr_m2: r
+                        .radiance_w_sr_m2
+                        .ok_or_else(|| missing("radiance_w_sr_m2"))?,
+                    samples: r.samples.unwrap_or(1),
+                })
+            }
+        })
+    }
 }

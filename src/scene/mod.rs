@@ -161,7 +161,11 @@ impl KeyIndex {
         message: &str,
         span: Option<std::ops::Range<usize>>,
     ) -> Option<(String, usize)> {
-        let rest = message.strip_prefix("unknown field `")?;
+        // "unknown field `x`", "field `x` does not apply ..." name the key in backticks.
+        if !(message.starts_with("unknown field `") || message.starts_with("field `")) {
+            return None;
+        }
+        let rest = &message[message.find('`')? + 1..];
         let name = &rest[..rest.find('`')?];
         let span = span.unwrap_or(0..usize::MAX);
         self.entries

@@ -131,16 +131,26 @@ pub fn ground_truth(world: &World, camera: &PinholeCamera, u: f32, v: f32) -> (f
     }
 }
 
-/// Sub-pixel offset in [0, 1)² of sample `s` of `n`: one jittered sample per cell of a
-/// near-square grid, cells visited in order.
+/// Sub-pixel offset in [0, 1)² of sample `s` of `n`: one jittered sample in each cell of an
+/// `a × b = n` grid (`a` the largest divisor of `n` not above √n), so every cell is visited
+/// exactly once and the estimate stays unbiased for any `n`.
 pub fn stratified(s: u32, n: u32, rng: &mut SampleRng) -> (f32, f32) {
-    let nx = (n as f32).sqrt().ceil() as u32;
-    let ny = n.div_ceil(nx);
-    let (cx, cy) = (s % nx, s / nx);
+    let (nx, ny) = grid(n);
+    let (cx, cy) = (s % nx, (s / nx) % ny);
     (
         (cx as f32 + rng.next_f32()) / nx as f32,
         (cy as f32 + rng.next_f32()) / ny as f32,
     )
+}
+
+/// The most nearly square factorisation `nx × ny = n`, `nx ≤ ny`.
+pub fn grid(n: u32) -> (u32, u32) {
+    let n = n.max(1);
+    let nx = (1..=(n as f32).sqrt() as u32)
+        .rev()
+        .find(|d| n.is_multiple_of(*d))
+        .unwrap_or(1);
+    (nx, n / nx)
 }
 
 /// Which of a pixel's samples this is: shading decisions (environment direction, area-light
@@ -296,7 +306,8 @@ const MIN_THROUGHPUT: f32 = 1e-3;
 struct Surface {
     /// Diffuse albedo, linear RGB.
     albedo: Vec3,
-    /// Refractive index of a glossy coat over the diffuse base, if any.
+    /// Refractive index of a glossy coat over the diffuse base relative to the medium the ray
+    /// arrives through (glaze under water reflects far less than glaze in air), if any.
     coat_ior: Option<f32>,
     /// GGX alpha of the coat.
     roughness: f32,
@@ -309,20 +320,21 @@ impl Surface {
         let info = world.tri_info[hit.prim];
         let mat = &world.materials[info.material as usize];
         let ns = hit.shading_normal(world, dir);
+        let n_outside = world.ior(hit.incoming_medium(world), Band::Rgb);
         match mat.kind {
             material_kind::INTERFACE => {
                 // An opaque liquid: the diffuse medium behind a smooth Fresnel surface.
                 let m = &world.media[hit.outgoing_medium(world) as usize];
                 Surface {
                     albedo: m.albedo_rgb.into(),
-                    coat_ior: Some(m.n_rgb),
+                    coat_ior: Some(m.n_rgb / n_outside),
                     roughness: LIQUID_SURFACE_ROUGHNESS,
                     ns: hit.normal,
                 }
             }
             material_kind::COATED => Surface {
                 albedo: mat.albedo_rgb.into(),
-                coat_ior: Some(mat.coat_ior),
+                coat_ior: Some(mat.coat_ior / n_outside),
                 roughness: mat.roughness,
                 ns,
             },
@@ -468,5 +480,36 @@ pub fn srgb_encode(x: f32) -> f32 {
         12.92 * x
     } else {
         1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stratification_visits_every_cell_once_for_any_count() {
+        for n in 1..=64u32 {
+            let (nx, ny) = grid(n);
+            assert_eq!(nx * ny, n);
+            let mut seen = vec![false; n as usize];
+            let mut rng = SampleRng::new(0, 0, 0, 0);
+            for s in 0..n {
+                let (x, y) = stratified(s, n, &mut rng);
+                let cell = (y * ny as f32) as u32 * nx + (x * nx as f32) as u32;
+                assert!(!seen[cell as usize], "n {n}: cell {cell} twice");
+                seen[cell as usize] = true;
+            }
+            assert!(seen.iter().all(|c| *c));
+        }
+    }
+
+    #[test]
+    fn srgb_curve_matches_the_standard() {
+        assert_eq!(srgb_encode(0.0), 0.0);
+        assert!((srgb_encode(1.0) - 1.0).abs() < 1e-6);
+        // Linear 0.2140 ↔ sRGB 0.5 (IEC 61966-2-1).
+        assert!((srgb_encode(0.214_041) - 0.5).abs() < 1e-4);
+        assert!((srgb_encode(0.002) - 0.02584).abs() < 1e-5);
     }
 }

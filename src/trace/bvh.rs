@@ -10,6 +10,22 @@ use std::mem::MaybeUninit;
 /// Deepest tree this traversal handles; deeper trees use obvhs' own traversal.
 pub const MAX_STACK: usize = 64;
 
+/// Per-axis 1/d for the slab test. obvhs' `Ray::new` maps |d| ≤ f32::EPSILON to ±1/EPSILON
+/// (8.4e6), which makes an axis-aligned ray leave a thin box early: a ray up the z axis at
+/// x = 0 "exits" a box ending at x = 2e-9 after 1.7 cm and misses the triangle inside. ±1e30
+/// keeps the exit far away while avoiding the NaN of 0·∞.
+#[inline(always)]
+pub fn robust_inverse(d: glam::Vec3A) -> glam::Vec3A {
+    let fix = |x: f32| {
+        if x == 0.0 {
+            1e30f32.copysign(x)
+        } else {
+            1.0 / x
+        }
+    };
+    glam::Vec3A::new(fix(d.x), fix(d.y), fix(d.z))
+}
+
 /// Entry distance of `ray` into `node`'s box, or +∞ if it misses (slab test).
 #[inline(always)]
 fn enter(node: &Bvh2Node, ray: &Ray) -> f32 {
@@ -34,6 +50,7 @@ pub fn traverse<F: FnMut(&Ray, usize) -> f32>(
     any: bool,
     mut hit: F,
 ) -> Option<usize> {
+    ray.inv_direction = robust_inverse(ray.direction);
     let root = nodes.first()?;
     if enter(root, ray) >= ray.tmax {
         return None;

@@ -119,7 +119,7 @@ impl World {
 
     #[inline(always)]
     fn closest_hit_portable(&self, mut ray: Ray) -> Option<(f32, usize)> {
-        if self.bvh.max_depth >= bvh::MAX_STACK {
+        if self.bvh_depth >= bvh::MAX_STACK {
             let mut hit = RayHit::none();
             return self
                 .bvh
@@ -136,7 +136,7 @@ impl World {
 
     #[inline(always)]
     fn any_hit_portable(&self, mut ray: Ray) -> Option<usize> {
-        if self.bvh.max_depth >= bvh::MAX_STACK {
+        if self.bvh_depth >= bvh::MAX_STACK {
             let mut blocker = None;
             self.bvh.ray_traverse_miss(ray, |ray, id| {
                 let t = bvh::intersect_triangle(&self.triangles[id], ray);
