@@ -3,8 +3,12 @@
 
 fn main() {
     let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mug_water.toml");
-    match liquidsim::bench::run(&scene, 640, 480, 16, 3) {
-        Ok(report) => println!("{report}"),
+    let sensor =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/kinect_mug_water.toml");
+    match liquidsim::bench::run(&scene, 640, 480, 16, 3)
+        .and_then(|r| Ok((r, liquidsim::bench::run_sensor(&sensor, 3)?)))
+    {
+        Ok((report, sensor)) => println!("{report}\n{sensor}"),
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::exit(1);

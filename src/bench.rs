@@ -123,3 +123,89 @@ impl std::fmt::Display for BenchReport {
         )
     }
 }
+
+/// Results of the depth-sensor benchmark.
+#[derive(Clone, Debug)]
+pub struct SensorBench {
+    /// IR image (1 spp as configured) + block matching, seconds per frame (best run).
+    pub block_matching_frame_s: f64,
+    /// The IR image alone, seconds.
+    pub ir_image_s: f64,
+    /// Ideal-mode depth, seconds per frame.
+    pub ideal_frame_s: f64,
+    /// Peak resident memory of the process so far, MB (Linux `VmHWM`), if known.
+    pub peak_rss_mb: Option<f64>,
+    /// IR image size.
+    pub size: (u32, u32),
+}
+
+/// Times one Kinect frame of `scene_path` (which must have a `[sensor]`) in both depth modes.
+pub fn run_sensor(scene_path: &Path, runs: u32) -> Result<SensorBench> {
+    let scene = scene::load(scene_path, &Overrides::default())?;
+    let Some(sensor) = scene.sensor.as_ref() else {
+        anyhow::bail!("{}: the scene has no [sensor] table", scene_path.display());
+    };
+    let surface = scene.surface.as_ref();
+    let (mut bm, mut ir_only, mut ideal) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for _ in 0..runs.max(1) {
+        let start = Instant::now();
+        let image = crate::sensor::ir::render(
+            &scene.world,
+            surface,
+            &sensor.rig,
+            &sensor.pattern,
+            &sensor.ir,
+        );
+        ir_only = ir_only.min(start.elapsed().as_secs_f64());
+        let depth = crate::depth::block_match::depth(
+            &image,
+            &sensor.reference,
+            &sensor.rig,
+            &sensor.matcher,
+        );
+        bm = bm.min(start.elapsed().as_secs_f64());
+        std::hint::black_box(depth);
+        let start = Instant::now();
+        let depth = crate::depth::ideal::render(&scene.world, surface, &sensor.rig);
+        ideal = ideal.min(start.elapsed().as_secs_f64());
+        std::hint::black_box(depth);
+    }
+    let k = sensor.rig.ir.intrinsics;
+    Ok(SensorBench {
+        block_matching_frame_s: bm,
+        ir_image_s: ir_only,
+        ideal_frame_s: ideal,
+        peak_rss_mb: peak_rss_mb(),
+        size: (k.width, k.height),
+    })
+}
+
+/// Peak resident set size of this process, MB, from `/proc/self/status` (Linux).
+pub fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+impl std::fmt::Display for SensorBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (w, h) = self.size;
+        writeln!(
+            f,
+            "Kinect frame {w}x{h}, block matching: {:.3} s = {:.1} frames/s (IR image {:.3} s, matching {:.3} s)",
+            self.block_matching_frame_s,
+            1.0 / self.block_matching_frame_s,
+            self.ir_image_s,
+            self.block_matching_frame_s - self.ir_image_s
+        )?;
+        write!(
+            f,
+            "Kinect frame {w}x{h}, ideal mode: {:.3} s = {:.1} frames/s; peak memory {}",
+            self.ideal_frame_s,
+            1.0 / self.ideal_frame_s,
+            self.peak_rss_mb
+                .map_or("unknown".to_string(), |m| format!("{m:.0} MB"))
+        )
+    }
+}

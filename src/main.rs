@@ -65,6 +65,9 @@ enum Command {
         /// Runs of each measurement (the best is reported).
         #[arg(long, default_value_t = 3)]
         runs: u32,
+        /// Scene with a `[sensor]` for the depth-sensor benchmark.
+        #[arg(long, default_value = "scenes/kinect_mug_water.toml")]
+        sensor_scene: PathBuf,
     },
     /// Write the procedural containers as glTF binaries into a folder (default assets/containers).
     Assets {
@@ -145,9 +148,12 @@ fn run(cli: Cli) -> Result<()> {
             height,
             spp,
             runs,
+            sensor_scene,
         } => {
             let report = bench::run(&scene, width, height, spp, runs)?;
             println!("{report}");
+            let sensor = bench::run_sensor(&sensor_scene, runs)?;
+            println!("{sensor}");
             Ok(())
         }
         Command::Assets { out } => {

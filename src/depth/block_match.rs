@@ -85,23 +85,29 @@ pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings)
     let shifts = (d_max - d_min + 1) as usize;
     let ii = Integral::new(&image.values, w, h);
     let ir = Integral::new(&reference.values, w, h);
-    let z = (0..h)
-        .into_par_iter()
-        .flat_map_iter(|v| {
-            let mut row = vec![0.0f32; w];
-            if v >= r && v + r < h {
-                let scores = row_scores(image, reference, &ii, &ir, v, r, d_min, shifts);
-                for (u, out) in row.iter_mut().enumerate() {
-                    *out = pick(&scores, u, w, r, d_min, shifts, &ii, v, s)
-                        .map(|delta| {
-                            let d = rig.quantise(-delta);
-                            rig.depth_from_disparity(d)
-                        })
-                        .filter(|z| (rig.params.min_range_m..=rig.params.max_range_m).contains(z))
-                        .unwrap_or(0.0);
+    let rows: Vec<usize> = (0..h).collect();
+    let z = rows
+        .par_chunks(ROWS_PER_TASK)
+        .flat_map_iter(|chunk| {
+            let mut window = ColumnSums::new(image, reference, r, d_min, shifts);
+            let mut out = Vec::with_capacity(chunk.len() * w);
+            for &v in chunk {
+                let mut row = vec![0.0f32; w];
+                if v >= r && v + r < h {
+                    window.move_to(v);
+                    let scores = window.scores(&ii, &ir, v);
+                    for (u, z) in row.iter_mut().enumerate() {
+                        *z = pick(&scores, u, w, r, d_min, shifts, &ii, v, s)
+                            .map(|delta| rig.depth_from_disparity(rig.quantise(-delta)))
+                            .filter(|z| {
+                                (rig.params.min_range_m..=rig.params.max_range_m).contains(z)
+                            })
+                            .unwrap_or(0.0);
+                    }
                 }
+                out.extend(row);
             }
-            row
+            out
         })
         .collect();
     DepthImage {
@@ -111,55 +117,116 @@ pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings)
     }
 }
 
-/// ZNCC of every pixel of row `v` at every shift: `scores[u · shifts + k]` for shift `d_min + k`
-/// (−2 where the shifted window leaves the image or a window is flat).
-#[allow(clippy::too_many_arguments)]
-fn row_scores(
-    image: &IrImage,
-    reference: &IrImage,
-    ii: &Integral,
-    ir: &Integral,
-    v: usize,
+/// Rows matched by one task: the vertical window sums slide down within a task.
+const ROWS_PER_TASK: usize = 16;
+
+/// Per shift and column, the sum over the window's rows of I(u, y)·R(u + δ, y), kept up to date
+/// as the window slides down one row at a time (two products per entry and row instead of one
+/// per window row).
+struct ColumnSums<'a> {
+    image: &'a IrImage,
+    reference: &'a IrImage,
     r: usize,
     d_min: i64,
     shifts: usize,
-) -> Vec<f32> {
-    let w = image.width as usize;
-    let n = ((2 * r + 1) * (2 * r + 1)) as f32;
-    let mut scores = vec![-2.0f32; w * shifts];
-    let mut column = vec![0.0f32; w];
-    for k in 0..shifts {
-        let delta = d_min + k as i64;
-        // Column sums of I(u, y)·R(u + δ, y) over the window's rows.
-        for (u, c) in column.iter_mut().enumerate() {
-            let ur = u as i64 + delta;
-            *c = if ur < 0 || ur >= w as i64 {
-                0.0
-            } else {
-                (v - r..=v + r)
-                    .map(|y| image.values[y * w + u] * reference.values[y * w + ur as usize])
-                    .sum()
-            };
-        }
-        // Slide the window along the row.
-        let mut acc: f32 = column[..(2 * r + 1).min(w)].iter().sum();
-        for u in r..w.saturating_sub(r) {
-            if u > r {
-                acc += column[u + r] - column[u - r - 1];
-            }
-            let (lo, hi) = (u as i64 - r as i64 + delta, u as i64 + r as i64 + delta);
-            if lo < 0 || hi >= w as i64 {
-                continue;
-            }
-            let (mi, si) = ii.stats(u - r, u + r + 1, v - r, v + r + 1);
-            let (mr, sr) = ir.stats(lo as usize, hi as usize + 1, v - r, v + r + 1);
-            if si <= 0.0 || sr <= 0.0 {
-                continue;
-            }
-            scores[u * shifts + k] = (acc - n * mi * mr) / (n * si * sr);
+    row: Option<usize>,
+    sums: Vec<f32>,
+}
+
+impl<'a> ColumnSums<'a> {
+    fn new(
+        image: &'a IrImage,
+        reference: &'a IrImage,
+        r: usize,
+        d_min: i64,
+        shifts: usize,
+    ) -> Self {
+        ColumnSums {
+            image,
+            reference,
+            r,
+            d_min,
+            shifts,
+            row: None,
+            sums: vec![0.0; shifts * image.width as usize],
         }
     }
-    scores
+
+    /// Adds `sign` × the products of image row `y` at every shift.
+    fn add_row(&mut self, y: usize, sign: f32) {
+        let w = self.image.width as usize;
+        let img = &self.image.values[y * w..(y + 1) * w];
+        let reference = &self.reference.values[y * w..(y + 1) * w];
+        for k in 0..self.shifts {
+            let delta = self.d_min + k as i64;
+            let sums = &mut self.sums[k * w..(k + 1) * w];
+            let lo = (-delta).max(0) as usize;
+            let hi = (w as i64 - delta).clamp(0, w as i64) as usize;
+            for u in lo..hi {
+                sums[u] += sign * img[u] * reference[(u as i64 + delta) as usize];
+            }
+        }
+    }
+
+    /// Centres the window on row `v`.
+    fn move_to(&mut self, v: usize) {
+        let r = self.r;
+        match self.row {
+            Some(prev) if prev + 1 == v => {
+                self.add_row(prev - r, -1.0);
+                self.add_row(v + r, 1.0);
+            }
+            _ => {
+                self.sums.iter_mut().for_each(|x| *x = 0.0);
+                for y in v - r..=v + r {
+                    self.add_row(y, 1.0);
+                }
+            }
+        }
+        self.row = Some(v);
+    }
+
+    /// ZNCC of every pixel of row `v` at every shift: `scores[u · shifts + k]` for shift
+    /// `d_min + k` (−2 where the shifted window leaves the image or a window is flat).
+    fn scores(&self, ii: &Integral, ir: &Integral, v: usize) -> Vec<f32> {
+        let (w, r, shifts) = (self.image.width as usize, self.r, self.shifts);
+        let n = ((2 * r + 1) * (2 * r + 1)) as f32;
+        // Window statistics of both images along this row, computed once.
+        let stats = |t: &Integral| -> Vec<(f32, f32)> {
+            (0..w)
+                .map(|u| {
+                    if u < r || u + r >= w {
+                        (0.0, 0.0)
+                    } else {
+                        t.stats(u - r, u + r + 1, v - r, v + r + 1)
+                    }
+                })
+                .collect()
+        };
+        let (si, sr) = (stats(ii), stats(ir));
+        let mut scores = vec![-2.0f32; w * shifts];
+        for k in 0..shifts {
+            let delta = self.d_min + k as i64;
+            let column = &self.sums[k * w..(k + 1) * w];
+            let mut acc: f32 = column[..(2 * r + 1).min(w)].iter().sum();
+            for u in r..w.saturating_sub(r) {
+                if u > r {
+                    acc += column[u + r] - column[u - r - 1];
+                }
+                let ur = u as i64 + delta;
+                if ur < r as i64 || ur + r as i64 >= w as i64 {
+                    continue;
+                }
+                let (mi, di) = si[u];
+                let (mr, dr) = sr[ur as usize];
+                if di <= 0.0 || dr <= 0.0 {
+                    continue;
+                }
+                scores[u * shifts + k] = (acc - n * mi * mr) / (n * di * dr);
+            }
+        }
+        scores
+    }
 }
 
 /// The refined shift of pixel `u`, if it passes the validity checks.
