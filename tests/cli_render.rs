@@ -284,3 +284,137 @@ fn output_does_not_depend_on_the_thread_count() {
         assert_eq!(read("one", f), read("three", f), "{f}");
     }
 }
+
+#[test]
+fn bad_sensor_settings_are_refused_with_the_field_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A pattern of the wrong size and one of the wrong type (colour).
+    image::GrayImage::new(10, 10)
+        .save(tmp.path().join("small.png"))
+        .unwrap();
+    image::RgbImage::new(800, 600)
+        .save(tmp.path().join("colour.png"))
+        .unwrap();
+    let cases = [
+        (
+            "pattern_size",
+            "pattern_png = \"small.png\"",
+            "sensor.pattern_png",
+            "10x10",
+        ),
+        (
+            "pattern_type",
+            "pattern_png = \"colour.png\"",
+            "sensor.pattern_png",
+            "grey",
+        ),
+        (
+            "pattern_missing",
+            "pattern_png = \"none.png\"",
+            "sensor.pattern_png",
+            "none.png",
+        ),
+        ("z_ref", "z_ref_m = 10.0", "sensor.z_ref_m", "range"),
+        (
+            "baseline",
+            "baseline_m = 0.0",
+            "sensor.baseline_m",
+            "positive",
+        ),
+        ("fx", "ir_fx_px = -5.0", "sensor.ir_fx_px", "positive"),
+        (
+            "cx",
+            "ir_cx_px = 1000.0",
+            "sensor.ir_cx_px",
+            "inside the image",
+        ),
+        ("window", "window_px = 8", "sensor.window_px", "odd"),
+        (
+            "profile",
+            "profile = \"kinect_v9\"",
+            "sensor.profile",
+            "unknown variant",
+        ),
+        (
+            "range",
+            "min_range_m = 3.0\nmax_range_m = 2.0",
+            "sensor.max_range_m",
+            "exceed",
+        ),
+    ];
+    for (name, line, field, fragment) in cases {
+        let path = tmp.path().join(format!("{name}.toml"));
+        std::fs::write(&path, format!("{BASE}\n[sensor]\n{line}\n")).unwrap();
+        let out = tmp.path().join(format!("out_{name}"));
+        let o = render(&path, &out, &[]);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains(field), "{name}: expected `{field}` in {err}");
+        assert!(
+            err.contains(fragment),
+            "{name}: expected `{fragment}` in {err}"
+        );
+        assert!(err.contains(&format!("{name}.toml:")), "{name}: {err}");
+        assert!(!out.exists(), "{name} wrote output");
+    }
+}
+
+#[test]
+fn a_sensor_scene_writes_every_per_sample_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = common::root().join("scenes/kinect_mug_water.toml");
+    let out = tmp.path().join("k");
+    let o = render(&scene, &out, &["--cloud"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("meta.json")).unwrap()).unwrap();
+    for (f, cam) in [
+        ("rgb.png", "rgb"),
+        ("rgb_depth_gt.exr", "rgb"),
+        ("rgb_labels.png", "rgb"),
+        ("ir.png", "ir"),
+        ("depth.exr", "ir"),
+        ("depth_mm.png", "ir"),
+        ("depth_gt.exr", "ir"),
+        ("labels.png", "ir"),
+        ("cloud.ply", "ir"),
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+        assert_eq!(meta["files"][f], cam, "{f}");
+    }
+    assert_eq!(meta["depth"]["mode"], "block_matching");
+    assert_eq!(meta["depth"]["baseline_m"], 0.075);
+    assert_eq!(meta["depth"]["disparity_step_px"], 0.125);
+    assert_eq!(meta["cameras"]["ir"]["width"], 640);
+    assert!(meta["cameras"]["projector"]["pattern"]["seed"].is_u64());
+    // The projector sits 75 mm along the IR camera's x axis (row-major T_world_camera).
+    let t = |c: &str, i: usize| meta["cameras"][c]["T_world_camera"][i].as_f64().unwrap();
+    let dx = [
+        t("projector", 3) - t("ir", 3),
+        t("projector", 7) - t("ir", 7),
+        t("projector", 11) - t("ir", 11),
+    ];
+    let x_axis = [t("ir", 0), t("ir", 4), t("ir", 8)];
+    let along: f64 = dx.iter().zip(&x_axis).map(|(a, b)| a * b).sum();
+    assert!((along - 0.075).abs() < 1e-6, "{along}");
+    // depth.exr and depth_mm.png agree to the millimetre; the IR image is 16-bit.
+    let (w, h, z) = liquidsim::dataset::formats::read_depth_exr(&out.join("depth.exr")).unwrap();
+    assert_eq!((w, h), (640, 480));
+    let mm = image::open(out.join("depth_mm.png")).unwrap().to_luma16();
+    for (a, b) in z.iter().zip(mm.pixels()) {
+        assert!((a * 1000.0 - b.0[0] as f32).abs() <= 0.5 + 1e-3);
+    }
+    let valid = z.iter().filter(|v| **v > 0.0).count() as f32 / z.len() as f32;
+    assert!(valid > 0.5, "{valid}");
+    let ir = image::open(out.join("ir.png")).unwrap();
+    assert_eq!(ir.color(), image::ColorType::L16);
+    let ply = std::fs::read(out.join("cloud.ply")).unwrap();
+    let header = String::from_utf8_lossy(&ply[..200]);
+    let n: usize = header
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_eq!(n, z.iter().filter(|v| **v > 0.0).count());
+}
