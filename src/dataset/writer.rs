@@ -31,6 +31,7 @@ impl SampleDir {
             .with_context(|| format!("{}: give the sample a folder name", target.display()))?
             .to_string_lossy()
             .into_owned();
+        remove_stale(&parent, &name);
         let temp = parent.join(format!(".{name}.partial-{}", std::process::id()));
         if temp.exists() {
             fs::remove_dir_all(&temp).ok();
@@ -74,10 +75,66 @@ impl SampleDir {
     }
 }
 
+/// Removes `.NAME.partial-PID` (and `.old`) folders left by processes that no longer run (a
+/// render killed by a signal cannot clean up after itself). Where process liveness cannot be
+/// told (no `/proc`), nothing is removed.
+fn remove_stale(parent: &Path, name: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let prefix = format!(".{name}.partial-");
+    let Ok(entries) = fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = file.strip_prefix(&prefix) else {
+            continue;
+        };
+        let pid = rest.trim_end_matches(".old");
+        if pid.parse::<u32>().is_ok() && !Path::new("/proc").join(pid).exists() {
+            fs::remove_dir_all(entry.path()).ok();
+        }
+    }
+}
+
 impl Drop for SampleDir {
     fn drop(&mut self) {
         if !self.committed {
             fs::remove_dir_all(&self.temp).ok();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sample_replaces_the_old_folder_whole_and_cleans_up() {
+        let tmp = tempfile::tempdir().unwrap();
+        let target = tmp.path().join("s");
+        // A leftover of a killed render (no process has this pid) and an older sample.
+        let stale = tmp.path().join(".s.partial-4000000000");
+        fs::create_dir(&stale).unwrap();
+        fs::create_dir(&target).unwrap();
+        fs::write(target.join("old.txt"), "old").unwrap();
+        let dir = SampleDir::create(&target).unwrap();
+        assert!(!stale.exists(), "stale partial folder removed");
+        fs::write(dir.file("new.txt"), "new").unwrap();
+        dir.commit().unwrap();
+        assert!(target.join("new.txt").exists());
+        assert!(!target.join("old.txt").exists(), "replaced as a whole");
+        assert_eq!(
+            fs::read_dir(tmp.path()).unwrap().count(),
+            1,
+            "nothing else left"
+        );
+        // Dropped without commit: the temporary folder goes, the target stays as it was.
+        let dir = SampleDir::create(&target).unwrap();
+        fs::write(dir.file("half.txt"), "x").unwrap();
+        drop(dir);
+        assert!(target.join("new.txt").exists() && !target.join("half.txt").exists());
+        assert_eq!(fs::read_dir(tmp.path()).unwrap().count(), 1);
     }
 }
