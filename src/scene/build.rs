@@ -94,7 +94,8 @@ pub struct Scene {
     pub world: World,
 }
 
-fn positive(field: &str, v: f32) -> Result<f32, Invalid> {
+/// `v` if it is a positive finite number, else an error for `field`.
+pub(crate) fn positive(field: &str, v: f32) -> Result<f32, Invalid> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {

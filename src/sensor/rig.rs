@@ -4,6 +4,7 @@
 
 use super::camera::{Intrinsics, PinholeCamera};
 use crate::scene::desc::{DepthMode, SensorDesc, SensorProfile};
+use crate::scene::build::positive;
 use crate::scene::Invalid;
 use glam::Vec3;
 use serde::Serialize;
@@ -70,16 +71,6 @@ impl Rig {
     }
 }
 
-fn positive(field: &str, v: f32) -> Result<f32, Invalid> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(Invalid::new(
-            field,
-            format!("must be positive and finite (got {v})"),
-        ))
-    }
-}
 
 /// Resolves `desc` against its profile and poses the rig with its IR camera at `ir_position`
 /// looking at `look_at`.
