@@ -131,3 +131,26 @@ fn wall_depth_is_quantised_and_about_as_noisy_as_the_kinect() {
         }
     }
 }
+
+#[test]
+fn the_xtion_profile_has_its_own_focal_length_and_range() {
+    // Ideal mode: a wall at 1 m reads 1 m within a step; at 0.7 m it is inside the Kinect's
+    // range but below the Xtion's 0.8 m minimum.
+    for (z_wall, readable) in [(1.0f32, true), (0.7, false)] {
+        let s = flat_scene(z_wall, "ideal", "profile = \"xtion\"");
+        let sl = s.sensor.as_ref().unwrap();
+        assert_eq!(sl.rig.ir.intrinsics.fx, 570.0);
+        assert_eq!(sl.rig.params.profile, "xtion");
+        let frame = sl.capture(&s.world, s.surface.as_ref());
+        let k = sl.rig.ir.intrinsics;
+        let centre = frame.depth.z[(k.height / 2 * k.width + k.width / 2) as usize];
+        if readable {
+            assert!(
+                (centre - z_wall).abs() <= sl.rig.depth_step_at(z_wall),
+                "{centre}"
+            );
+        } else {
+            assert_eq!(centre, 0.0);
+        }
+    }
+}

@@ -117,6 +117,10 @@ pub struct SensorDesc {
     /// Gaussian radius of a dot, IR pixels, 0.2–5. Default 0.7.
     #[serde(default = "dot_sigma")]
     pub dot_sigma_px: f32,
+    /// Defocus blur of the projected pattern, IR pixels (Gaussian σ, adds to the dot size in
+    /// quadrature), 0–5. Default 0.3.
+    #[serde(default = "blur")]
+    pub pattern_blur_px: f32,
     /// Brightness of the tile-centre dots over the ordinary ones, ≥ 1. Default 2.
     #[serde(default = "two_f32")]
     pub centre_dot_gain: f32,
@@ -152,6 +156,9 @@ fn thirty_thousand() -> u32 {
 }
 fn dot_sigma() -> f32 {
     0.7
+}
+fn blur() -> f32 {
+    0.3
 }
 fn two_f32() -> f32 {
     2.0

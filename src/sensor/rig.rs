@@ -3,8 +3,8 @@
 //! orientation (design.md, Kinect v1 defaults).
 
 use super::camera::{Intrinsics, PinholeCamera};
-use crate::scene::desc::{DepthMode, SensorDesc, SensorProfile};
 use crate::scene::build::positive;
+use crate::scene::desc::{DepthMode, SensorDesc, SensorProfile};
 use crate::scene::Invalid;
 use glam::Vec3;
 use serde::Serialize;
@@ -70,7 +70,6 @@ impl Rig {
         z * z * self.params.disparity_step_px / fb
     }
 }
-
 
 /// Resolves `desc` against its profile and poses the rig with its IR camera at `ir_position`
 /// looking at `look_at`.

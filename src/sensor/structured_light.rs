@@ -66,6 +66,11 @@ impl StructuredLight {
             format!("must lie in [0.2, 5] pixels (got {})", desc.dot_sigma_px),
         )?;
         check(
+            "sensor.pattern_blur_px",
+            desc.pattern_blur_px.is_finite() && (0.0..=5.0).contains(&desc.pattern_blur_px),
+            format!("must lie in [0, 5] pixels (got {})", desc.pattern_blur_px),
+        )?;
+        check(
             "sensor.centre_dot_gain",
             desc.centre_dot_gain.is_finite() && desc.centre_dot_gain >= 1.0,
             format!("must be ≥ 1 (got {})", desc.centre_dot_gain),
@@ -106,7 +111,8 @@ impl StructuredLight {
         let pattern_settings = PatternSettings {
             seed: desc.pattern_seed,
             dots: desc.pattern_dots,
-            dot_sigma_px: desc.dot_sigma_px,
+            // A Gaussian dot under Gaussian blur stays Gaussian: the radii add in quadrature.
+            dot_sigma_px: desc.dot_sigma_px.hypot(desc.pattern_blur_px),
             centre_gain: desc.centre_dot_gain,
             pincushion: desc.pincushion,
             half_extent,
