@@ -13,32 +13,53 @@ use liquidsim::trace::{specular_chain, Band};
 
 const BASELINE: f32 = 0.075;
 
-/// Radius of the default mug's flat inner bottom (inside the rounded edge), metres.
-const FLAT_BOTTOM_RADIUS_M: f32 = 0.024;
+/// Radius of the flat inner bottom (inside the rounded edge) of a mug of `outer_radius_m` with
+/// the default wall (4.5 mm), taper (3°), height (95 mm), bottom (7 mm) and fillet (8 mm), less
+/// a 1 mm margin, metres.
+fn flat_bottom_radius(outer_radius_m: f32) -> f32 {
+    let straight = 0.095 - 0.00225 - 0.007 - 0.008;
+    outer_radius_m - 0.0045 - 3f32.to_radians().tan() * straight - 0.008 - 0.001
+}
 
 /// A mug of `liquid` at `fill` of full, the rig's baseline midpoint at `angle_deg` from the
 /// vertical above the surface centre, `distance_m` away.
-fn scene(liquid: &str, fill: f32, angle_deg: f32, distance_m: f32, mode: &str) -> Scene {
+fn scene(
+    liquid: &str,
+    fill: f32,
+    angle_deg: f32,
+    distance_m: f32,
+    mode: &str,
+    radius_m: f32,
+) -> Scene {
     // First find the surface height, then aim the rig so that the baseline's midpoint (not the
     // IR camera) looks at the surface centre: the surface centre is then on the perpendicular
     // bisector of the baseline, where paper 1's formula is exact.
-    let probe_text = text(liquid, fill, angle_deg, distance_m, mode, 0.0);
+    let probe_text = text(liquid, fill, angle_deg, distance_m, mode, 0.0, radius_m);
     let probe_text = &probe_text[..probe_text.find("[sensor]").unwrap()];
     let probe = common::load_text(probe_text, 32, 24, 1);
     let z_s = probe.fill.surface_z_m;
     common::load_text(
-        &text(liquid, fill, angle_deg, distance_m, mode, z_s),
+        &text(liquid, fill, angle_deg, distance_m, mode, z_s, radius_m),
         32,
         24,
         1,
     )
 }
 
-fn text(liquid: &str, fill: f32, angle: f32, distance: f32, mode: &str, z_s: f32) -> String {
+fn text(
+    liquid: &str,
+    fill: f32,
+    angle: f32,
+    distance: f32,
+    mode: &str,
+    z_s: f32,
+    radius_m: f32,
+) -> String {
     format!(
         r#"
 [container]
 kind = "mug"
+outer_radius_m = {radius_m}
 [liquid]
 name = "{liquid}"
 fill_fraction = {fill}
@@ -58,7 +79,7 @@ depth_mode = "{mode}"
 /// pixels whose view goes through the surface onto the flat inner bottom (paper 1's model is
 /// about the bottom seen through the surface; pixels that see the refracted wall are left out,
 /// which the test can tell from its own trace of the camera ray).
-fn raw_height(scene: &Scene, depth: &DepthImage) -> Option<(f32, usize)> {
+fn raw_height(scene: &Scene, depth: &DepthImage, flat_radius_m: f32) -> Option<(f32, usize)> {
     let rig = &scene.sensor.as_ref().unwrap().rig;
     let k = rig.ir.intrinsics;
     let mut heights = Vec::new();
@@ -72,7 +93,7 @@ fn raw_height(scene: &Scene, depth: &DepthImage) -> Option<(f32, usize)> {
             if !scene.liquid.opaque_ir() {
                 let dir = rig.ir.ray_direction(u as f32, v as f32);
                 let end = specular_chain(&scene.world, rig.ir.position, dir, Band::Ir, 8).unwrap();
-                let flat = end.hit.point.truncate().length() < FLAT_BOTTOM_RADIUS_M;
+                let flat = end.hit.point.truncate().length() < flat_radius_m;
                 if scene.world.label(end.hit.prim) != Label::InnerBottom || !flat {
                     continue;
                 }
@@ -106,42 +127,53 @@ fn block_matching_raw_height_follows_paper_one() {
 
 fn raw_height_follows_paper_one(mode: &str) {
     let distance = 0.7;
+    // The default mug, and a wide one whose bottom stays visible through the surface at 50°
+    // (in the default mug the near wall hides it there).
+    let cases: [(f32, &[f32]); 2] = [(0.042, &[20.0, 30.0, 40.0, 50.0]), (0.065, &[50.0])];
     let mut checked = 0;
-    for (liquid, n) in [
-        ("water", Some(1.3281f32)),
-        ("olive_oil", Some(1.463)),
-        ("milk", None),
-    ] {
-        for fill in [0.25f32, 0.5, 0.75, 1.0] {
-            for angle in [20.0f32, 30.0, 40.0, 50.0] {
-                let s = scene(liquid, fill, angle, distance, mode);
-                let sensor = s.sensor.as_ref().unwrap();
-                let rig = sensor.rig;
-                let depth = sensor.capture(&s.world, s.surface.as_ref()).depth;
-                let Some((measured, count)) = raw_height(&s, &depth) else {
-                    eprintln!("{liquid} {fill} {angle}°: surface not seen");
-                    continue;
-                };
-                let h = s.fill.fill_height_m;
-                let expected = n.map_or(h, |n| expected_raw_height(h, n, angle));
-                let step = rig.depth_step_at(distance);
-                eprintln!(
-                    "{mode} {liquid} fill {fill} α {angle}°: h {:.1} mm, raw {:.2} mm, model {:.2} mm, step {:.2} mm, {count} px",
-                    h * 1e3,
-                    measured * 1e3,
-                    expected * 1e3,
-                    step * 1e3
-                );
-                assert!(
-                    (measured - expected).abs() <= 1.5e-3 + step,
-                    "{liquid} fill {fill} α {angle}°: raw {measured} vs {expected}"
-                );
-                checked += 1;
+    for (radius, angles) in cases {
+        for (liquid, n) in [
+            ("water", Some(1.3281f32)),
+            ("olive_oil", Some(1.463)),
+            ("milk", None),
+        ] {
+            for fill in [0.25f32, 0.5, 0.75, 1.0] {
+                for &angle in angles {
+                    let s = scene(liquid, fill, angle, distance, mode, radius);
+                    let sensor = s.sensor.as_ref().unwrap();
+                    let rig = sensor.rig;
+                    let depth = sensor.capture(&s.world, s.surface.as_ref()).depth;
+                    let Some((measured, count)) =
+                        raw_height(&s, &depth, flat_bottom_radius(radius))
+                    else {
+                        assert!(
+                            radius < 0.05,
+                            "wide mug, {liquid} {fill} {angle}°: not seen"
+                        );
+                        eprintln!("{liquid} {fill} {angle}°: bottom not seen through the surface");
+                        continue;
+                    };
+                    let h = s.fill.fill_height_m;
+                    let expected = n.map_or(h, |n| expected_raw_height(h, n, angle));
+                    let step = rig.depth_step_at(distance);
+                    eprintln!(
+                        "{mode} R {radius} {liquid} fill {fill} α {angle}°: h {:.1} mm, raw {:.2} mm, model {:.2} mm, step {:.2} mm, {count} px",
+                        h * 1e3,
+                        measured * 1e3,
+                        expected * 1e3,
+                        step * 1e3
+                    );
+                    assert!(
+                        (measured - expected).abs() <= 1.5e-3 + step,
+                        "R {radius} {liquid} fill {fill} α {angle}°: raw {measured} vs {expected}"
+                    );
+                    checked += 1;
+                }
             }
         }
     }
     assert!(
-        checked >= 24,
+        checked >= 36,
         "only {checked} configurations had a visible surface"
     );
 }
