@@ -127,9 +127,9 @@ impl std::fmt::Display for BenchReport {
 /// Results of the depth-sensor benchmark.
 #[derive(Clone, Debug)]
 pub struct SensorBench {
-    /// IR image (1 spp as configured) + block matching, seconds per frame (best run).
+    /// IR image at 1 spp + block matching, seconds per frame (best run).
     pub block_matching_frame_s: f64,
-    /// The IR image alone, seconds.
+    /// The IR image alone at 1 spp, seconds.
     pub ir_image_s: f64,
     /// Ideal-mode depth, seconds per frame.
     pub ideal_frame_s: f64,
@@ -147,6 +147,11 @@ pub fn run_sensor(scene_path: &Path, runs: u32) -> Result<SensorBench> {
     };
     let surface = scene.surface.as_ref();
     let (mut bm, mut ir_only, mut ideal) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    // The figure: IR at 1 sample per pixel (scenes integrate 4 by default).
+    let one_spp = crate::sensor::ir::IrSettings {
+        spp: 1,
+        ..sensor.ir
+    };
     for _ in 0..runs.max(1) {
         let start = Instant::now();
         let image = crate::sensor::ir::render(
@@ -154,7 +159,7 @@ pub fn run_sensor(scene_path: &Path, runs: u32) -> Result<SensorBench> {
             surface,
             &sensor.rig,
             &sensor.pattern,
-            &sensor.ir,
+            &one_spp,
         );
         ir_only = ir_only.min(start.elapsed().as_secs_f64());
         let depth = crate::depth::block_match::depth(
@@ -193,7 +198,7 @@ impl std::fmt::Display for SensorBench {
         let (w, h) = self.size;
         writeln!(
             f,
-            "Kinect frame {w}x{h}, block matching: {:.3} s = {:.1} frames/s (IR image {:.3} s, matching {:.3} s)",
+            "Kinect frame {w}x{h}, IR at 1 spp + block matching: {:.3} s = {:.1} frames/s (IR image {:.3} s, matching {:.3} s)",
             self.block_matching_frame_s,
             1.0 / self.block_matching_frame_s,
             self.ir_image_s,

@@ -93,19 +93,29 @@ fn wall_depth_is_quantised_and_about_as_noisy_as_the_kinect() {
             }
             errors.sort_by(f32::total_cmp);
             let q = |f: f32| errors[((errors.len() - 1) as f32 * f) as usize];
-            // Robust σ from the 10–90 % range (Gaussian: 2.563 σ), as plane-fit noise studies
-            // discard gross mismatches.
-            let sigma = (q(0.9) - q(0.1)) / 2.563;
+            // Noise: standard deviation of the error after dropping gross mismatches (beyond six
+            // quantisation steps), as plane-fit noise studies do.
+            let step = rig.depth_step_at(z_wall);
+            let kept: Vec<f32> = errors
+                .iter()
+                .copied()
+                .filter(|e| e.abs() <= 6.0 * step)
+                .collect();
+            let mean = kept.iter().sum::<f32>() / kept.len() as f32;
+            let sigma =
+                (kept.iter().map(|e| (e - mean).powi(2)).sum::<f32>() / kept.len() as f32).sqrt();
             // Nguyen, Izadi & Lovell 2012, axial noise for a surface facing the sensor.
             let nguyen = 0.0012 + 0.0019 * (z_wall - 0.4).powi(2);
-            let step = rig.depth_step_at(z_wall);
             let valid = frame.depth.valid_fraction();
             eprintln!(
-                "{mode} wall {z_wall} m: valid {valid:.3}, median error {:.2} mm, robust σ {:.2} mm, Nguyen {:.2} mm, step {:.2} mm",
+                "{mode} wall {z_wall} m: valid {valid:.3}, median error {:.2} mm, σ {:.2} mm = {:.2} × Nguyen ({:.2} mm), step {:.2} mm, {} gross of {}",
                 q(0.5) * 1e3,
                 sigma * 1e3,
+                sigma / nguyen,
                 nguyen * 1e3,
-                step * 1e3
+                step * 1e3,
+                errors.len() - kept.len(),
+                errors.len()
             );
             // No bias beyond one quantisation step.
             assert!(
@@ -119,13 +129,17 @@ fn wall_depth_is_quantised_and_about_as_noisy_as_the_kinect() {
                 assert!(q(0.9) - q(0.1) <= step * 1.01, "{z_wall} m");
             } else {
                 assert!(valid > 0.6, "{z_wall} m: valid {valid}");
-                // Within a factor 2 of Nguyen at 0.6 m; farther out the simulated matcher is
-                // noisier than the real one (≈ 0.2 px against ≈ 0.07 px of disparity): bounded
-                // here at a factor 4, a known gap.
-                let upper = if z_wall <= 0.6 { 2.0 } else { 4.0 };
+                // Within a factor 2 of Nguyen up to 1 m; farther out the simulated disparity
+                // noise (≈ 0.15 px) exceeds the device's (≈ 0.07 px): bounded at a factor 3
+                // there, a known gap.
+                let upper = if z_wall <= 1.0 { 2.0 } else { 3.0 };
                 assert!(
                     (0.5 * nguyen..=upper * nguyen).contains(&sigma),
                     "{z_wall} m: σ {sigma} vs Nguyen {nguyen}"
+                );
+                assert!(
+                    (errors.len() - kept.len()) * 100 <= errors.len(),
+                    "gross mismatches"
                 );
             }
         }

@@ -7,6 +7,7 @@ mod common;
 use glam::Vec3;
 use liquidsim::depth::DepthImage;
 use liquidsim::geometry::Label;
+use liquidsim::scene::desc::DepthMode;
 use liquidsim::scene::Scene;
 use liquidsim::sensor::rgb::ground_truth;
 use liquidsim::trace::{specular_chain, Band};
@@ -80,14 +81,16 @@ depth_mode = "{mode}"
 /// about the bottom seen through the surface; pixels that see the refracted wall are left out,
 /// which the test can tell from its own trace of the camera ray).
 fn raw_height(scene: &Scene, depth: &DepthImage, flat_radius_m: f32) -> Option<(f32, usize)> {
-    let rig = &scene.sensor.as_ref().unwrap().rig;
+    let sensor = scene.sensor.as_ref().unwrap();
+    let rig = &sensor.rig;
     let k = rig.ir.intrinsics;
-    let mut heights = Vec::new();
-    for v in 0..k.height {
-        for u in 0..k.width {
-            let z = depth.z[(v * k.width + u) as usize];
+    let (w, h) = (k.width as usize, k.height as usize);
+    // Which pixels see the region the model is about.
+    let mut region = vec![false; w * h];
+    for v in 0..h {
+        for u in 0..w {
             let (_, label) = ground_truth(&scene.world, &rig.ir, u as f32, v as f32);
-            if z <= 0.0 || label != Label::LiquidSurface as u8 {
+            if label != Label::LiquidSurface as u8 {
                 continue;
             }
             if !scene.liquid.opaque_ir() {
@@ -97,6 +100,30 @@ fn raw_height(scene: &Scene, depth: &DepthImage, flat_radius_m: f32) -> Option<(
                 if scene.world.label(end.hit.prim) != Label::InnerBottom || !flat {
                     continue;
                 }
+            }
+            region[v * w + u] = true;
+        }
+    }
+    // Block matching reads a window: keep pixels whose whole window lies in the region (a
+    // window straddling the wall mixes two depths, on the device as here).
+    let r = if sensor.rig.params.depth_mode == DepthMode::BlockMatching {
+        sensor.matcher.window_px / 2
+    } else {
+        0
+    };
+    let inside = |u: usize, v: usize| {
+        u >= r
+            && v >= r
+            && u + r < w
+            && v + r < h
+            && (v - r..=v + r).all(|y| (u - r..=u + r).all(|x| region[y * w + x]))
+    };
+    let mut heights = Vec::new();
+    for v in 0..h {
+        for u in 0..w {
+            let z = depth.z[v * w + u];
+            if z <= 0.0 || !inside(u, v) {
+                continue;
             }
             let ray = Vec3::new((u as f32 - k.cx) / k.fx, (v as f32 - k.cy) / k.fy, 1.0);
             let p = rig.ir.position + rig.ir.rotation * (ray * z);
@@ -129,7 +156,7 @@ fn raw_height_follows_paper_one(mode: &str) {
     let distance = 0.7;
     // The default mug, and a wide one whose bottom stays visible through the surface at 50°
     // (in the default mug the near wall hides it there).
-    let cases: [(f32, &[f32]); 2] = [(0.042, &[20.0, 30.0, 40.0, 50.0]), (0.065, &[50.0])];
+    let cases: [(f32, &[f32]); 2] = [(0.042, &[20.0, 30.0, 40.0, 50.0]), (0.08, &[50.0])];
     let mut checked = 0;
     for (radius, angles) in cases {
         for (liquid, n) in [

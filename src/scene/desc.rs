@@ -105,8 +105,10 @@ pub struct SensorDesc {
     /// Largest vertical offset between camera and projector image rows that still matches,
     /// pixels (the sensor matches along rows only). Default 1.0.
     pub max_row_mismatch_px: Option<f32>,
-    /// IR samples per pixel, stratified, 1–64. Default 1.
-    #[serde(default = "one_u32")]
+    /// IR samples per pixel, stratified, 1–64: a sensor pixel integrates the pattern over its
+    /// area, and point sampling (1) aliases the dots and adds sub-pixel jitter to the matcher.
+    /// Default 4.
+    #[serde(default = "four_u32")]
     pub ir_spp: u32,
     /// Seed of the dot pattern (fixed per device; independent of the render seed). Default 0.
     #[serde(default)]
@@ -150,6 +152,9 @@ pub struct SensorDesc {
 
 fn one_u32() -> u32 {
     1
+}
+fn four_u32() -> u32 {
+    4
 }
 fn thirty_thousand() -> u32 {
     30_000
