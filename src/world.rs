@@ -51,7 +51,7 @@ pub struct World {
     pub media: Vec<GpuMedium>,
     /// Light sources.
     pub lights: Vec<GpuLight>,
-    /// Environment radiance, linear RGB; [3] is the IR ambient (unused by the RGB camera).
+    /// Environment radiance, linear RGB; element 3 is the IR ambient (unused by the RGB camera).
     pub environment: [f32; 4],
     /// Depth of the BVH (root = 1); a stack of this many entries suffices for traversal.
     pub bvh_depth: usize,
