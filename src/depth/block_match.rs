@@ -20,8 +20,11 @@ pub struct MatchSettings {
     pub min_correlation: f32,
     /// Lowest accepted standard deviation of the image window, 10-bit units.
     pub min_texture: f32,
-    /// The best shift must beat every shift more than one pixel away by this much correlation.
+    /// The best shift must beat every shift more than `uniqueness_exclusion_px` away by this
+    /// much correlation.
     pub uniqueness_margin: f32,
+    /// Shifts this close to the best belong to the same correlation peak (about the dot radius).
+    pub uniqueness_exclusion_px: usize,
     /// Largest disagreement of the left-right check, pixels.
     pub left_right_px: f32,
 }
@@ -33,6 +36,7 @@ impl Default for MatchSettings {
             min_correlation: 0.5,
             min_texture: 2.0,
             uniqueness_margin: 0.02,
+            uniqueness_exclusion_px: 1,
             left_right_px: 1.0,
         }
     }
@@ -80,8 +84,18 @@ pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings)
     let fb = rig.ir.intrinsics.fx * rig.params.baseline_m;
     // The reference pixel seeing the same projector ray is u + δ, δ = f·b·(1/z_ref − 1/z).
     let shift = |z: f32| fb * (1.0 / rig.params.z_ref_m - 1.0 / z);
-    let d_min = shift(rig.params.min_range_m).floor() as i64 - 1;
-    let d_max = shift(rig.params.max_range_m).ceil() as i64 + 1;
+    // Shifts beyond the image width can never fit a window: clamp (a tiny min_range would
+    // otherwise ask for thousands).
+    let limit = w as i64 - 2 * r as i64 - 1;
+    let d_min = (shift(rig.params.min_range_m).floor() as i64 - 1).max(-limit);
+    let d_max = (shift(rig.params.max_range_m).ceil() as i64 + 1).min(limit);
+    if d_max < d_min || limit <= 0 {
+        return DepthImage {
+            width: image.width,
+            height: image.height,
+            z: vec![0.0; w * h],
+        };
+    }
     let shifts = (d_max - d_min + 1) as usize;
     let ii = Integral::new(&image.values, w, h);
     let ir = Integral::new(&reference.values, w, h);
@@ -130,7 +144,7 @@ struct ColumnSums<'a> {
     d_min: i64,
     shifts: usize,
     row: Option<usize>,
-    sums: Vec<f32>,
+    sums: Vec<f64>,
 }
 
 impl<'a> ColumnSums<'a> {
@@ -153,7 +167,7 @@ impl<'a> ColumnSums<'a> {
     }
 
     /// Adds `sign` × the products of image row `y` at every shift.
-    fn add_row(&mut self, y: usize, sign: f32) {
+    fn add_row(&mut self, y: usize, sign: f64) {
         let w = self.image.width as usize;
         let img = &self.image.values[y * w..(y + 1) * w];
         let reference = &self.reference.values[y * w..(y + 1) * w];
@@ -163,7 +177,7 @@ impl<'a> ColumnSums<'a> {
             let lo = (-delta).max(0) as usize;
             let hi = (w as i64 - delta).clamp(0, w as i64) as usize;
             for u in lo..hi {
-                sums[u] += sign * img[u] * reference[(u as i64 + delta) as usize];
+                sums[u] += sign * (img[u] * reference[(u as i64 + delta) as usize]) as f64;
             }
         }
     }
@@ -208,7 +222,7 @@ impl<'a> ColumnSums<'a> {
         for k in 0..shifts {
             let delta = self.d_min + k as i64;
             let column = &self.sums[k * w..(k + 1) * w];
-            let mut acc: f32 = column[..(2 * r + 1).min(w)].iter().sum();
+            let mut acc: f64 = column[..(2 * r + 1).min(w)].iter().sum();
             for u in r..w.saturating_sub(r) {
                 if u > r {
                     acc += column[u + r] - column[u - r - 1];
@@ -222,7 +236,8 @@ impl<'a> ColumnSums<'a> {
                 if di <= 0.0 || dr <= 0.0 {
                     continue;
                 }
-                scores[u * shifts + k] = (acc - n * mi * mr) / (n * di * dr);
+                scores[u * shifts + k] =
+                    ((acc - (n * mi * mr) as f64) / (n * di * dr) as f64) as f32;
             }
         }
         scores
@@ -257,7 +272,7 @@ fn pick(
     let second = row
         .iter()
         .enumerate()
-        .filter(|(k, _)| k.abs_diff(best_k) > 1)
+        .filter(|(k, _)| k.abs_diff(best_k) > s.uniqueness_exclusion_px)
         .map(|(_, v)| *v)
         .fold(-2.0f32, f32::max);
     if second > best - s.uniqueness_margin {

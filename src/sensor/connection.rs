@@ -43,12 +43,16 @@ pub fn refraction_point(surface: &FreeSurface, p: Vec3, source: Vec3, n: f32) ->
         let g = n * (x - p).normalize() + (x - s).normalize();
         DVec2::new(g.x + g.z * hx as f64, g.y + g.z * hy as f64)
     };
+    let path = |q: DVec2| {
+        let x = point(q);
+        n * (x - p).length() + (x - s).length()
+    };
     // Start where the straight segment P–S crosses the mean surface height.
     let z0 = surface.height_at(p.x as f32, p.y as f32) as f64;
     let t = ((z0 - p.z) / (s.z - p.z)).clamp(0.0, 1.0);
     let mut q = (p + (s - p) * t).truncate();
-    const H: f64 = 1e-7; // metres: finite-difference step for the Hessian
-    for _ in 0..32 {
+    const H: f64 = 1e-6; // metres: finite-difference step for the Hessian
+    for _ in 0..64 {
         let g = gradient(q);
         let gx = (gradient(q + DVec2::X * H) - gradient(q - DVec2::X * H)) / (2.0 * H);
         let gy = (gradient(q + DVec2::Y * H) - gradient(q - DVec2::Y * H)) / (2.0 * H);
@@ -56,13 +60,23 @@ pub fn refraction_point(surface: &FreeSurface, p: Vec3, source: Vec3, n: f32) ->
         if !det.is_finite() || det.abs() < 1e-30 {
             return None;
         }
-        // Solve [gx gy] Δ = −g.
-        let delta = DVec2::new(
+        // Solve [gx gy] Δ = −g, then halve the step until the optical path gets shorter: plain
+        // Newton overshoots and diverges at steep incidence (beyond ~65°).
+        let mut delta = DVec2::new(
             (-g.x * gy.y + gy.x * g.y) / det,
             (-gx.x * g.y + gx.y * g.x) / det,
         );
-        q += delta;
-        if delta.length() < 1e-10 {
+        if delta.dot(g) > 0.0 {
+            delta = -g * 1e-3; // not a descent direction: fall back to a small gradient step
+        }
+        let here = path(q);
+        let mut step = 1.0;
+        while path(q + delta * step) > here && step > 1e-12 {
+            step *= 0.5;
+        }
+        let moved = delta * step;
+        q += moved;
+        if moved.length() < 1e-10 {
             return Some(point(q).as_vec3());
         }
     }
@@ -132,6 +146,25 @@ pub fn connect(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn refraction_point_converges_at_steep_incidence() {
+        // Projector 0.7 m away, P 5–66 mm under the surface, incidence up to 89°.
+        let surface = FreeSurface::Flat { z_m: 0.07 };
+        let n = 1.3281;
+        for deg in [0.0f32, 30.0, 60.0, 65.0, 70.0, 75.0, 80.0, 85.0, 89.0] {
+            for depth in [0.005f32, 0.02, 0.066] {
+                let a = deg.to_radians();
+                let s = Vec3::new(0.7 * a.sin(), 0.0, 0.07 + 0.7 * a.cos());
+                let p = Vec3::new(0.01, 0.005, 0.07 - depth);
+                let x = refraction_point(&surface, p, s, n)
+                    .unwrap_or_else(|| panic!("no convergence at {deg}°, depth {depth}"));
+                let sin_in = (x - s).normalize().truncate().length();
+                let sin_out = (p - x).normalize().truncate().length();
+                assert!((sin_in - n * sin_out).abs() < 1e-4, "{deg}° {depth}");
+            }
+        }
+    }
 
     #[test]
     fn refraction_point_obeys_snell_in_the_plane_of_incidence() {

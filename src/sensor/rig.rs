@@ -117,6 +117,15 @@ pub fn build(desc: &SensorDesc, ir_position: Vec3, look_at: Vec3) -> Result<Rig,
             format!("must exceed min_range_m ({max_range} ≤ {min_range})"),
         ));
     }
+    let span = fx * baseline * (1.0 / min_range - 1.0 / max_range);
+    if span > 4096.0 {
+        return Err(Invalid::new(
+            "sensor.min_range_m",
+            format!(
+                "the range {min_range}–{max_range} m spans {span:.0} px of disparity with f = {fx} px and b = {baseline} m; at most 4096"
+            ),
+        ));
+    }
     let z_ref = positive("sensor.z_ref_m", desc.z_ref_m.unwrap_or(1.0))?;
     if !(min_range..=max_range).contains(&z_ref) {
         return Err(Invalid::new(

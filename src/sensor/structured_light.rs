@@ -103,10 +103,13 @@ impl StructuredLight {
             format!("must lie in (0, 1) (got {})", desc.min_correlation),
         )?;
         let k = rig.ir.intrinsics;
-        // The pattern covers the IR field of view plus 10 %.
+        // The pattern covers what the IR camera can see of it: its field of view (from the
+        // principal point to the farther edge) plus the parallax b/z of the nearest depth, + 10 %.
+        let far_x = k.cx.max(k.width as f32 - 1.0 - k.cx) + 0.5;
+        let far_y = k.cy.max(k.height as f32 - 1.0 - k.cy) + 0.5;
         let half_extent = [
-            1.1 * (k.width as f32 * 0.5) / k.fx,
-            1.1 * (k.height as f32 * 0.5) / k.fy,
+            1.1 * (far_x / k.fx + rig.params.baseline_m / rig.params.min_range_m),
+            1.1 * far_y / k.fy,
         ];
         let pattern_settings = PatternSettings {
             seed: desc.pattern_seed,
@@ -133,6 +136,7 @@ impl StructuredLight {
         let matcher = MatchSettings {
             window_px: desc.window_px as usize,
             min_correlation: desc.min_correlation,
+            uniqueness_exclusion_px: pattern_settings.dot_sigma_px.ceil().max(1.0) as usize,
             ..MatchSettings::default()
         };
         let reference = render_reference(&rig, &pattern, &ir);
