@@ -5,7 +5,7 @@ use crate::geometry::Label;
 use crate::scene::Scene;
 use crate::sensor::rgb::{self, RayCounter};
 use crate::sensor::structured_light::SensorFrame;
-use crate::sensor::Frame;
+use crate::sensor::{Frame, PinholeCamera};
 use anyhow::Result;
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -89,49 +89,53 @@ pub fn write_sample(
     cloud: bool,
 ) -> Result<PathBuf> {
     let (w, h) = (frame.width, frame.height);
+    // Every file goes into the folder and into `meta.json`'s map of which camera it belongs to.
     let mut files = serde_json::Map::new();
-    let mut note = |name: &str, camera: &str| {
+    let mut put = |name: &str, camera: &str, write: &dyn Fn(&Path) -> Result<()>| {
+        write(&dir.file(name))?;
         files.insert(name.to_string(), json!(camera));
+        Ok::<(), anyhow::Error>(())
     };
-    formats::write_rgb8(&dir.file("rgb.png"), w, h, &frame.rgb)?;
-    note("rgb.png", "rgb");
+    put("rgb.png", "rgb", &|p| {
+        formats::write_rgb8(p, w, h, &frame.rgb)
+    })?;
     match (sensor, scene.sensor.as_ref()) {
         (Some(s), Some(sl)) => {
             let k = sl.rig.ir.intrinsics;
             let (iw, ih) = (k.width, k.height);
-            formats::write_depth_exr(&dir.file("rgb_depth_gt.exr"), w, h, &frame.depth_gt)?;
-            formats::write_gray8(&dir.file("rgb_labels.png"), w, h, &frame.labels)?;
-            formats::write_gray16(&dir.file("ir.png"), iw, ih, &s.frame.ir.to_u16())?;
-            formats::write_depth_exr(&dir.file("depth.exr"), iw, ih, &s.frame.depth.z)?;
-            formats::write_gray16(
-                &dir.file("depth_mm.png"),
-                iw,
-                ih,
-                &s.frame.depth.millimetres(),
-            )?;
-            formats::write_depth_exr(&dir.file("depth_gt.exr"), iw, ih, &s.depth_gt)?;
-            formats::write_gray8(&dir.file("labels.png"), iw, ih, &s.labels)?;
-            for (f, c) in [
-                ("rgb_depth_gt.exr", "rgb"),
-                ("rgb_labels.png", "rgb"),
-                ("ir.png", "ir"),
-                ("depth.exr", "ir"),
-                ("depth_mm.png", "ir"),
-                ("depth_gt.exr", "ir"),
-                ("labels.png", "ir"),
-            ] {
-                note(f, c);
-            }
+            let depth = &s.frame.depth;
+            put("rgb_depth_gt.exr", "rgb", &|p| {
+                formats::write_depth_exr(p, w, h, &frame.depth_gt)
+            })?;
+            put("rgb_labels.png", "rgb", &|p| {
+                formats::write_gray8(p, w, h, &frame.labels)
+            })?;
+            put("ir.png", "ir", &|p| {
+                formats::write_gray16(p, iw, ih, &s.frame.ir.to_u16())
+            })?;
+            put("depth.exr", "ir", &|p| {
+                formats::write_depth_exr(p, iw, ih, &depth.z)
+            })?;
+            put("depth_mm.png", "ir", &|p| {
+                formats::write_gray16(p, iw, ih, &depth.millimetres())
+            })?;
+            put("depth_gt.exr", "ir", &|p| {
+                formats::write_depth_exr(p, iw, ih, &s.depth_gt)
+            })?;
+            put("labels.png", "ir", &|p| {
+                formats::write_gray8(p, iw, ih, &s.labels)
+            })?;
             if cloud {
-                formats::write_ply(&dir.file("cloud.ply"), &s.frame.depth, &k)?;
-                note("cloud.ply", "ir");
+                put("cloud.ply", "ir", &|p| formats::write_ply(p, depth, &k))?;
             }
         }
         _ => {
-            formats::write_depth_exr(&dir.file("depth_gt.exr"), w, h, &frame.depth_gt)?;
-            formats::write_gray8(&dir.file("labels.png"), w, h, &frame.labels)?;
-            note("depth_gt.exr", "rgb");
-            note("labels.png", "rgb");
+            put("depth_gt.exr", "rgb", &|p| {
+                formats::write_depth_exr(p, w, h, &frame.depth_gt)
+            })?;
+            put("labels.png", "rgb", &|p| {
+                formats::write_gray8(p, w, h, &frame.labels)
+            })?;
         }
     }
     files.insert("meta.json".into(), Value::Null);
@@ -148,7 +152,6 @@ pub fn write_sample(
 /// The `meta.json` record of a sample (schema in design.md). It holds no timings, so the same
 /// scene and seed give the same bytes.
 pub fn meta(scene: &Scene, scene_path: &Path) -> Value {
-    let k = scene.camera.intrinsics;
     let l = scene.liquid;
     let c = &scene.container;
     let f = &scene.fill;
@@ -157,28 +160,11 @@ pub fn meta(scene: &Scene, scene_path: &Path) -> Value {
         .map(|l| ((*l as u8).to_string(), json!(l.name())))
         .collect();
     let mut cameras = serde_json::Map::new();
-    cameras.insert(
-        "rgb".into(),
-        json!({
-            "width": k.width, "height": k.height,
-            "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
-            "T_world_camera": scene.camera.world_from_camera_row_major(),
-            "model": "pinhole",
-        }),
-    );
+    cameras.insert("rgb".into(), camera_json(&scene.camera));
     let mut depth = Value::Null;
     if let Some(sl) = &scene.sensor {
         let ir = &sl.rig.ir;
-        let ki = ir.intrinsics;
-        cameras.insert(
-            "ir".into(),
-            json!({
-                "width": ki.width, "height": ki.height,
-                "fx": ki.fx, "fy": ki.fy, "cx": ki.cx, "cy": ki.cy,
-                "T_world_camera": ir.world_from_camera_row_major(),
-                "model": "pinhole",
-            }),
-        );
+        cameras.insert("ir".into(), camera_json(ir));
         let mut proj = *ir;
         proj.position = sl.rig.projector;
         cameras.insert(
@@ -277,4 +263,15 @@ fn shortest_floats(v: &mut Value) {
         Value::Object(o) => o.values_mut().for_each(shortest_floats),
         _ => {}
     }
+}
+
+/// A pinhole camera's record in `meta.json`: intrinsics and row-major `T_world_camera`.
+fn camera_json(camera: &PinholeCamera) -> Value {
+    let k = camera.intrinsics;
+    json!({
+        "width": k.width, "height": k.height,
+        "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
+        "T_world_camera": camera.world_from_camera_row_major(),
+        "model": "pinhole",
+    })
 }
