@@ -15,6 +15,8 @@
 //!      sensor::rgb ─▶ Frame { rgb, depth_gt, labels }     sensor::structured_light ─▶ IR, depth
 //!                                                         ▼
 //!      dataset (PNG / EXR / JSON, atomic sample folders, manifest.jsonl, inspect, preview)
+//!                                                         ▼
+//!      estimate::fill (reads sensor outputs only) ─▶ eval::fill (joins the truth: tables, plots)
 //! ```
 //!
 //! - [`scene`] parses strict TOML ([`scene::desc`]), looks liquids up in the library
@@ -28,6 +30,8 @@
 //! - [`gpu`] runs the same passes as WGSL compute kernels; every kernel mirrors a CPU function and
 //!   is tested against it.
 //! - [`dataset`] expands sweeps, renders them resumably and shardably, and inspects the result.
+//! - [`estimate`] holds the papers' estimators, which see only what a sensor gives; [`eval`] runs
+//!   them over datasets and reports against the ground truth.
 
 //! ## Example
 //!
@@ -47,6 +51,8 @@
 pub mod bench;
 pub mod dataset;
 pub mod depth;
+pub mod estimate;
+pub mod eval;
 pub mod geometry;
 pub mod gpu;
 pub mod gpu_types;

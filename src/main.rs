@@ -151,11 +151,59 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Estimate from recordings (never reads ground truth): `estimate fill RUN_DIR`.
+    Estimate {
+        #[command(subcommand)]
+        what: EstimateWhat,
+    },
+    /// Evaluate estimators against a dataset's ground truth: `eval fill DATASET`.
+    Eval {
+        #[command(subcommand)]
+        what: EvalWhat,
+    },
     /// Write the procedural containers as glTF binaries into a folder (default assets/containers).
     Assets {
         /// Output folder.
         #[arg(long, default_value = "assets/containers")]
         out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum EstimateWhat {
+    /// Paper 1's fill level of a cup from a run of RGB-D views: height (m and % of full),
+    /// refractiveness and clear/opaque, by RGB_DEPTH, RGB, DEPTH, HARA14 and RAW.
+    Fill {
+        /// A sample folder, a folder of sample folders, or a dataset folder with --run.
+        run_dir: PathBuf,
+        /// With a dataset folder: the run (the manifest's `run`) to estimate.
+        #[arg(long)]
+        run: Option<u64>,
+        /// A trained model (model.json from `eval fill`); default: the untrained model.
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum EvalWhat {
+    /// Run every fill-level method on every run of a dataset, join with its ground truth, and
+    /// write report.md, report.json, model.json and PNG plots (paper 1's Tables I–IV).
+    Fill {
+        /// Dataset folder (from `liquidsim dataset`).
+        dataset: PathBuf,
+        /// Training dataset; default: two-fold cross-validation over the runs of DATASET.
+        #[arg(long)]
+        train: Option<PathBuf>,
+        /// Report folder (default: DATASET/eval_fill).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
     },
 }
 
@@ -181,6 +229,30 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Estimate {
+            what:
+                EstimateWhat::Fill {
+                    run_dir,
+                    run,
+                    model,
+                    json,
+                },
+        } => estimate_fill(&run_dir, run, model.as_deref(), json),
+        Command::Eval {
+            what:
+                EvalWhat::Fill {
+                    dataset,
+                    train,
+                    out,
+                    quiet,
+                },
+        } => {
+            let out = out.unwrap_or_else(|| dataset.join("eval_fill"));
+            let report = liquidsim::eval::fill::evaluate(&dataset, train.as_deref(), &out, quiet)?;
+            print!("{}", report.summary());
+            println!("report -> {}", out.join("report.md").display());
+            Ok(())
+        }
         Command::Render {
             scene: path,
             out,
@@ -396,4 +468,35 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+fn estimate_fill(
+    run_dir: &std::path::Path,
+    run: Option<u64>,
+    model: Option<&std::path::Path>,
+    json: bool,
+) -> Result<()> {
+    use liquidsim::estimate::fill::{recording::run_dirs, run_features, FillModel};
+    let model = match model {
+        Some(p) => FillModel::load(p)?,
+        None => FillModel::default(),
+    };
+    let dirs = run_dirs(run_dir, run)?;
+    let (views, failed) = run_features(&dirs);
+    for (d, e) in &failed {
+        eprintln!("warning: {}: view skipped: {e}", d.display());
+    }
+    let est = model
+        .estimate(&views)
+        .with_context(|| format!("{}: no fill level", run_dir.display()))?;
+    if json {
+        let v = serde_json::json!({
+            "run": run_dir, "estimate": est,
+            "failed_views": failed.iter().map(|(d, e)| serde_json::json!({"dir": d, "error": e})).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("{}", est.describe());
+    Ok(())
 }

@@ -1,0 +1,730 @@
+//! `liquidsim eval fill DATASET [--train DATASET]`: every fill-level method on every run, joined
+//! with the ground truth, as the analogues of paper 1's Tables I–IV beside the paper's numbers.
+//!
+//! Runs are the manifest's `run` groups (one liquid, level and container, several views). Without
+//! `--train` the runs are split in two folds (by `run_in_combination` parity, or by `run` parity
+//! when every combination has one run): each fold is estimated by the model trained on the other.
+//! One model serves every container of a training set (the shipped paper sweeps use one mug).
+
+use crate::estimate::fill::depth_model::DepthObservation;
+use crate::estimate::fill::{view_features, FillEstimate, FillModel, TrainingView, ViewFeatures};
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The methods, in the paper's order.
+pub const METHODS: [&str; 5] = ["RGB_DEPTH", "RGB", "DEPTH", "HARA14", "RAW"];
+
+/// Paper 1, Table I (μ ± σ in mm, then in %): dataset one, dataset two.
+pub const PAPER_TABLE_I: [[(f64, f64, f64, f64); 5]; 2] = [
+    [
+        (3.1, 4.1, 6.7, 10.0),
+        (9.0, 11.2, 18.6, 24.6),
+        (4.0, 5.0, 9.7, 16.1),
+        (10.9, 11.9, 25.6, 33.3),
+        (25.2, 18.4, 46.6, 29.6),
+    ],
+    [
+        (7.6, 13.2, 33.6, 68.8),
+        (10.6, 17.4, 32.8, 61.5),
+        (8.3, 12.4, 35.8, 66.3),
+        (19.0, 16.1, 64.0, 75.8),
+        (f64::NAN, f64::NAN, f64::NAN, f64::NAN),
+    ],
+];
+
+/// Paper 1, Table IV: clear vs opaque classification rate (%) at 25/50/75/100 % and overall.
+pub const PAPER_TABLE_IV: [(f64, f64); 5] = [
+    (0.25, 68.97),
+    (0.5, 73.21),
+    (0.75, 97.59),
+    (1.0, 94.29),
+    (f64::NAN, 86.42),
+];
+
+/// Paper 1, Table II (error in % of full; HARA14 then RGB_DEPTH) per liquid and level 25/50/75/100 %.
+pub const PAPER_TABLE_II: [(&str, [(f64, f64); 4]); 7] = [
+    ("water", [(9.6, 9.7), (6.2, 2.9), (4.6, 5.3), (4.7, 10.9)]),
+    ("vodka", [(9.4, 4.9), (13.7, 9.0), (6.2, 6.6), (9.6, 8.8)]),
+    (
+        "olive_oil",
+        [(16.5, 6.0), (23.4, 14.0), (20.3, 4.7), (16.7, 3.3)],
+    ),
+    ("cola", [(19.8, 6.3), (22.2, 7.5), (1.9, 8.9), (4.5, 14.3)]),
+    (
+        "apple_juice",
+        [(18.6, 7.2), (20.3, 2.9), (2.5, 1.8), (12.3, 3.5)],
+    ),
+    (
+        "orange_juice",
+        [(62.1, 60.0), (67.6, 5.7), (41.5, 1.9), (16.7, 0.9)],
+    ),
+    (
+        "milk",
+        [(67.6, 52.8), (65.9, 4.1), (41.2, 1.6), (16.4, 1.0)],
+    ),
+];
+
+/// One run's truth, from the manifest and the samples' meta.json.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunTruth {
+    /// The manifest's run id.
+    pub run: u64,
+    /// Run index within its (container, liquid, level) combination.
+    pub run_in_combination: u64,
+    /// Liquid name.
+    pub liquid: String,
+    /// Container name.
+    pub container: String,
+    /// Fill fraction of full.
+    pub fill_fraction: f64,
+    /// True fill height (m above the inner bottom).
+    pub fill_height_m: f64,
+    /// True "full" height (m).
+    pub full_height_m: f64,
+    /// IR refractive index (`None`: IR-opaque).
+    pub n_ir: Option<f64>,
+    /// The sample folders and their inner-bottom world z.
+    pub samples: Vec<(PathBuf, f64)>,
+}
+
+/// One evaluated run.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunResult {
+    /// The truth.
+    pub truth: RunTruth,
+    /// The estimate, or why there is none.
+    pub estimate: std::result::Result<FillEstimate, String>,
+    /// Views that failed (cup not found, unreadable files), with why.
+    pub failed_views: Vec<(PathBuf, String)>,
+    /// Which fold estimated it.
+    pub fold: usize,
+    #[serde(skip)]
+    observations: Vec<DepthObservation>,
+    #[serde(skip)]
+    heights: Vec<f64>,
+}
+
+impl RunResult {
+    /// The height a method gave (m).
+    pub fn height(&self, method: &str) -> Option<f64> {
+        let e = self.estimate.as_ref().ok()?;
+        match method {
+            "RGB_DEPTH" => Some(e.rgb_depth_m),
+            "RGB" => e.rgb_m,
+            "DEPTH" => Some(e.depth_m),
+            "HARA14" => Some(e.hara14_m),
+            "RAW" => Some(e.raw_m),
+            _ => None,
+        }
+    }
+}
+
+/// Mean and (population) standard deviation.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    let s = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
+    (m, s)
+}
+
+/// Level → method → (mean, std) of |error| in % of full.
+pub type LevelTable = BTreeMap<String, BTreeMap<String, (f64, f64)>>;
+
+/// The evaluation's results.
+#[derive(Clone, Debug, Serialize)]
+pub struct FillReport {
+    /// Evaluated dataset.
+    pub dataset: PathBuf,
+    /// Training dataset, or "two-fold cross-validation".
+    pub training: String,
+    /// Sweep name from dataset.json.
+    pub sweep: String,
+    /// Every run.
+    pub runs: Vec<RunResult>,
+    /// Table I: method → (mean, std) of |error| in mm and in % of full, and the runs behind it.
+    pub table_i: BTreeMap<String, (f64, f64, f64, f64, usize)>,
+    /// Table II: liquid → level → method → (mean, std) of |error| in % of full.
+    pub table_ii: BTreeMap<String, LevelTable>,
+    /// Table III: "real" and "trained" index → (liquid A, liquid B) → classification rate (%).
+    pub table_iii: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Trained n per clear liquid (mean Eq. 22 r over its training runs).
+    pub trained_n: BTreeMap<String, f64>,
+    /// Table IV: level → clear/opaque classification rate (%), and "all".
+    pub table_iv: BTreeMap<String, (f64, usize)>,
+    /// The model(s) used, one per fold.
+    pub models: Vec<FillModel>,
+}
+
+fn read_json(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not valid JSON", path.display()))
+}
+
+/// Reads the runs of a dataset folder and their truth.
+pub fn read_runs(dataset: &Path) -> Result<(String, Vec<RunTruth>)> {
+    let manifest = dataset.join("manifest.jsonl");
+    let text = std::fs::read_to_string(&manifest).with_context(|| {
+        format!(
+            "{}: not a dataset folder (no manifest.jsonl; merge shards first)",
+            dataset.display()
+        )
+    })?;
+    let sweep = read_json(&dataset.join("dataset.json"))
+        .ok()
+        .and_then(|v| v["sweep"].as_str().map(str::to_string))
+        .unwrap_or_default();
+    let mut runs: BTreeMap<u64, RunTruth> = BTreeMap::new();
+    for (k, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let at = || format!("{}:{}", manifest.display(), k + 1);
+        let v: Value =
+            serde_json::from_str(line).with_context(|| format!("{}: not valid JSON", at()))?;
+        let field = |name: &str| -> Result<&Value> {
+            let f = &v[name];
+            if f.is_null() {
+                bail!("{}: no \"{name}\"", at());
+            }
+            Ok(f)
+        };
+        let num = |name: &str| -> Result<f64> {
+            field(name)?
+                .as_f64()
+                .with_context(|| format!("{}: \"{name}\" is not a number", at()))
+        };
+        let run = field("run")?
+            .as_u64()
+            .with_context(|| format!("{}: \"run\" is not an integer", at()))?;
+        let dir = dataset.join(
+            field("path")?
+                .as_str()
+                .with_context(|| format!("{}: \"path\" is not a string", at()))?,
+        );
+        let meta = read_json(&dir.join("meta.json"))?;
+        let inner_bottom = meta["container"]["inner_bottom_z_m"]
+            .as_f64()
+            .with_context(|| {
+                format!(
+                    "{}: no container.inner_bottom_z_m",
+                    dir.join("meta.json").display()
+                )
+            })?;
+        let full = meta["liquid"]["full_height_m"].as_f64().with_context(|| {
+            format!(
+                "{}: no liquid.full_height_m",
+                dir.join("meta.json").display()
+            )
+        })?;
+        let opaque = field("opaque_ir")?.as_bool().unwrap_or(false);
+        let entry = runs.entry(run).or_insert(RunTruth {
+            run,
+            run_in_combination: v["run_in_combination"].as_u64().unwrap_or(0),
+            liquid: field("liquid")?.as_str().unwrap_or("?").to_string(),
+            container: v["container"].as_str().unwrap_or("?").to_string(),
+            fill_fraction: num("fill_fraction")?,
+            fill_height_m: num("fill_height_m")?,
+            full_height_m: full,
+            n_ir: if opaque { None } else { Some(num("n_830nm")?) },
+            samples: Vec::new(),
+        });
+        entry.samples.push((dir, inner_bottom));
+    }
+    if runs.is_empty() {
+        bail!("{}: the manifest lists no samples", manifest.display());
+    }
+    Ok((sweep, runs.into_values().collect()))
+}
+
+fn features_of(
+    runs: &[RunTruth],
+    quiet: bool,
+    what: &str,
+) -> Vec<Vec<(PathBuf, Result<ViewFeatures, String>)>> {
+    let total: usize = runs.iter().map(|r| r.samples.len()).sum();
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(total as u64).with_style(
+            ProgressStyle::with_template(&format!(
+                "{{spinner}} {what} views {{bar:40}} {{pos}}/{{len}} [{{elapsed}} < {{eta}}]"
+            ))
+            .expect("static template"),
+        )
+    };
+    let out = runs
+        .par_iter()
+        .map(|r| {
+            r.samples
+                .par_iter()
+                .map(|(d, _)| {
+                    let f = view_features(d).map_err(|e| format!("{e:#}"));
+                    bar.inc(1);
+                    (d.clone(), f)
+                })
+                .collect()
+        })
+        .collect();
+    bar.finish_and_clear();
+    out
+}
+
+fn training_views(
+    runs: &[&RunTruth],
+    feats: &[&Vec<(PathBuf, Result<ViewFeatures, String>)>],
+) -> Vec<TrainingView> {
+    let mut out = Vec::new();
+    for (r, fs) in runs.iter().zip(feats) {
+        for ((_, f), (_, bottom)) in fs.iter().zip(&r.samples) {
+            if let Ok(f) = f {
+                out.push(TrainingView {
+                    features: f.clone(),
+                    fill_height_m: r.fill_height_m,
+                    inner_bottom_z_m: *bottom,
+                    n_ir: r.n_ir,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Evaluates `dataset` (trained on `train`, or by two-fold cross-validation) and writes
+/// report.md, report.json, model.json and plots into `out`.
+pub fn evaluate(
+    dataset: &Path,
+    train: Option<&Path>,
+    out: &Path,
+    quiet: bool,
+) -> Result<FillReport> {
+    let (sweep, runs) = read_runs(dataset)?;
+    let feats = features_of(&runs, quiet, "test");
+    // Folds: (model, indices of the runs it estimates).
+    let mut folds: Vec<(FillModel, Vec<usize>, BTreeMap<String, f64>)> = Vec::new();
+    let training;
+    if let Some(train_dir) = train {
+        training = train_dir.display().to_string();
+        let (_, truns) = read_runs(train_dir)?;
+        let tfeats = features_of(&truns, quiet, "training");
+        let tr: Vec<&RunTruth> = truns.iter().collect();
+        let tf: Vec<_> = tfeats.iter().collect();
+        let model = FillModel::train(&training_views(&tr, &tf))
+            .with_context(|| format!("training on {}", train_dir.display()))?;
+        let tn = trained_indices(&model, &tr, &tf);
+        folds.push((model, (0..runs.len()).collect(), tn));
+    } else {
+        training = "two-fold cross-validation over the runs".into();
+        let by_comb = runs.iter().any(|r| r.run_in_combination > 0);
+        let fold_of =
+            |r: &RunTruth| (if by_comb { r.run_in_combination } else { r.run } % 2) as usize;
+        for k in 0..2 {
+            let test: Vec<usize> = (0..runs.len())
+                .filter(|&i| fold_of(&runs[i]) == k)
+                .collect();
+            let tr: Vec<&RunTruth> = runs.iter().filter(|r| fold_of(r) != k).collect();
+            let tf: Vec<_> = (0..runs.len())
+                .filter(|&i| fold_of(&runs[i]) != k)
+                .map(|i| &feats[i])
+                .collect();
+            if test.is_empty() {
+                continue;
+            }
+            if tr.is_empty() {
+                bail!(
+                    "{}: cross-validation needs at least two runs; pass --train DATASET",
+                    dataset.display()
+                );
+            }
+            let model = FillModel::train(&training_views(&tr, &tf))
+                .with_context(|| format!("training fold {k} of {}", dataset.display()))?;
+            let tn = trained_indices(&model, &tr, &tf);
+            folds.push((model, test, tn));
+        }
+    }
+    let mut results: Vec<Option<RunResult>> = vec![None; runs.len()];
+    for (fold, (model, idx, _)) in folds.iter().enumerate() {
+        for &i in idx {
+            let (ok, failed): (Vec<_>, Vec<_>) = feats[i].iter().partition(|(_, f)| f.is_ok());
+            let views: Vec<ViewFeatures> =
+                ok.into_iter().map(|(_, f)| f.clone().unwrap()).collect();
+            let failed_views: Vec<(PathBuf, String)> = failed
+                .into_iter()
+                .map(|(d, f)| (d.clone(), f.clone().unwrap_err()))
+                .collect();
+            let estimate = model.estimate(&views).map_err(|e| format!("{e:#}"));
+            let (obs, _, h_c) = model.observations(&views);
+            let steps = (h_c.max(0.0) / model.height_step_m).floor() as usize;
+            results[i] = Some(RunResult {
+                truth: runs[i].clone(),
+                estimate,
+                failed_views,
+                fold,
+                observations: obs,
+                heights: (0..=steps)
+                    .map(|k| k as f64 * model.height_step_m)
+                    .collect(),
+            });
+        }
+    }
+    let runs: Vec<RunResult> = results.into_iter().flatten().collect();
+    let mut report = FillReport {
+        dataset: dataset.to_path_buf(),
+        training,
+        sweep,
+        table_i: BTreeMap::new(),
+        table_ii: BTreeMap::new(),
+        table_iii: BTreeMap::new(),
+        trained_n: BTreeMap::new(),
+        table_iv: BTreeMap::new(),
+        models: folds.iter().map(|f| f.0.clone()).collect(),
+        runs,
+    };
+    tables(&mut report, &folds);
+    write(&report, out)?;
+    Ok(report)
+}
+
+/// Trained refractive index per clear liquid: the mean Eq. 22 index over its training runs
+/// (runs called opaque count at n_H).
+fn trained_indices(
+    model: &FillModel,
+    runs: &[&RunTruth],
+    feats: &[&Vec<(PathBuf, Result<ViewFeatures, String>)>],
+) -> BTreeMap<String, f64> {
+    let mut per: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for (r, fs) in runs.iter().zip(feats) {
+        if r.n_ir.is_none() {
+            continue;
+        }
+        let views: Vec<ViewFeatures> = fs
+            .iter()
+            .filter_map(|(_, f)| f.as_ref().ok().cloned())
+            .collect();
+        if let Ok(e) = model.estimate(&views) {
+            per.entry(r.liquid.clone())
+                .or_default()
+                .push(e.refractiveness.unwrap_or(model.depth.n_range[1]));
+        }
+    }
+    per.into_iter()
+        .map(|(k, v)| (k, v.iter().sum::<f64>() / v.len() as f64))
+        .collect()
+}
+
+fn level_key(f: f64) -> String {
+    format!("{:.0} %", f * 100.0)
+}
+
+fn tables(rep: &mut FillReport, folds: &[(FillModel, Vec<usize>, BTreeMap<String, f64>)]) {
+    // Table I and II.
+    for m in METHODS {
+        let (mut mm, mut pc) = (Vec::new(), Vec::new());
+        for r in &rep.runs {
+            if let Some(h) = r.height(m) {
+                let e = (h - r.truth.fill_height_m).abs();
+                mm.push(e * 1e3);
+                pc.push(100.0 * e / r.truth.full_height_m);
+                rep.table_ii
+                    .entry(r.truth.liquid.clone())
+                    .or_default()
+                    .entry(level_key(r.truth.fill_fraction))
+                    .or_default()
+                    .entry(m.to_string())
+                    .or_insert((0.0, 0.0));
+            }
+        }
+        let (a, b) = mean_std(&mm);
+        let (c, d) = mean_std(&pc);
+        rep.table_i.insert(m.to_string(), (a, b, c, d, mm.len()));
+    }
+    let keys: Vec<(String, String, String)> = rep
+        .table_ii
+        .iter()
+        .flat_map(|(l, lv)| {
+            lv.iter()
+                .flat_map(move |(k, ms)| ms.keys().map(move |m| (l.clone(), k.clone(), m.clone())))
+        })
+        .collect();
+    for (l, k, m) in keys {
+        let v: Vec<f64> = rep
+            .runs
+            .iter()
+            .filter(|r| r.truth.liquid == l && level_key(r.truth.fill_fraction) == k)
+            .filter_map(|r| {
+                r.height(&m)
+                    .map(|h| 100.0 * (h - r.truth.fill_height_m).abs() / r.truth.full_height_m)
+            })
+            .collect();
+        rep.table_ii
+            .get_mut(&l)
+            .unwrap()
+            .get_mut(&k)
+            .unwrap()
+            .insert(m, mean_std(&v));
+    }
+    // Table IV.
+    let mut by_level: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for r in &rep.runs {
+        if let Ok(e) = &r.estimate {
+            let ok = e.opaque == r.truth.n_ir.is_none();
+            for key in [level_key(r.truth.fill_fraction), "all".to_string()] {
+                let c = by_level.entry(key).or_default();
+                c.0 += ok as usize;
+                c.1 += 1;
+            }
+        }
+    }
+    rep.table_iv = by_level
+        .into_iter()
+        .map(|(k, (a, n))| (k, (100.0 * a as f64 / n as f64, n)))
+        .collect();
+    // Table III: pairwise classification of clear liquids by Eq. 22 at r ∈ {r_A, r_B}.
+    let mut real_n: BTreeMap<String, f64> = BTreeMap::new();
+    for r in &rep.runs {
+        if let Some(n) = r.truth.n_ir {
+            real_n.insert(r.truth.liquid.clone(), n);
+        }
+    }
+    let mut trained: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for (_, _, tn) in folds {
+        for (k, v) in tn {
+            trained.entry(k.clone()).or_default().push(*v);
+        }
+    }
+    rep.trained_n = trained
+        .iter()
+        .map(|(k, v)| (k.clone(), v.iter().sum::<f64>() / v.len() as f64))
+        .collect();
+    let liquids: Vec<String> = real_n.keys().cloned().collect();
+    for (kind, fold_ns) in [("real", None), ("trained", Some(folds))] {
+        let mut table = BTreeMap::new();
+        for a in &liquids {
+            for b in &liquids {
+                if a >= b {
+                    continue;
+                }
+                let (mut ok, mut n) = (0usize, 0usize);
+                for r in rep
+                    .runs
+                    .iter()
+                    .filter(|r| &r.truth.liquid == a || &r.truth.liquid == b)
+                {
+                    if r.observations.is_empty() || r.estimate.is_err() {
+                        continue;
+                    }
+                    let model = &folds[r.fold].0;
+                    let index = |l: &str| match fold_ns {
+                        None => real_n.get(l).copied(),
+                        Some(f) => f[r.fold].2.get(l).copied(),
+                    };
+                    let (Some(na), Some(nb)) = (index(a), index(b)) else {
+                        continue;
+                    };
+                    let best = |nn: f64| {
+                        r.heights
+                            .iter()
+                            .map(|h| model.depth.ln_likelihood_at(&r.observations, *h, nn))
+                            .fold(f64::NEG_INFINITY, f64::max)
+                    };
+                    let says_a = best(na) >= best(nb);
+                    ok += (says_a == (&r.truth.liquid == a)) as usize;
+                    n += 1;
+                }
+                if n > 0 {
+                    table.insert(format!("{a} vs {b}"), 100.0 * ok as f64 / n as f64);
+                }
+            }
+        }
+        rep.table_iii.insert(kind.to_string(), table);
+    }
+}
+
+impl FillReport {
+    /// Failed runs.
+    pub fn failed_runs(&self) -> usize {
+        self.runs.iter().filter(|r| r.estimate.is_err()).count()
+    }
+
+    /// Failed views over all runs.
+    pub fn failed_views(&self) -> usize {
+        self.runs.iter().map(|r| r.failed_views.len()).sum()
+    }
+
+    /// Which of the paper's datasets this sweep mirrors (0: one, 1: two).
+    fn paper_dataset(&self) -> usize {
+        usize::from(self.sweep.contains("two"))
+    }
+
+    /// A short text summary (Table I and the clear/opaque rate).
+    pub fn summary(&self) -> String {
+        let mut s = format!(
+            "{} runs ({} failed, {} views failed), training: {}\n",
+            self.runs.len(),
+            self.failed_runs(),
+            self.failed_views(),
+            self.training
+        );
+        let p = &PAPER_TABLE_I[self.paper_dataset()];
+        for (k, m) in METHODS.iter().enumerate() {
+            let (a, b, c, d, n) = self.table_i[*m];
+            let _ = writeln!(
+                s,
+                "  {m:<10} {a:5.1} ± {b:5.1} mm  {c:5.1} ± {d:5.1} %  ({n} runs)   paper: {:.1} ± {:.1} mm",
+                p[k].0, p[k].1
+            );
+        }
+        if let Some((rate, n)) = self.table_iv.get("all") {
+            let _ = writeln!(s, "  clear/opaque: {rate:.1} % of {n} runs (paper: 86.4 %)");
+        }
+        s
+    }
+
+    /// The Markdown report.
+    pub fn markdown(&self) -> String {
+        let pd = self.paper_dataset();
+        let mut s = String::new();
+        let _ = writeln!(s, "# Fill-level evaluation (paper 1)\n");
+        let _ = writeln!(
+            s,
+            "Dataset `{}` (sweep `{}`), training: {}. {} runs, {} failed; {} views failed.\n",
+            self.dataset.display(),
+            self.sweep,
+            self.training,
+            self.runs.len(),
+            self.failed_runs(),
+            self.failed_views()
+        );
+        let _ = writeln!(s, "Errors are |estimate − truth| per run; % is of the run's \"full\" height (2 cm below the rim).");
+        let _ = writeln!(
+            s,
+            "Paper numbers are from its dataset {} (real Kinect/Xtion data).\n",
+            ["one", "two"][pd]
+        );
+        let _ = writeln!(s, "## Table I: fill-level error\n\n| Method | μ ± σ [mm] | μ ± σ [%] | runs | paper [mm] | paper [%] |\n|---|---|---|---|---|---|");
+        for (k, m) in METHODS.iter().enumerate() {
+            let (a, b, c, d, n) = self.table_i[*m];
+            let p = PAPER_TABLE_I[pd][k];
+            let _ = writeln!(
+                s,
+                "| {m} | {a:.1} ± {b:.1} | {c:.1} ± {d:.1} | {n} | {:.1} ± {:.1} | {:.1} ± {:.1} |",
+                p.0, p.1, p.2, p.3
+            );
+        }
+        let _ = writeln!(s, "\n![errors by method](errors_by_method.png)\n");
+        let _ = writeln!(s, "## Table II: error in % of full per liquid and level (HARA14 / RGB_DEPTH; paper in brackets)\n");
+        let levels: Vec<String> = [0.25, 0.5, 0.75, 1.0]
+            .iter()
+            .map(|f| level_key(*f))
+            .collect();
+        let _ = writeln!(
+            s,
+            "| Liquid | {} |\n|---|---|---|---|---|",
+            levels.join(" | ")
+        );
+        for (liq, lv) in &self.table_ii {
+            let paper = PAPER_TABLE_II
+                .iter()
+                .find(|(n, _)| n == liq)
+                .map(|(_, v)| v);
+            let cells: Vec<String> = levels
+                .iter()
+                .enumerate()
+                .map(|(k, l)| match lv.get(l) {
+                    Some(ms) => {
+                        let h = ms.get("HARA14").copied().unwrap_or((f64::NAN, f64::NAN));
+                        let r = ms.get("RGB_DEPTH").copied().unwrap_or((f64::NAN, f64::NAN));
+                        let p = paper
+                            .map(|p| format!(" [{:.1} / {:.1}]", p[k].0, p[k].1))
+                            .unwrap_or_default();
+                        format!("{:.1} ± {:.1} / {:.1} ± {:.1}{p}", h.0, h.1, r.0, r.1)
+                    }
+                    None => "–".into(),
+                })
+                .collect();
+            let _ = writeln!(s, "| {liq} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(s, "\n![error by level](error_by_level.png)\n");
+        let _ = writeln!(
+            s,
+            "## Table III: pairwise classification of clear liquids by Eq. 22 (%)\n"
+        );
+        let _ = writeln!(s, "Each run of liquid A or B is assigned the index (A's or B's) with the higher max-over-h likelihood. \"real\" uses the liquids' tabulated IR indices, \"trained\" the mean Eq. 22 index of the training runs. Paper: 32–94 %, olive oil best separated (its n = 1.47 stands apart).\n");
+        let _ = writeln!(s, "| Pair | real n | trained n |\n|---|---|---|");
+        if let Some(real) = self.table_iii.get("real") {
+            for (pair, rate) in real {
+                let t = self
+                    .table_iii
+                    .get("trained")
+                    .and_then(|t| t.get(pair))
+                    .map_or("–".into(), |v| format!("{v:.1}"));
+                let _ = writeln!(s, "| {pair} | {rate:.1} | {t} |");
+            }
+        }
+        let _ = writeln!(
+            s,
+            "\nTrained indices: {}\n",
+            self.trained_n
+                .iter()
+                .map(|(k, v)| format!("{k} {v:.3}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(s, "![refractiveness](refractiveness.png)\n");
+        let _ = writeln!(s, "## Table IV: clear vs opaque (Eq. 22: opaque iff r = ∞)\n\n| Level | rate [%] | runs | paper [%] |\n|---|---|---|---|");
+        for (k, (rate, n)) in &self.table_iv {
+            let paper = PAPER_TABLE_IV
+                .iter()
+                .find(|(f, _)| (k == "all" && f.is_nan()) || level_key(*f) == *k)
+                .map_or("–".into(), |p| format!("{:.2}", p.1));
+            let _ = writeln!(s, "| {k} | {rate:.1} | {n} | {paper} |");
+        }
+        let failed: Vec<&RunResult> = self.runs.iter().filter(|r| r.estimate.is_err()).collect();
+        if !failed.is_empty() || self.failed_views() > 0 {
+            let _ = writeln!(s, "\n## Failures\n");
+            for r in failed {
+                let _ = writeln!(
+                    s,
+                    "- run {} ({} {}): {}",
+                    r.truth.run,
+                    r.truth.liquid,
+                    level_key(r.truth.fill_fraction),
+                    r.estimate.as_ref().unwrap_err()
+                );
+            }
+            for r in &self.runs {
+                for (d, e) in &r.failed_views {
+                    let _ = writeln!(s, "- view {}: {e}", d.display());
+                }
+            }
+        }
+        s
+    }
+}
+
+fn write(rep: &FillReport, out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let put = |name: &str, bytes: &[u8]| -> Result<()> {
+        let tmp = out.join(format!(".{name}.tmp"));
+        std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
+        std::fs::rename(&tmp, out.join(name))
+            .with_context(|| format!("{}: cannot write", out.join(name).display()))
+    };
+    put("report.json", serde_json::to_string_pretty(rep)?.as_bytes())?;
+    put(
+        "model.json",
+        serde_json::to_string_pretty(&rep.models[0])?.as_bytes(),
+    )?;
+    super::plot::fill_plots(rep, out)?;
+    put("report.md", rep.markdown().as_bytes())?;
+    Ok(())
+}

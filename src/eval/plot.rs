@@ -1,0 +1,263 @@
+//! PNG figures of the evaluation reports (plotters, drawn into a buffer and encoded by `image`).
+//! Text uses the bundled DejaVu Sans (`assets/fonts`, Bitstream Vera licence), so plots look the
+//! same on every machine, fonts installed or not.
+
+use super::fill::{mean_std, FillReport, METHODS, PAPER_TABLE_I};
+use anyhow::{anyhow, Context, Result};
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("../../assets/fonts/DejaVuSans.ttf"),
+        );
+    });
+}
+
+const SIZE: (u32, u32) = (800, 500);
+
+/// Draws into an RGB buffer with `draw`, then writes it as PNG at `path` (atomically).
+fn png(
+    path: &Path,
+    draw: impl FnOnce(DrawingArea<BitMapBackend, plotters::coord::Shift>) -> Result<()>,
+) -> Result<()> {
+    register_font();
+    let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        draw(root.clone())?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, buf).context("plot buffer")?;
+    let tmp = path.with_extension("png.tmp");
+    img.save_with_format(&tmp, image::ImageFormat::Png)
+        .with_context(|| format!("{}: cannot write", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+fn e<E: std::fmt::Display>(x: E) -> anyhow::Error {
+    anyhow!("plotting: {x}")
+}
+
+/// Writes errors_by_method.png, error_by_level.png and refractiveness.png.
+pub fn fill_plots(rep: &FillReport, out: &Path) -> Result<()> {
+    let pd = usize::from(rep.sweep.contains("two"));
+    // Mean |error| per method (ours, the paper's) with ±σ whiskers.
+    png(&out.join("errors_by_method.png"), |root| {
+        let top = METHODS
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let (a, b, ..) = rep.table_i[*m];
+                let p = PAPER_TABLE_I[pd][k];
+                (a + b).max(p.0 + p.1)
+            })
+            .filter(|x| x.is_finite())
+            .fold(1.0, f64::max);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "Fill-level error per method (mean ± std)",
+                ("sans-serif", 22),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0f64..METHODS.len() as f64, 0f64..top * 1.1)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(METHODS.len() * 2 + 1)
+            .x_label_formatter(&|x| {
+                let k = x.floor() as usize;
+                if (x - x.floor() - 0.5).abs() < 0.01 && k < METHODS.len() {
+                    METHODS[k].to_string()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("|error| [mm]")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        for (k, m) in METHODS.iter().enumerate() {
+            let (a, b, ..) = rep.table_i[*m];
+            let p = PAPER_TABLE_I[pd][k];
+            for (off, (mean, sd), color) in [
+                (0.15, (a, b), BLUE.mix(0.8)),
+                (0.5, (p.0, p.1), RED.mix(0.5)),
+            ] {
+                if !mean.is_finite() {
+                    continue;
+                }
+                let x0 = k as f64 + off;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(x0, 0.0), (x0 + 0.33, mean)],
+                        color.filled(),
+                    )))
+                    .map_err(e)?;
+                let xc = x0 + 0.165;
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(xc, (mean - sd).max(0.0)), (xc, mean + sd)],
+                        BLACK,
+                    )))
+                    .map_err(e)?;
+            }
+        }
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(0.0, 0.0), (0.0, 0.0)],
+                BLUE.mix(0.8).filled(),
+            )))
+            .map_err(e)?
+            .label("liquidsim (simulated)")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], BLUE.mix(0.8).filled()));
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(0.0, 0.0), (0.0, 0.0)],
+                RED.mix(0.5).filled(),
+            )))
+            .map_err(e)?
+            .label(format!("paper 1, dataset {}", ["one", "two"][pd]))
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], RED.mix(0.5).filled()));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        Ok(())
+    })?;
+    // Mean |error| in % of full per level, one line per method.
+    let levels = [0.25, 0.5, 0.75, 1.0];
+    png(&out.join("error_by_level.png"), |root| {
+        let series: Vec<(&str, Vec<(f64, f64)>)> = METHODS
+            .iter()
+            .map(|m| {
+                let pts = levels
+                    .iter()
+                    .filter_map(|f| {
+                        let v: Vec<f64> = rep
+                            .runs
+                            .iter()
+                            .filter(|r| (r.truth.fill_fraction - f).abs() < 1e-6)
+                            .filter_map(|r| {
+                                r.height(m).map(|h| {
+                                    100.0 * (h - r.truth.fill_height_m).abs()
+                                        / r.truth.full_height_m
+                                })
+                            })
+                            .collect();
+                        let (mean, _) = mean_std(&v);
+                        mean.is_finite().then_some((f * 100.0, mean))
+                    })
+                    .collect();
+                (*m, pts)
+            })
+            .collect();
+        let top = series
+            .iter()
+            .flat_map(|s| s.1.iter().map(|p| p.1))
+            .fold(1.0, f64::max);
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Error by fill level", ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(20f64..105f64, 0f64..top * 1.1)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("fill level [% of full]")
+            .y_desc("mean |error| [% of full]")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        for (k, (m, pts)) in series.into_iter().enumerate() {
+            let color = Palette99::pick(k).to_rgba();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(e)?
+                .label(m)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 15, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
+                .map_err(e)?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        Ok(())
+    })?;
+    // Estimated refractiveness per run against the tabulated index (∞ drawn at the top).
+    png(&out.join("refractiveness.png"), |root| {
+        let liquids: Vec<String> = rep.table_ii.keys().cloned().collect();
+        let inf_at = 1.52;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "Eq. 22 refractiveness per run (top row: ∞ = opaque)",
+                ("sans-serif", 22),
+            )
+            .margin(15)
+            .x_label_area_size(60)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0f64..liquids.len().max(1) as f64, 1.30f64..1.54f64)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(liquids.len() * 2 + 1)
+            .x_label_formatter(&|x| {
+                let k = x.floor() as usize;
+                if (x - x.floor() - 0.5).abs() < 0.01 && k < liquids.len() {
+                    liquids[k].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("refractiveness r")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(e)?;
+        for (k, l) in liquids.iter().enumerate() {
+            let runs: Vec<_> = rep.runs.iter().filter(|r| &r.truth.liquid == l).collect();
+            let pts: Vec<(f64, f64)> = runs
+                .iter()
+                .enumerate()
+                .filter_map(|(j, r)| {
+                    let est = r.estimate.as_ref().ok()?;
+                    let x = k as f64 + 0.2 + 0.6 * (j as f64 + 0.5) / runs.len() as f64;
+                    Some((x, est.refractiveness.unwrap_or(inf_at)))
+                })
+                .collect();
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, BLUE.filled())))
+                .map_err(e)?;
+            let truth = runs.first().and_then(|r| r.truth.n_ir).unwrap_or(inf_at);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(k as f64 + 0.1, truth), (k as f64 + 0.9, truth)],
+                    RED.stroke_width(2),
+                )))
+                .map_err(e)?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}

@@ -1,0 +1,230 @@
+//! Paper 1's fill-level estimators end to end: two small dataset-one-style sweeps on different
+//! seeds (train, test), `liquidsim eval fill TEST --train TRAIN`, and `estimate fill` on one run;
+//! plus the clear errors on bad input.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn liquidsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_liquidsim"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "failed: {}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A reduced dataset one: water, olive oil and milk at half and full, one run of four views
+/// (20°–50° from vertical at 0.6–0.8 m), the Kinect at 640x480 with one IR sample per pixel.
+fn sweep(dir: &Path, name: &str, seed: u32) -> std::path::PathBuf {
+    let text = format!(
+        r#"[sweep]
+name = "{name}"
+seed = {seed}
+
+[axes]
+containers = [{{ kind = "mug" }}]
+liquids = ["water", "olive_oil", "milk"]
+fill_fractions = [0.5, 1.0]
+runs = 1
+views_per_run = 4
+
+[path]
+angle_from_vertical_deg = [20.0, 50.0]
+distance_m = [0.6, 0.8]
+azimuth_deg = [-90.0, -90.0]
+
+[base]
+sensor = {{ profile = "kinect_v1", depth_mode = "block_matching", ir_spp = 1 }}
+render = {{ width_px = 640, height_px = 480, spp = 4 }}
+"#
+    );
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run_json(report: &Value, liquid: &str, level: f64) -> Vec<Value> {
+    report["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| {
+            r["truth"]["liquid"] == liquid
+                && (r["truth"]["fill_fraction"].as_f64().unwrap() - level).abs() < 1e-9
+        })
+        .cloned()
+        .collect()
+}
+
+#[test]
+fn eval_fill_on_reduced_dataset_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (train, test) = (tmp.path().join("train"), tmp.path().join("test"));
+    for (name, seed, out) in [("fill_train", 21, &train), ("fill_test", 22, &test)] {
+        let s = sweep(tmp.path(), name, seed);
+        ok(&liquidsim(&[
+            "dataset",
+            s.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--quiet",
+        ]));
+    }
+    let out = tmp.path().join("report");
+    let text = ok(&liquidsim(&[
+        "eval",
+        "fill",
+        test.to_str().unwrap(),
+        "--train",
+        train.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    assert!(text.contains("RGB_DEPTH"), "{text}");
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 6, "one run per liquid and level");
+    // Every run is estimated or counted as failed; here the cup is found in every run.
+    let failed = runs
+        .iter()
+        .filter(|r| r["estimate"].get("Err").is_some())
+        .count();
+    assert_eq!(
+        failed,
+        0,
+        "{:#?}",
+        runs.iter().map(|r| &r["estimate"]).collect::<Vec<_>>()
+    );
+
+    let t1 = &report["table_i"];
+    let mean = |m: &str| t1[m][0].as_f64().unwrap();
+    println!(
+        "RGB_DEPTH {:.1} RGB {:.1} DEPTH {:.1} HARA14 {:.1} RAW {:.1} mm",
+        mean("RGB_DEPTH"),
+        mean("RGB"),
+        mean("DEPTH"),
+        mean("HARA14"),
+        mean("RAW")
+    );
+    assert!(
+        mean("RGB_DEPTH") < mean("HARA14"),
+        "RGB_DEPTH must beat HARA14"
+    );
+    assert!(mean("RGB_DEPTH") < mean("RAW"), "RGB_DEPTH must beat RAW");
+
+    // Physics the estimators rest on: milk (IR-opaque) reads its true height in the point
+    // cloud within a few quantisation steps; water, refracting, reads well below it (Eq. 11 gives
+    // 0.27–0.41 of it at 20°–50°; the per-view median of the refracted bottom can read lower
+    // where few points return, so only the upper bound is asserted).
+    for level in [0.5, 1.0] {
+        for r in run_json(&report, "milk", level) {
+            let (raw, truth) = (
+                r["estimate"]["Ok"]["raw_m"].as_f64().unwrap(),
+                r["truth"]["fill_height_m"].as_f64().unwrap(),
+            );
+            assert!(
+                (raw - truth).abs() < 0.004,
+                "milk {level}: raw {raw} vs {truth}"
+            );
+        }
+        for r in run_json(&report, "water", level) {
+            let (raw, truth) = (
+                r["estimate"]["Ok"]["raw_m"].as_f64().unwrap(),
+                r["truth"]["fill_height_m"].as_f64().unwrap(),
+            );
+            let ratio = raw / truth;
+            assert!(ratio < 0.5, "water {level}: raw/truth {ratio}");
+        }
+    }
+    // The report's files.
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for section in ["Table I", "Table II", "Table III", "Table IV", "paper"] {
+        assert!(md.contains(section), "report.md lacks {section}");
+    }
+    for png in [
+        "errors_by_method.png",
+        "error_by_level.png",
+        "refractiveness.png",
+    ] {
+        let img = image::open(out.join(png)).unwrap();
+        assert_eq!((img.width(), img.height()), (800, 500));
+    }
+
+    // `estimate fill` on one run of the test set with the trained model, as JSON.
+    let model = out.join("model.json");
+    let est: Value = serde_json::from_str(&ok(&liquidsim(&[
+        "estimate",
+        "fill",
+        test.to_str().unwrap(),
+        "--run",
+        "0",
+        "--model",
+        model.to_str().unwrap(),
+        "--json",
+    ])))
+    .unwrap();
+    let h = est["estimate"]["rgb_depth_m"].as_f64().unwrap();
+    let truth = run_json(&report, "water", 0.5)[0]["truth"]["fill_height_m"]
+        .as_f64()
+        .unwrap();
+    let same = runs.iter().find(|r| r["truth"]["run"] == 0).unwrap();
+    assert_eq!(
+        h,
+        same["estimate"]["Ok"]["rgb_depth_m"].as_f64().unwrap(),
+        "CLI and eval agree"
+    );
+    assert!(truth > 0.0);
+}
+
+#[test]
+fn estimate_fill_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    // An empty folder.
+    let o = liquidsim(&["estimate", "fill", tmp.path().to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("no sample folders"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A sample without a depth camera.
+    let s = tmp.path().join("s");
+    std::fs::create_dir(&s).unwrap();
+    std::fs::write(s.join("meta.json"), r#"{"cameras": {"rgb": {"width": 4}}}"#).unwrap();
+    let o = liquidsim(&["estimate", "fill", s.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("cameras.ir") && err.contains("meta.json"),
+        "{err}"
+    );
+    // A damaged model file.
+    std::fs::write(tmp.path().join("m.json"), r#"{"bottom_thickness_m": 1}"#).unwrap();
+    let o = liquidsim(&[
+        "estimate",
+        "fill",
+        s.to_str().unwrap(),
+        "--model",
+        tmp.path().join("m.json").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a fill-level model"));
+    // eval on a folder that is not a dataset.
+    let o = liquidsim(&["eval", "fill", tmp.path().to_str().unwrap(), "--quiet"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("manifest.jsonl"));
+}
