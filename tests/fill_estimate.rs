@@ -120,6 +120,16 @@ fn eval_fill_on_reduced_dataset_one() {
         mean("HARA14"),
         mean("RAW")
     );
+    // Clear vs opaque by Eq. 22 (the issue asks ≥ 90 %; the paper reached 86.4 %).
+    let clear_opaque = report["table_iv"]["all"][0].as_f64().unwrap();
+    assert!(clear_opaque >= 90.0, "clear/opaque {clear_opaque} %");
+    for r in runs {
+        let e = &r["estimate"]["Ok"];
+        println!(
+            "{} {}: r = {} (opaque {})",
+            r["truth"]["liquid"], r["truth"]["fill_fraction"], e["refractiveness"], e["opaque"]
+        );
+    }
     assert!(
         mean("RGB_DEPTH") < mean("HARA14"),
         "RGB_DEPTH must beat HARA14"
@@ -210,6 +220,37 @@ fn estimate_fill_bad_input() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         err.contains("cameras.ir") && err.contains("meta.json"),
+        "{err}"
+    );
+    // Images that do not match their cameras' sizes.
+    let v = tmp.path().join("v");
+    std::fs::create_dir(&v).unwrap();
+    let cam = |w: u32| {
+        format!(
+            r#"{{"width": {w}, "height": 4, "fx": 5.0, "fy": 5.0, "cx": 1.5, "cy": 1.5, "T_world_camera": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}}"#
+        )
+    };
+    std::fs::write(
+        v.join("meta.json"),
+        format!(r#"{{"cameras": {{"ir": {}, "rgb": {}}}}}"#, cam(4), cam(4)),
+    )
+    .unwrap();
+    liquidsim::dataset::formats::write_depth_exr(&v.join("depth.exr"), 4, 4, &[0.7; 16]).unwrap();
+    image::RgbImage::new(5, 4).save(v.join("rgb.png")).unwrap();
+    let o = liquidsim(&["estimate", "fill", v.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("rgb.png") && err.contains("5x4") && err.contains("cameras.rgb says 4x4"),
+        "{err}"
+    );
+    // Sizes right, but no cup in a flat depth image.
+    image::RgbImage::new(4, 4).save(v.join("rgb.png")).unwrap();
+    let o = liquidsim(&["estimate", "fill", v.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("too few valid depth points") && err.contains("no fill level"),
         "{err}"
     );
     // A damaged model file.

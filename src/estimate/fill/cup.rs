@@ -15,7 +15,10 @@ pub const CLOUD_STRIDE: usize = 1;
 /// disparity steps make ±1 px differences too coarse at 0.5–1 m.
 pub const NORMAL_WINDOW: i32 = 3;
 /// Fewest depth points inside the cup that give a raw height.
-pub const MIN_INTERIOR_POINTS: usize = 8;
+pub const MIN_INTERIOR_POINTS: usize = 20;
+/// How far inside the inner wall h_r is read (m), clear of the points the matching window smears
+/// off the wall. (8 mm, clear of a mug's bottom fillet too, loses more steep views than it gains.)
+pub const INTERIOR_MARGIN_M: f32 = 0.004;
 /// Wall thickness assumed when only the inner wall is seen (m; a usual ceramic mug).
 pub const WALL_THICKNESS_M: f32 = 0.0045;
 
@@ -166,21 +169,10 @@ pub fn detect_cup(view: &View, params: &RansacParams) -> Result<(CupFrame, Orien
     // The general RANSAC cylinder (outer wall) checks that the cup stands upright; where the
     // outer wall is barely seen (steep views), the table plane alone gives the axis.
     let general = fit_cylinder(&cand, params).filter(|(_, inl)| inl.len() >= 40);
-    if let Some((c, _)) = &general {
-        let tilt = c
-            .axis
-            .dot(table.normal)
-            .abs()
-            .clamp(0.0, 1.0)
-            .acos()
-            .to_degrees();
-        if tilt > 15.0 {
-            bail!(
-                "{}: no upright cup: the cylinder's axis is {tilt:.0}° off the table normal",
-                view.dir.display()
-            );
-        }
-    }
+    // A cylinder far from upright is a chance fit (a table edge, two walls): fall back to the
+    // table normal, whose circle fit fails where there is no upright cup.
+    let upright = |c: &Cylinder| c.axis.dot(table.normal).abs() > 15f32.to_radians().cos();
+    let general = general.filter(|(c, _)| upright(c));
     // An upright cup's axis is the table normal (PCL's setAxis/setEpsAngle constraint): fit the
     // wall's circle in the table plane geometrically, among the points near the RANSAC cylinder.
     let up = table.normal;
@@ -325,32 +317,62 @@ fn line_fit(pts: &[(f32, f32)]) -> [f32; 2] {
 }
 
 /// Raw height and viewing angle of one view: the median height (above the table) of the depth
-/// points well inside the cup (radius < 0.6 of the inner radius), and cos α between the axis and
-/// the direction from their centroid to the depth camera. `None` with fewer than [`MIN_INTERIOR_POINTS`].
-pub fn raw_height(frame: &CupFrame, view: &View) -> Option<(f32, f32, usize)> {
-    let cam = &view.depth_camera;
+/// points inside the cup that face up (normal within 30° of the axis, at least 4 mm inside the
+/// inner wall: the liquid surface or the refracted bottom, not the wall), and cos α between the
+/// axis and the direction from their centroid to `apex` (the baseline's midpoint, where the
+/// symmetric rays of Fig. 3 meet; depth-camera frame). `None` with fewer than
+/// [`MIN_INTERIOR_POINTS`]. A radius test alone would lose the steep views, where only a crescent
+/// by the far wall is seen.
+pub fn raw_height(
+    frame: &CupFrame,
+    cloud: &OrientedCloud,
+    apex: Vec3,
+) -> Option<(f32, f32, usize)> {
     let mut hs = Vec::new();
-    let mut centroid = Vec3::ZERO;
-    let w = cam.width as usize;
-    for (k, z) in view.depth.iter().enumerate() {
-        if *z <= 0.0 {
+    let mut pts = Vec::new();
+    let cos_tol = 30f32.to_radians().cos();
+    for (p, n) in cloud.points.iter().zip(&cloud.normals) {
+        let h = frame.height(*p);
+        if h < -0.02 || h > frame.rim_height_m - 0.005 || n.dot(frame.up) < cos_tol {
             continue;
         }
-        let p = cam.unproject((k % w) as f32, (k / w) as f32, *z);
-        let h = frame.height(p);
-        if h < -0.02 || h > frame.rim_height_m + 0.005 {
-            continue;
-        }
-        if frame.radius(p) < 0.6 * frame.inner_radius_at(h.max(0.0)) {
+        if frame.radius(*p) < frame.inner_radius_at(h.max(0.0)) - INTERIOR_MARGIN_M {
             hs.push(h);
-            centroid += p;
+            pts.push(*p);
         }
     }
     if hs.len() < MIN_INTERIOR_POINTS {
         return None;
     }
-    let n = hs.len();
-    centroid /= n as f32;
-    let cos_alpha = frame.up.dot((-centroid).normalize());
-    Some((quantile(&mut hs, 0.5), cos_alpha, n))
+    // The surface (or the refracted bottom) is flat: take the densest 2 mm of heights, so that
+    // the few points smeared off the wall by the matching window do not pull the median.
+    let (lo, hi) = hs
+        .iter()
+        .fold((f32::MAX, f32::MIN), |a, h| (a.0.min(*h), a.1.max(*h)));
+    let bins = (((hi - lo) / 0.001).ceil() as usize).max(1);
+    let mut count = vec![0usize; bins + 1];
+    for h in &hs {
+        count[((h - lo) / 0.001) as usize] += 1;
+    }
+    let window: Vec<usize> = (0..=bins)
+        .map(|k| count[k] + count.get(k + 1).copied().unwrap_or(0))
+        .collect();
+    let k = (0..window.len())
+        .max_by_key(|&k| (window[k], std::cmp::Reverse(k)))
+        .unwrap_or(0);
+    let centre = lo + (k as f32 + 1.0) * 0.001;
+    let (mut near, mut c) = (Vec::new(), Vec3::ZERO);
+    for (h, p) in hs.iter().zip(&pts) {
+        if (h - centre).abs() < 0.003 {
+            near.push(*h);
+            c += *p;
+        }
+    }
+    let n = near.len();
+    if n < MIN_INTERIOR_POINTS {
+        return None;
+    }
+    c /= n as f32;
+    let cos_alpha = frame.up.dot((apex - c).normalize());
+    Some((quantile(&mut near, 0.5), cos_alpha, n))
 }

@@ -61,8 +61,8 @@ pub struct ViewFeatures {
 /// The features of the view in `dir`.
 pub fn view_features(dir: &Path) -> Result<ViewFeatures> {
     let view = recording::read_view(dir)?;
-    let (cup, _) = cup::detect_cup(&view, &ransac::RansacParams::default())?;
-    let raw = cup::raw_height(&cup, &view);
+    let (cup, cloud) = cup::detect_cup(&view, &ransac::RansacParams::default())?;
+    let raw = cup::raw_height(&cup, &cloud, view.baseline_midpoint);
     let rgb_eye = view
         .rgb_from_depth
         .inverse()
@@ -71,7 +71,7 @@ pub fn view_features(dir: &Path) -> Result<ViewFeatures> {
     let rgb_cos_alpha = cup.up.dot((rgb_eye - mid).normalize()) as f64;
     let depth_cos_alpha = match raw {
         Some((_, c, _)) => c as f64,
-        None => cup.up.dot((-mid).normalize()) as f64,
+        None => cup.up.dot((view.baseline_midpoint - mid).normalize()) as f64,
     };
     let edge = edge::edge_height(&view, &cup);
     Ok(ViewFeatures {

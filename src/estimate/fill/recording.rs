@@ -58,6 +58,10 @@ pub struct View {
     pub rgb_from_depth: Mat4,
     /// The depth camera's pose, when the recording has one (used only by `eval` to calibrate).
     pub world_from_depth: Mat4,
+    /// Midpoint of the projector–camera baseline in the depth camera's frame (m): the apex of
+    /// the symmetric triangulation of paper 1's Fig. 3 (α = β). The depth camera's origin when
+    /// the recording does not give the projector.
+    pub baseline_midpoint: Vec3,
 }
 
 /// Reads the view in the sample folder `dir`.
@@ -107,7 +111,17 @@ pub fn read_view(dir: &Path) -> Result<View> {
         .map(|p| (0.299 * p.0[0] as f32 + 0.587 * p.0[1] as f32 + 0.114 * p.0[2] as f32) / 255.0)
         .collect();
 
+    let baseline_midpoint = match camera_pose(cameras, "projector", &meta_path)? {
+        Some(world_from_projector) => {
+            let p = world_from_depth
+                .inverse()
+                .transform_point3(world_from_projector.transform_point3(Vec3::ZERO));
+            0.5 * p
+        }
+        None => Vec3::ZERO,
+    };
     Ok(View {
+        baseline_midpoint,
         dir: dir.to_path_buf(),
         depth,
         depth_camera,
@@ -159,6 +173,21 @@ fn camera(cameras: &Value, name: &str, meta: &Path) -> Result<(Pinhole, Mat4)> {
             meta.display()
         );
     }
+    let pose = camera_pose(cameras, name, meta)?.with_context(|| {
+        format!(
+            "{}: cameras.{name}.T_world_camera is missing",
+            meta.display()
+        )
+    })?;
+    Ok((cam, pose))
+}
+
+/// `cameras.NAME.T_world_camera`, if the camera is there.
+fn camera_pose(cameras: &Value, name: &str, meta: &Path) -> Result<Option<Mat4>> {
+    let c = &cameras[name];
+    if c.is_null() {
+        return Ok(None);
+    }
     let t = c["T_world_camera"]
         .as_array()
         .filter(|a| a.len() == 16)
@@ -178,7 +207,7 @@ fn camera(cameras: &Value, name: &str, meta: &Path) -> Result<(Pinhole, Mat4)> {
         })? as f32;
     }
     // Row-major in the file; glam is column-major.
-    Ok((cam, Mat4::from_cols_array(&m).transpose()))
+    Ok(Some(Mat4::from_cols_array(&m).transpose()))
 }
 
 /// The sample folders of a run: `path` itself when it is a sample (has `meta.json`), run `run`
