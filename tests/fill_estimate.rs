@@ -269,3 +269,90 @@ fn estimate_fill_bad_input() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("manifest.jsonl"));
 }
+
+/// Eq. 22 tells water from olive oil by their refractive index when the depth is exact
+/// (`depth_mode = "ideal"`: triangulation through the refracting surface without block-matching
+/// noise). With the Kinect's block matching, the per-view noise (~1 mm) is larger than the 6 %
+/// change in h_r(50°)/h_r(20°) between n = 1.33 and 1.47, and the separation is lost; the
+/// evaluation reports that (Table III).
+#[test]
+fn eq22_separates_water_and_olive_oil_with_exact_depth() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut dirs = Vec::new();
+    for seed in [5, 6] {
+        let text = format!(
+            r#"[sweep]
+name = "n_ideal_{seed}"
+seed = {seed}
+
+[axes]
+containers = [{{ kind = "mug" }}]
+liquids = ["water", "olive_oil"]
+fill_fractions = [1.0]
+runs = 1
+views_per_run = 6
+
+[path]
+angle_from_vertical_deg = [20.0, 50.0]
+distance_m = [0.7, 0.7]
+azimuth_deg = [-90.0, -90.0]
+
+[base]
+sensor = {{ profile = "kinect_v1", depth_mode = "ideal" }}
+render = {{ width_px = 160, height_px = 120, spp = 1 }}
+"#
+        );
+        let sweep = tmp.path().join(format!("n{seed}.toml"));
+        std::fs::write(&sweep, text).unwrap();
+        let out = tmp.path().join(format!("d{seed}"));
+        ok(&liquidsim(&[
+            "dataset",
+            sweep.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--quiet",
+        ]));
+        dirs.push(out);
+    }
+    let out = tmp.path().join("report");
+    ok(&liquidsim(&[
+        "eval",
+        "fill",
+        dirs[1].to_str().unwrap(),
+        "--train",
+        dirs[0].to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for r in report["runs"].as_array().unwrap() {
+        let e = &r["estimate"]["Ok"];
+        let n = e["refractiveness"].as_f64().expect("a clear liquid");
+        let truth = r["truth"]["n_ir"].as_f64().unwrap();
+        // Within the grid's reach of the truth (water's 1.328 sits just below n_L = 1.33).
+        assert!(
+            (n - truth.clamp(1.33, 1.47)).abs() <= 0.015,
+            "{}: n {n} vs {truth}",
+            r["truth"]["liquid"]
+        );
+        let (h, h_true) = (
+            e["eq22_height_m"].as_f64().unwrap(),
+            r["truth"]["fill_height_m"].as_f64().unwrap(),
+        );
+        assert!(
+            (h - h_true).abs() < 0.002,
+            "{}: Eq. 22 height {h} vs {h_true}",
+            r["truth"]["liquid"]
+        );
+    }
+    assert_eq!(
+        report["table_iii"]["real"]["olive_oil vs water"]
+            .as_f64()
+            .unwrap(),
+        100.0
+    );
+}
