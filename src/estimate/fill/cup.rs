@@ -88,7 +88,7 @@ pub fn oriented_cloud(depth: &[f32], cam: &Pinhole, stride: usize) -> OrientedCl
             if z <= 0.0 {
                 continue;
             }
-            let p = cam.unproject(u as f32, v as f32, z);
+            let p = cam.unproject(u as f32, v as f32) * z;
             // Principal plane of the window's points within 1 cm of this one in depth.
             let mut pts = [Vec3::ZERO; 49];
             let mut m = 0;
@@ -96,7 +96,7 @@ pub fn oriented_cloud(depth: &[f32], cam: &Pinhole, stride: usize) -> OrientedCl
                 for du in (-k..=k).step_by(1) {
                     let zz = at(u + du, v + dv);
                     if zz > 0.0 && (zz - z).abs() < 0.01 && m < pts.len() {
-                        pts[m] = cam.unproject((u + du) as f32, (v + dv) as f32, zz);
+                        pts[m] = cam.unproject((u + du) as f32, (v + dv) as f32) * zz;
                         m += 1;
                     }
                 }

@@ -8,38 +8,8 @@ use glam::{Mat4, Vec3};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-/// A pinhole camera in the OpenCV convention (x right, y down, z forward); pixel centres at
-/// integer coordinates.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pinhole {
-    /// Image width (px).
-    pub width: u32,
-    /// Image height (px).
-    pub height: u32,
-    /// Focal lengths (px).
-    pub fx: f32,
-    /// See `fx`.
-    pub fy: f32,
-    /// Principal point (px).
-    pub cx: f32,
-    /// See `cx`.
-    pub cy: f32,
-}
-
-impl Pinhole {
-    /// The camera-frame point at pixel (u, v) with depth z (m, along the optical axis).
-    pub fn unproject(&self, u: f32, v: f32, z: f32) -> Vec3 {
-        Vec3::new((u - self.cx) / self.fx * z, (v - self.cy) / self.fy * z, z)
-    }
-
-    /// The pixel of a camera-frame point in front of the camera.
-    pub fn project(&self, p: Vec3) -> Option<(f32, f32)> {
-        if p.z <= 1e-6 {
-            return None;
-        }
-        Some((self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy))
-    }
-}
+/// The cameras' model: a pinhole in the OpenCV convention (shared with the renderer).
+pub use crate::sensor::camera::Intrinsics as Pinhole;
 
 /// One RGB-D view.
 #[derive(Clone, Debug)]
