@@ -681,7 +681,17 @@ impl FillReport {
         );
         let _ = writeln!(s, "![refractiveness](refractiveness.png)\n");
         let _ = writeln!(s, "## Table IV: clear vs opaque (Eq. 22: opaque iff r = ∞)\n\n| Level | rate [%] | runs | paper [%] |\n|---|---|---|---|");
-        for (k, (rate, n)) in &self.table_iv {
+        let mut rows: Vec<_> = self.table_iv.iter().collect();
+        // Numeric level order, "all" last.
+        rows.sort_by(|a, b| {
+            let key = |k: &str| {
+                k.trim_end_matches(" %")
+                    .parse::<f64>()
+                    .unwrap_or(f64::INFINITY)
+            };
+            key(a.0).total_cmp(&key(b.0))
+        });
+        for (k, (rate, n)) in rows {
             let paper = PAPER_TABLE_IV
                 .iter()
                 .find(|(f, _)| (k == "all" && f.is_nan()) || level_key(*f) == *k)

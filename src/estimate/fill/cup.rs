@@ -374,5 +374,8 @@ pub fn raw_height(
     }
     c /= n as f32;
     let cos_alpha = frame.up.dot((apex - c).normalize());
-    Some((quantile(&mut near, 0.5), cos_alpha, n))
+    // The mean, not the median: the surface is tilted in the image, so its pixels straddle
+    // several 1/8-px disparity levels and their mean dithers the quantisation away.
+    let mean = near.iter().sum::<f32>() / n as f32;
+    Some((mean, cos_alpha, n))
 }
