@@ -426,7 +426,8 @@ fn level_key(f: f64) -> String {
 }
 
 fn tables(rep: &mut FillReport, folds: &[(FillModel, Vec<usize>, BTreeMap<String, f64>)]) {
-    // Table I and II.
+    // Table I (all runs) and Table II (per liquid and level): |error| in mm and in % of full.
+    let mut groups: BTreeMap<(String, String, String), Vec<f64>> = BTreeMap::new();
     for m in METHODS {
         let (mut mm, mut pc) = (Vec::new(), Vec::new());
         for r in &rep.runs {
@@ -434,42 +435,27 @@ fn tables(rep: &mut FillReport, folds: &[(FillModel, Vec<usize>, BTreeMap<String
                 let e = (h - r.truth.fill_height_m).abs();
                 mm.push(e * 1e3);
                 pc.push(100.0 * e / r.truth.full_height_m);
-                rep.table_ii
-                    .entry(r.truth.liquid.clone())
+                let key = (
+                    r.truth.liquid.clone(),
+                    level_key(r.truth.fill_fraction),
+                    m.to_string(),
+                );
+                groups
+                    .entry(key)
                     .or_default()
-                    .entry(level_key(r.truth.fill_fraction))
-                    .or_default()
-                    .entry(m.to_string())
-                    .or_insert((0.0, 0.0));
+                    .push(100.0 * e / r.truth.full_height_m);
             }
         }
         let (a, b) = mean_std(&mm);
         let (c, d) = mean_std(&pc);
         rep.table_i.insert(m.to_string(), (a, b, c, d, mm.len()));
     }
-    let keys: Vec<(String, String, String)> = rep
-        .table_ii
-        .iter()
-        .flat_map(|(l, lv)| {
-            lv.iter()
-                .flat_map(move |(k, ms)| ms.keys().map(move |m| (l.clone(), k.clone(), m.clone())))
-        })
-        .collect();
-    for (l, k, m) in keys {
-        let v: Vec<f64> = rep
-            .runs
-            .iter()
-            .filter(|r| r.truth.liquid == l && level_key(r.truth.fill_fraction) == k)
-            .filter_map(|r| {
-                r.height(&m)
-                    .map(|h| 100.0 * (h - r.truth.fill_height_m).abs() / r.truth.full_height_m)
-            })
-            .collect();
+    for ((liquid, level, m), v) in groups {
         rep.table_ii
-            .get_mut(&l)
-            .unwrap()
-            .get_mut(&k)
-            .unwrap()
+            .entry(liquid)
+            .or_default()
+            .entry(level)
+            .or_default()
             .insert(m, mean_std(&v));
     }
     // Table IV.

@@ -239,16 +239,6 @@ impl FillModel {
         }
         let steps = (h_c / self.height_step_m).floor() as usize;
         let heights: Vec<f64> = (0..=steps).map(|k| k as f64 * self.height_step_m).collect();
-        let argmax = |f: &dyn Fn(f64) -> f64| -> f64 {
-            let mut best = (0.0, f64::NEG_INFINITY);
-            for &h in &heights {
-                let l = f(h);
-                if l > best.1 {
-                    best = (h, l);
-                }
-            }
-            best.0
-        };
         let ln_depth: Vec<f64> = heights
             .iter()
             .map(|&h| self.depth.ln_likelihood(&depth, h))
@@ -257,10 +247,14 @@ impl FillModel {
             .iter()
             .map(|&h| self.edge.ln_likelihood(&edge, h))
             .collect();
-        let idx = |h: f64| ((h / self.height_step_m).round() as usize).min(steps);
-        let depth_m = argmax(&|h| ln_depth[idx(h)]);
-        let rgb_m = (!edge.is_empty()).then(|| argmax(&|h| ln_rgb[idx(h)]));
-        let rgb_depth_m = argmax(&|h| ln_depth[idx(h)] + ln_rgb[idx(h)]);
+        // The grid height with the largest log-likelihood (the first on ties).
+        let argmax = |ln: &dyn Fn(usize) -> f64| -> f64 {
+            let k = (0..heights.len()).fold(0, |best, k| if ln(k) > ln(best) { k } else { best });
+            heights[k]
+        };
+        let depth_m = argmax(&|k| ln_depth[k]);
+        let rgb_m = (!edge.is_empty()).then(|| argmax(&|k| ln_rgb[k]));
+        let rgb_depth_m = argmax(&|k| ln_depth[k] + ln_rgb[k]);
         let (eq22_height_m, r, _) =
             self.depth
                 .refractiveness(&depth, &heights, &self.depth.r_grid());
