@@ -161,6 +161,9 @@ pub struct FillReport {
     pub table_iv: BTreeMap<String, (f64, usize)>,
     /// The model(s) used, one per fold.
     pub models: Vec<FillModel>,
+    /// The model written to model.json: the `--train` model, or, under cross-validation, one
+    /// trained on every run (for `estimate fill --model` on new recordings).
+    pub model: FillModel,
 }
 
 fn read_json(path: &Path) -> Result<Value> {
@@ -376,8 +379,17 @@ pub fn evaluate(
             });
         }
     }
+    let model = if train.is_some() {
+        folds[0].0.clone()
+    } else {
+        let all: Vec<&RunTruth> = runs.iter().collect();
+        let af: Vec<_> = feats.iter().collect();
+        FillModel::train(&training_views(&all, &af))
+            .with_context(|| format!("training on all of {}", dataset.display()))?
+    };
     let runs: Vec<RunResult> = results.into_iter().flatten().collect();
     let mut report = FillReport {
+        model,
         dataset: dataset.to_path_buf(),
         training,
         sweep,
@@ -718,7 +730,7 @@ fn write(rep: &FillReport, out: &Path) -> Result<()> {
     put("report.json", serde_json::to_string_pretty(rep)?.as_bytes())?;
     put(
         "model.json",
-        serde_json::to_string_pretty(&rep.models[0])?.as_bytes(),
+        serde_json::to_string_pretty(&rep.model)?.as_bytes(),
     )?;
     super::plot::fill_plots(rep, out)?;
     put("report.md", rep.markdown().as_bytes())?;
