@@ -7,7 +7,7 @@
 //! One model serves every container of a training set (the shipped paper sweeps use one mug).
 
 use crate::estimate::fill::depth_model::DepthObservation;
-use crate::estimate::fill::{view_features, FillEstimate, FillModel, TrainingView, ViewFeatures};
+use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -268,14 +268,8 @@ fn features_of(
     let out = runs
         .par_iter()
         .map(|r| {
-            r.samples
-                .par_iter()
-                .map(|(d, _)| {
-                    let f = view_features(d).map_err(|e| format!("{e:#}"));
-                    bar.inc(1);
-                    (d.clone(), f)
-                })
-                .collect()
+            let dirs: Vec<PathBuf> = r.samples.iter().map(|(d, _)| d.clone()).collect();
+            features_each(&dirs, &|| bar.inc(1))
         })
         .collect();
     bar.finish_and_clear();

@@ -22,6 +22,17 @@ fn register_font() {
 
 const SIZE: (u32, u32) = (800, 500);
 
+/// The label of a category axis with category k spanning [k, k + 1): its name at the centre tick,
+/// nothing at the others.
+fn category_label(names: &[String], x: f64) -> String {
+    let k = x.floor() as usize;
+    if (x - x.floor() - 0.5).abs() < 0.01 && k < names.len() {
+        names[k].clone()
+    } else {
+        String::new()
+    }
+}
+
 /// Draws into an RGB buffer with `draw`, then writes it as PNG at `path` (atomically).
 fn png(
     path: &Path,
@@ -75,14 +86,7 @@ pub fn fill_plots(rep: &FillReport, out: &Path) -> Result<()> {
             .configure_mesh()
             .disable_x_mesh()
             .x_labels(METHODS.len() * 2 + 1)
-            .x_label_formatter(&|x| {
-                let k = x.floor() as usize;
-                if (x - x.floor() - 0.5).abs() < 0.01 && k < METHODS.len() {
-                    METHODS[k].to_string()
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&|x| category_label(METHODS.map(str::to_string).as_slice(), *x))
             .y_desc("|error| [mm]")
             .label_style(("sans-serif", 14))
             .draw()
@@ -223,14 +227,7 @@ pub fn fill_plots(rep: &FillReport, out: &Path) -> Result<()> {
             .configure_mesh()
             .disable_x_mesh()
             .x_labels(liquids.len() * 2 + 1)
-            .x_label_formatter(&|x| {
-                let k = x.floor() as usize;
-                if (x - x.floor() - 0.5).abs() < 0.01 && k < liquids.len() {
-                    liquids[k].clone()
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&|x| category_label(&liquids, *x))
             .y_desc("refractiveness r")
             .label_style(("sans-serif", 13))
             .draw()

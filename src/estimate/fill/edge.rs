@@ -55,7 +55,7 @@ fn bilinear(img: &[f32], width: usize, height: usize, x: f32, y: f32) -> f32 {
 /// The visible part of the liquid-level circle at height `h` (above the table), projected into
 /// the RGB image: (pixel, unit image normal of the circle there).
 pub fn circle_in_image(view: &View, cup: &CupFrame, h: f32) -> Vec<(Vec2, Vec2)> {
-    let eye = view.rgb_from_depth.inverse().transform_point3(Vec3::ZERO);
+    let eye = view.rgb_eye();
     let r = cup.inner_radius_at(h);
     let project = |p: Vec3| {
         view.rgb_camera

@@ -88,18 +88,29 @@ pub fn view_features(dir: &Path) -> Result<ViewFeatures> {
     })
 }
 
+/// Features of each view in `dirs` (in parallel, in order), or why it failed; `done` is called
+/// after each view (progress).
+pub fn features_each(
+    dirs: &[PathBuf],
+    done: &(dyn Fn() + Sync),
+) -> Vec<(PathBuf, Result<ViewFeatures, String>)> {
+    dirs.par_iter()
+        .map(|d| {
+            let f = view_features(d).map_err(|e| format!("{e:#}"));
+            done();
+            (d.clone(), f)
+        })
+        .collect()
+}
+
 /// Features of every view of a run (in parallel); the views that failed, with why.
 pub fn run_features(dirs: &[PathBuf]) -> (Vec<ViewFeatures>, Vec<(PathBuf, String)>) {
-    let results: Vec<_> = dirs
-        .par_iter()
-        .map(|d| (d.clone(), view_features(d)))
-        .collect();
     let mut ok = Vec::new();
     let mut failed = Vec::new();
-    for (d, r) in results {
+    for (d, r) in features_each(dirs, &|| {}) {
         match r {
             Ok(f) => ok.push(f),
-            Err(e) => failed.push((d, format!("{e:#}"))),
+            Err(e) => failed.push((d, e)),
         }
     }
     (ok, failed)

@@ -34,6 +34,13 @@ pub struct View {
     pub baseline_midpoint: Vec3,
 }
 
+impl View {
+    /// The RGB camera's centre in the depth camera's frame (m).
+    pub fn rgb_eye(&self) -> Vec3 {
+        self.rgb_from_depth.inverse().transform_point3(Vec3::ZERO)
+    }
+}
+
 /// Reads the view in the sample folder `dir`.
 pub fn read_view(dir: &Path) -> Result<View> {
     let meta_path = dir.join("meta.json");
