@@ -6,7 +6,7 @@ use crate::gpu::{Backend, GpuContext};
 use crate::pipeline;
 use crate::scene::desc::DepthMode;
 use crate::scene::{self, Overrides};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use obvhs::ray::{Ray, RayHit};
 use rayon::prelude::*;
 use std::path::Path;
@@ -373,5 +373,80 @@ impl std::fmt::Display for DatasetBench {
             1.0 / self.samples_per_s.max(1e-9),
             self.backend
         )
+    }
+}
+
+/// Depth-sequence throughput (issue 7's benchmark): a depth-only `liquidsim sequence` of the
+/// scene as given and of the same scene in ideal depth mode, rendered into a scratch folder.
+#[derive(Clone, Debug)]
+pub struct SequenceBench {
+    /// The scene's depth mode as written.
+    pub as_given: crate::pipeline::SequenceTimings,
+    /// The same sequence with `depth_mode = "ideal"` (no IR image, no block matching).
+    pub ideal: crate::pipeline::SequenceTimings,
+    /// Depth image size, pixels.
+    pub size: (u32, u32),
+    /// Depth mode of the scene as written.
+    pub mode: &'static str,
+}
+
+/// Renders `frames` depth-only frames of `scene_path` at 30 Hz, as given and in ideal mode.
+pub fn run_sequence(scene_path: &Path, frames: u32) -> Result<SequenceBench> {
+    use crate::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
+    let text = std::fs::read_to_string(scene_path)
+        .with_context(|| format!("cannot read {}", scene_path.display()))?;
+    let dir = scene_path.parent().unwrap_or(Path::new("."));
+    let load = |text: &str| {
+        scene::load_text(text, scene_path, dir, &Overrides::default())
+            .map_err(|e| anyhow::anyhow!("{e}"))
+    };
+    let mut given = load(&text)?;
+    let sensor = given.sensor.as_ref().ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: the sequence benchmark needs a [sensor] table",
+            scene_path.display()
+        )
+    })?;
+    let k = sensor.rig.ir.intrinsics;
+    let mode = match sensor.rig.params.depth_mode {
+        DepthMode::Ideal => "ideal",
+        DepthMode::BlockMatching => "block_matching",
+    };
+    let mut doc: toml::Table = toml::from_str(&text)?;
+    if let Some(toml::Value::Table(s)) = doc.get_mut("sensor") {
+        s.insert("depth_mode".into(), toml::Value::String("ideal".into()));
+    }
+    let mut ideal = load(&toml::to_string(&doc)?)?;
+    let scratch = std::env::temp_dir().join(format!("liquidsim-seqbench-{}", std::process::id()));
+    let opts = SequenceOptions {
+        frames,
+        fps: 30.0,
+        outputs: SequenceOutputs::Depth,
+    };
+    let run = |scene: &mut scene::Scene, name: &str| {
+        let r = render_sequence(scene, scene_path, &scratch.join(name), &opts, &|| {});
+        std::fs::remove_dir_all(scratch.join(name)).ok();
+        r
+    };
+    let as_given = run(&mut given, "given");
+    let ideal_t = run(&mut ideal, "ideal");
+    std::fs::remove_dir_all(&scratch).ok();
+    Ok(SequenceBench {
+        as_given: as_given?,
+        ideal: ideal_t?,
+        size: (k.width, k.height),
+        mode,
+    })
+}
+
+impl std::fmt::Display for SequenceBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "depth sequence {}x{}, {} frames at 30 Hz, depth only:",
+            self.size.0, self.size.1, self.as_given.frames
+        )?;
+        writeln!(f, "  {:<15} {}", self.mode, self.as_given)?;
+        write!(f, "  {:<15} {}", "ideal", self.ideal)
     }
 }

@@ -88,6 +88,13 @@ enum Command {
         /// Samples of the dataset benchmark.
         #[arg(long, default_value_t = 6)]
         samples: u64,
+        /// Instead: frames/s of a depth-only sequence of this `[slosh]` scene (as given and in
+        /// ideal depth mode), e.g. scenes/slosh_bench_qvga.toml.
+        #[arg(long, conflicts_with = "dataset")]
+        sequence: Option<PathBuf>,
+        /// Frames of the sequence benchmark (paper 2 records 500 per trial).
+        #[arg(long, default_value_t = 500)]
+        frames: u32,
     },
     /// Render a sweep into a dataset folder (resumable; shardable), or `dataset merge DIR...`.
     #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
@@ -134,6 +141,10 @@ enum Command {
         /// Frames per second (the Kinect records 30).
         #[arg(long, default_value_t = 30.0)]
         fps: f64,
+        /// What each frame writes: every sample file, or sensor depth only (`depth.exr` and
+        /// `meta.json`, what paper 2's estimator reads; much faster).
+        #[arg(long, value_enum, default_value_t = pipeline::SequenceOutputs::All)]
+        outputs: pipeline::SequenceOutputs,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -337,7 +348,13 @@ fn run(cli: Cli) -> Result<()> {
             backend,
             dataset,
             samples,
+            sequence,
+            frames,
         } => {
+            if let Some(path) = sequence {
+                println!("{}", bench::run_sequence(&path, frames)?);
+                return Ok(());
+            }
             if let Some(sweep) = dataset {
                 println!("{}", bench::run_dataset(&sweep, samples, backend)?);
                 return Ok(());
@@ -415,6 +432,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
             frames,
             fps,
+            outputs,
             quiet,
         } => {
             let mut scene = scene::load(&path, &Overrides::default())?;
@@ -428,16 +446,14 @@ fn run(cli: Cli) -> Result<()> {
                     .expect("static template"),
                 )
             };
-            let start = std::time::Instant::now();
-            let n =
-                pipeline::render_sequence(&mut scene, &path, &out, frames, fps, &|| bar.inc(1))?;
+            let opts = pipeline::SequenceOptions {
+                frames,
+                fps,
+                outputs,
+            };
+            let t = pipeline::render_sequence(&mut scene, &path, &out, &opts, &|| bar.inc(1))?;
             bar.finish_and_clear();
-            let s = start.elapsed().as_secs_f64();
-            println!(
-                "{n} frames in {s:.1} s ({:.1} frames/s) -> {}",
-                n as f64 / s,
-                out.display()
-            );
+            println!("{t} -> {}", out.display());
             Ok(())
         }
         Command::Inspect { dir } => {

@@ -9,7 +9,7 @@ use crate::scene::Scene;
 use crate::sensor::rgb::{self, RayCounter};
 use crate::sensor::structured_light::SensorFrame;
 use crate::sensor::{Frame, PinholeCamera};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -150,11 +150,33 @@ pub fn write_sample(
     cloud: bool,
     backend: &BackendRecord,
 ) -> Result<PathBuf> {
+    write_sample_files(
+        scene,
+        scene_path,
+        frame,
+        sensor,
+        &|name| dir.file(name),
+        cloud,
+        backend,
+    )?;
+    dir.commit()
+}
+
+/// The files of [`write_sample`], each written to `file(name)`.
+fn write_sample_files(
+    scene: &Scene,
+    scene_path: &Path,
+    frame: &Frame,
+    sensor: Option<&SensorOutputs>,
+    file: &dyn Fn(&str) -> PathBuf,
+    cloud: bool,
+    backend: &BackendRecord,
+) -> Result<()> {
     let (w, h) = (frame.width, frame.height);
     // Every file goes into the folder and into `meta.json`'s map of which camera it belongs to.
     let mut files = serde_json::Map::new();
     let mut put = |name: &str, camera: &str, write: &dyn Fn(&Path) -> Result<()>| {
-        write(&dir.file(name))?;
+        write(&file(name))?;
         files.insert(name.to_string(), json!(camera));
         Ok::<(), anyhow::Error>(())
     };
@@ -212,8 +234,7 @@ pub fn write_sample(
         meta["depth"]["valid_fraction"] = json!(s.frame.depth.valid_fraction());
     }
     shortest_floats(&mut meta);
-    formats::write_json(&dir.file("meta.json"), &meta)?;
-    dir.commit()
+    formats::write_json(&file("meta.json"), &meta)
 }
 
 /// The `meta.json` record of a sample (schema in design.md). It holds no timings, so the same
@@ -343,36 +364,169 @@ fn camera_json(camera: &PinholeCamera) -> Value {
     })
 }
 
-/// Renders the `[slosh]` sequence of `scene` (loaded from `scene_path`): `frames` frames at
-/// `fps` into `out/frames/NNNNN/` (each a complete sample, written atomically) and
-/// `out/sequence.json` with the per-frame truth. Returns the number of frames written.
+/// What a sequence writes per frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SequenceOutputs {
+    /// Every file of a sample (design.md): RGB, IR, sensor depth, both cameras' truth.
+    #[default]
+    All,
+    /// Sensor depth only (`depth.exr` and `meta.json`): what paper 2's estimator reads; the RGB
+    /// camera and the IR image are not rendered, and in ideal mode neither is the pattern.
+    Depth,
+}
+
+/// How to render a sequence.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SequenceOptions {
+    /// Frames, ≥ 1.
+    pub frames: u32,
+    /// Frame rate, Hz, in (0, 1000]. The Kinect records 30.
+    pub fps: f64,
+    /// What each frame writes.
+    pub outputs: SequenceOutputs,
+}
+
+/// Where a sequence's time went, seconds summed over its frames.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SequenceTimings {
+    /// Frames rendered.
+    pub frames: u32,
+    /// The modal model (plan and every frame's amplitudes).
+    pub model_s: f64,
+    /// Rebuilding the moved container and the free surface (mesh and BVH).
+    pub surface_s: f64,
+    /// The depth sensor (IR image and depth; with `All`, its ground truth too).
+    pub sensor_s: f64,
+    /// The RGB camera (`All` only).
+    pub rgb_s: f64,
+    /// Encoding and writing files.
+    pub write_s: f64,
+    /// Everything, wall clock.
+    pub total_s: f64,
+}
+
+impl SequenceTimings {
+    /// Frames per second of the whole sequence.
+    pub fn frames_per_second(&self) -> f64 {
+        self.frames as f64 / self.total_s.max(1e-9)
+    }
+}
+
+impl std::fmt::Display for SequenceTimings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let per = |s: f64| 1e3 * s / self.frames.max(1) as f64;
+        write!(
+            f,
+            "{} frames in {:.2} s ({:.1} frames/s); per frame: surface {:.1} ms, sensor {:.1} ms, rgb {:.1} ms, write {:.1} ms (model {:.1} ms in all)",
+            self.frames,
+            self.total_s,
+            self.frames_per_second(),
+            per(self.surface_s),
+            per(self.sensor_s),
+            per(self.rgb_s),
+            per(self.write_s),
+            1e3 * self.model_s,
+        )
+    }
+}
+
+/// Renders the `[slosh]` sequence of `scene` (loaded from `scene_path`) into `out`:
+/// `frames/NNNNN/` per frame and `sequence.json` with the per-frame truth. The whole folder is
+/// written beside `out` and moved into place when complete, so a failure leaves no partial
+/// sequence (and an older sequence at `out` stays until the new one is done).
 pub fn render_sequence(
     scene: &mut Scene,
     scene_path: &Path,
     out: &Path,
-    frames: u32,
-    fps: f64,
+    opts: &SequenceOptions,
     on_frame: &dyn Fn(),
-) -> Result<u32> {
+) -> Result<SequenceTimings> {
+    let dir = SampleDir::create(out)?;
+    let timings = render_sequence_into(scene, scene_path, &dir.file(""), opts, on_frame)?;
+    dir.commit()?;
+    Ok(timings)
+}
+
+/// A sequence's modal model, checked: what [`render_sequence`] will render.
+pub struct SequencePlan {
+    /// The scene's `[slosh]` table.
+    pub desc: crate::scene::desc::SloshDesc,
+    /// Modes, oscillators and push.
+    pub plan: crate::slosh::sequence::SloshPlan,
+    /// Frame times, s.
+    pub times: Vec<f64>,
+    /// `amplitudes[mode][frame]`, metres at the wall.
+    pub amplitudes: Vec<Vec<f64>>,
+}
+
+/// Plans the sequence of `scene` under `opts` without rendering: refuses a scene without
+/// `[slosh]`, bad frame counts or rates, a depth-only sequence without a sensor, and pushes that
+/// spill or leave the linear regime. Cheap (milliseconds), so sweeps check every trial first.
+pub fn plan_sequence(
+    scene: &Scene,
+    scene_path: &Path,
+    opts: &SequenceOptions,
+) -> Result<SequencePlan> {
     use crate::slosh::sequence::SloshPlan;
+    let (frames, fps) = (opts.frames, opts.fps);
     let desc = scene.desc.slosh.clone().ok_or_else(|| {
         anyhow::anyhow!("{}: the scene has no [slosh] table", scene_path.display())
     })?;
     if frames == 0 || !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
         anyhow::bail!("a sequence needs at least one frame and a frame rate in (0, 1000] (got {frames} at {fps})");
     }
+    if opts.outputs == SequenceOutputs::Depth && scene.sensor.is_none() {
+        anyhow::bail!(
+            "{}: depth-only sequences need a [sensor] table (the scene has no depth sensor)",
+            scene_path.display()
+        );
+    }
     let plan = SloshPlan::new(scene, &desc)
         .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
     let times: Vec<f64> = (0..frames).map(|k| k as f64 / fps).collect();
-    let amps = plan
+    let amplitudes = plan
         .amplitudes(&times)
         .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
-    std::fs::create_dir_all(out.join("frames"))?;
+    Ok(SequencePlan {
+        desc,
+        plan,
+        times,
+        amplitudes,
+    })
+}
+
+/// [`render_sequence`] into the existing folder `out` (no atomic move: the dataset generator's
+/// sample folder already is one).
+pub fn render_sequence_into(
+    scene: &mut Scene,
+    scene_path: &Path,
+    out: &Path,
+    opts: &SequenceOptions,
+    on_frame: &dyn Fn(),
+) -> Result<SequenceTimings> {
+    let start = Instant::now();
+    let (frames, fps) = (opts.frames, opts.fps);
+    let SequencePlan {
+        desc,
+        plan,
+        times,
+        amplitudes: amps,
+    } = plan_sequence(scene, scene_path, opts)?;
+    let mut t = SequenceTimings {
+        frames,
+        model_s: start.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
+    let frames_dir = out.join("frames");
+    std::fs::create_dir_all(&frames_dir)
+        .with_context(|| format!("cannot create {}", frames_dir.display()))?;
     let mut per_frame = Vec::new();
     let record = BackendRecord::cpu();
-    for (k, t) in times.iter().enumerate() {
+    for (k, time) in times.iter().enumerate() {
+        let lap = Instant::now();
         let a: Vec<f64> = amps.iter().map(|m| m[k]).collect();
-        let offset = plan.offset_at(*t);
+        let offset = plan.offset_at(*time);
         scene
             .set_surface_at(plan.surface(&a, offset), offset)
             .map_err(|e| {
@@ -387,27 +541,51 @@ pub fn render_sequence(
         if let Some(s) = scene.sensor.as_mut() {
             s.ir.frame = k as u32;
         }
-        let dir = SampleDir::create(&out.join("frames").join(format!("{k:05}")))?;
-        let (frame, _) = render_rgb(scene, &|| {});
-        let sensor = render_sensor(scene, None)?;
-        write_sample(
-            scene,
-            scene_path,
-            &frame,
-            sensor.as_ref(),
-            dir,
-            false,
-            &record,
-        )?;
+        let frame_dir = frames_dir.join(format!("{k:05}"));
+        std::fs::create_dir(&frame_dir)
+            .with_context(|| format!("cannot create {}", frame_dir.display()))?;
+        t.surface_s += lap.elapsed().as_secs_f64();
+        match opts.outputs {
+            SequenceOutputs::All => {
+                let lap = Instant::now();
+                let (frame, _) = render_rgb(scene, &|| {});
+                t.rgb_s += lap.elapsed().as_secs_f64();
+                let lap = Instant::now();
+                let sensor = render_sensor(scene, None)?;
+                t.sensor_s += lap.elapsed().as_secs_f64();
+                let lap = Instant::now();
+                write_sample_files(
+                    scene,
+                    scene_path,
+                    &frame,
+                    sensor.as_ref(),
+                    &|name| frame_dir.join(name),
+                    false,
+                    &record,
+                )?;
+                t.write_s += lap.elapsed().as_secs_f64();
+            }
+            SequenceOutputs::Depth => {
+                let lap = Instant::now();
+                let sl = scene.sensor.as_ref().expect("checked above");
+                let depth = sl.capture_depth(&scene.world, scene.surface.as_ref());
+                t.sensor_s += lap.elapsed().as_secs_f64();
+                let lap = Instant::now();
+                write_depth_frame(scene, scene_path, &depth, &frame_dir)?;
+                t.write_s += lap.elapsed().as_secs_f64();
+            }
+        }
         per_frame.push(json!({
             "frame": k,
-            "t_s": t,
-            "container_displacement_m": plan.push.displacement(*t),
+            "t_s": time,
+            "container_displacement_m": plan.push.displacement(*time),
+            "container_offset_m": [offset.x, offset.y],
             "modal_amplitudes_m": a,
             "surface_variance_m2": plan.surface_variance(&a),
         }));
         on_frame();
     }
+    let lap = Instant::now();
     let modes: Vec<Value> = plan
         .driven
         .iter()
@@ -425,12 +603,17 @@ pub fn render_sequence(
         "scene": scene_path.to_string_lossy(),
         "fps": fps,
         "frames": frames,
+        "outputs": match opts.outputs {
+            SequenceOutputs::All => "all",
+            SequenceOutputs::Depth => "depth",
+        },
         "liquid": scene.liquid.name,
+        "viscosity_cst": scene.liquid.viscosity_cst,
         "oscillates": plan.oscillates,
         "push": {
             "kind": format!("{:?}", desc.push).to_lowercase(),
             "distance_m": desc.distance_m,
-            "duration_s": desc.duration_s,
+            "duration_s": plan.push.duration_s(),
             "direction_deg": desc.direction_deg,
             "surface_factor": desc.surface_factor,
         },
@@ -439,8 +622,24 @@ pub fn render_sequence(
         "per_frame": per_frame,
     });
     shortest_floats(&mut doc);
-    let tmp = out.join(format!(".sequence.json.tmp-{}", std::process::id()));
-    formats::write_json(&tmp, &doc)?;
-    std::fs::rename(&tmp, out.join("sequence.json"))?;
-    Ok(frames)
+    formats::write_json(&out.join("sequence.json"), &doc)?;
+    t.write_s += lap.elapsed().as_secs_f64();
+    t.total_s = start.elapsed().as_secs_f64();
+    Ok(t)
+}
+
+/// Writes a depth-only sequence frame: `depth.exr` (sensor depth, IR camera) and `meta.json`.
+fn write_depth_frame(
+    scene: &Scene,
+    scene_path: &Path,
+    depth: &crate::depth::DepthImage,
+    dir: &Path,
+) -> Result<()> {
+    formats::write_depth_exr(&dir.join("depth.exr"), depth.width, depth.height, &depth.z)?;
+    let mut meta = meta(scene, scene_path);
+    meta["files"] = json!({ "depth.exr": "ir", "meta.json": null });
+    meta["backend"] = json!({ "sensor": "cpu" });
+    meta["depth"]["valid_fraction"] = json!(depth.valid_fraction());
+    shortest_floats(&mut meta);
+    formats::write_json(&dir.join("meta.json"), &meta)
 }

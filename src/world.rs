@@ -66,6 +66,26 @@ impl World {
         lights: Vec<GpuLight>,
         environment: [f32; 4],
     ) -> World {
+        Self::build_with(
+            parts,
+            materials,
+            media,
+            lights,
+            environment,
+            BvhBuildParams::medium_build(),
+        )
+    }
+
+    /// [`World::build`] with obvhs build settings `params`: a sequence rebuilds its world every
+    /// frame and trades some traversal speed for a much faster build.
+    pub fn build_with(
+        parts: &[WorldPart],
+        materials: Vec<GpuMaterial>,
+        media: Vec<GpuMedium>,
+        lights: Vec<GpuLight>,
+        environment: [f32; 4],
+        params: BvhBuildParams,
+    ) -> World {
         let mut tris = Vec::new();
         let mut info = Vec::new();
         let mut normals = Vec::new();
@@ -95,7 +115,7 @@ impl World {
         let mut bvh = if tris.is_empty() {
             Bvh2::default()
         } else {
-            build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut build_time)
+            build_bvh2_from_tris(&tris, params, &mut build_time)
         };
         // Reorder the triangle arrays into leaf order so leaves index them directly (GPU-friendly).
         let order = std::mem::take(&mut bvh.primitive_indices);

@@ -382,3 +382,126 @@ fn an_unwritable_sample_folder_stops_the_run_and_keeps_finished_samples() {
         }
     }
 }
+
+/// A sweep of pushed sequences (paper 2): two liquids, two trials each, six frames.
+const SEQUENCES: &str = r#"
+[sweep]
+name = "seq"
+seed = 9
+[axes]
+containers = [{ kind = "pot", outer_radius_m = 0.06, height_m = 0.09 }]
+liquids = ["milk", "buttermilk"]
+fill_fractions = [0.7]
+runs = 2
+views_per_run = 1
+[path]
+angle_from_vertical_deg = [20.0, 20.0]
+distance_m = [0.7, 0.7]
+[sequence]
+frames = 6
+push = "human"
+distance_m = [0.002, 0.004]
+duration_s = [0.1, 0.2]
+direction_deg = [0.0, 360.0]
+[base]
+sensor = { depth_mode = "ideal", ir_width_px = 64, ir_height_px = 48, ir_spp = 1 }
+render = { width_px = 32, height_px = 24, spp = 1 }
+"#;
+
+#[test]
+fn a_sequence_sweep_renders_one_pushed_trial_per_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("seq.toml");
+    std::fs::write(&sweep, SEQUENCES).unwrap();
+    let whole = tmp.path().join("whole");
+    ok(&dataset(&sweep, &whole, &[]));
+    let manifest = std::fs::read_to_string(whole.join("manifest.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = manifest
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 4);
+    let mut pushes = Vec::new();
+    for (k, l) in lines.iter().enumerate() {
+        assert_eq!(l["frames"], 6);
+        let nu = l["viscosity_cst"].as_f64().unwrap();
+        assert_eq!(nu, if k < 2 { 3.0 } else { 50.0 }, "{l}");
+        let p = &l["push"];
+        let d = p["distance_m"].as_f64().unwrap();
+        let t = p["duration_s"].as_f64().unwrap();
+        let a = p["direction_deg"].as_f64().unwrap();
+        assert!(
+            (0.002..=0.004).contains(&d) && (0.1..=0.2).contains(&t) && (0.0..=360.0).contains(&a)
+        );
+        pushes.push((d, t, a));
+        // The sample is the sequence: its truth records the same push, frame by frame.
+        let dir = whole.join(l["path"].as_str().unwrap());
+        let seq: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("sequence.json")).unwrap())
+                .unwrap();
+        assert_eq!(seq["per_frame"].as_array().unwrap().len(), 6);
+        assert!((seq["push"]["distance_m"].as_f64().unwrap() - d).abs() < 1e-6);
+        assert_eq!(seq["viscosity_cst"].as_f64(), Some(nu));
+        for f in 0..6 {
+            assert!(dir.join(format!("frames/{f:05}/depth.exr")).is_file());
+        }
+    }
+    // Every trial draws its own push; the two liquids' trials k share none either.
+    pushes.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    pushes.dedup();
+    assert_eq!(pushes.len(), 4);
+    // inspect checks every frame's files.
+    let o = liquidsim().arg("inspect").arg(&whole).output().unwrap();
+    ok(&o);
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        report.contains("4 of 4 complete, 0 missing, 0 damaged"),
+        "{report}"
+    );
+    // Shards merged (sub-folders included) equal one run byte for byte.
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    ok(&dataset(&sweep, &a, &["--shard", "0/2"]));
+    ok(&dataset(&sweep, &b, &["--shard", "1/2"]));
+    ok(&liquidsim()
+        .args(["dataset", "merge"])
+        .arg(&a)
+        .arg(&b)
+        .output()
+        .unwrap());
+    assert_same_tree(&whole, &a);
+}
+
+#[test]
+fn bad_sequence_sweeps_are_refused_with_the_field_named() {
+    refused(
+        &SEQUENCES.replace("views_per_run = 1", "views_per_run = 2"),
+        &[],
+        &["bad.toml", "axes.views_per_run", "must be 1"],
+    );
+    refused(
+        &SEQUENCES.replace("[base]", "[base]\nslosh = { push = \"human\" }"),
+        &[],
+        &["base.slosh", "[sequence]"],
+    );
+    refused(
+        &SEQUENCES.replace("distance_m = [0.002, 0.004]", "distance_m = [0.004, 0.002]"),
+        &[],
+        &["sequence.distance_m", "lo <= hi"],
+    );
+    refused(
+        &SEQUENCES.replace("frames = 6", "frames = 0"),
+        &[],
+        &["sequence.frames"],
+    );
+    refused(
+        &SEQUENCES.replace("push = \"human\"", "push = \"shove\""),
+        &[],
+        &["unknown variant `shove`"],
+    );
+    // A trial whose push would leave the linear regime is named before anything renders.
+    refused(
+        &SEQUENCES.replace("distance_m = [0.002, 0.004]", "distance_m = [0.002, 0.05]"),
+        &[],
+        &["sample", "run", "linear model"],
+    );
+}

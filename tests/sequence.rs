@@ -135,3 +135,71 @@ fn bad_slosh_tables_and_spilling_pushes_are_refused() {
         assert!(!dir.path().join("out").exists(), "{expect}: wrote output");
     }
 }
+
+#[test]
+fn depth_only_frames_hold_the_same_depth_as_full_frames() {
+    let (dir, path) = common::scene_file("s.toml", SCENE);
+    let render = |name: &str, outputs: &str| {
+        let o = liquidsim()
+            .arg("sequence")
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.path().join(name))
+            .args(["--frames", "5", "--outputs", outputs, "--quiet"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        dir.path().join(name)
+    };
+    let (full, depth) = (render("full", "all"), render("depth", "depth"));
+    let mut names: Vec<String> = std::fs::read_dir(depth.join("frames/00004"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["depth.exr", "meta.json"]);
+    // The same seed and frame give the same sensor depth whether or not RGB and IR are written.
+    for k in [0, 4] {
+        let read = |d: &std::path::Path| {
+            liquidsim::dataset::formats::read_depth_exr(&d.join(format!("frames/{k:05}/depth.exr")))
+                .unwrap()
+                .2
+        };
+        let (a, b) = (read(&full), read(&depth));
+        assert_eq!(a, b, "frame {k}");
+        assert!(a.iter().filter(|z| **z > 0.0).count() > a.len() / 2);
+    }
+    let seq: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(depth.join("sequence.json")).unwrap())
+            .unwrap();
+    assert_eq!(seq["outputs"], "depth");
+    assert_eq!(seq["viscosity_cst"].as_f64(), Some(3.0));
+    // Nothing but the committed folders is left behind.
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn a_depth_only_sequence_needs_a_sensor() {
+    let no_sensor = SCENE.replace(
+        "[sensor]\ndepth_mode = \"ideal\"\nir_spp = 1\nir_noise = false\n",
+        "",
+    );
+    let (dir, path) = common::scene_file("s.toml", &no_sensor);
+    let o = liquidsim()
+        .arg("sequence")
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .args(["--frames", "3", "--outputs", "depth", "--quiet"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("[sensor]"), "{err}");
+    assert!(!dir.path().join("out").exists());
+}

@@ -126,7 +126,15 @@ fn write_atomically(path: &Path, text: &str) -> Result<()> {
 /// Loads the scene of sample `s`.
 pub fn sample_scene(sweep: &Sweep, s: &SampleSpec) -> Result<(String, Scene)> {
     let text = sweep.scene_text(s);
-    let origin = PathBuf::from(format!(
+    let origin = PathBuf::from(describe(sweep, s));
+    let scene = scene::load_text(&text, &origin, sweep.asset_dir(), &Overrides::default())
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok((text, scene))
+}
+
+/// Names sample `s` in messages: the sweep file and the sample's place in it.
+fn describe(sweep: &Sweep, s: &SampleSpec) -> String {
+    format!(
         "{} (sample {}: {} {} at {:.2} of full, run {}, view {})",
         sweep.path.display(),
         s.index,
@@ -135,10 +143,7 @@ pub fn sample_scene(sweep: &Sweep, s: &SampleSpec) -> Result<(String, Scene)> {
         s.fill_fraction,
         s.run,
         s.view
-    ));
-    let scene = scene::load_text(&text, &origin, sweep.asset_dir(), &Overrides::default())
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok((text, scene))
+    )
 }
 
 fn container_kind(sweep: &Sweep, i: usize) -> String {
@@ -193,7 +198,28 @@ pub fn preflight(sweep: &Sweep, yes: bool) -> Result<()> {
         }
         k += per_combination;
     }
+    if let Some(opts) = sequence_options(sweep) {
+        // Each trial draws its own push: check that none spills before rendering any.
+        for index in 0..n {
+            let spec = sweep.sample(index);
+            let (_, scene) = sample_scene(sweep, &spec)?;
+            pipeline::plan_sequence(&scene, Path::new(&describe(sweep, &spec)), &opts)?;
+        }
+    }
     Ok(())
+}
+
+/// How a sequence sweep renders each trial (`None` for still samples).
+fn sequence_options(sweep: &Sweep) -> Option<pipeline::SequenceOptions> {
+    sweep
+        .desc
+        .sequence
+        .as_ref()
+        .map(|q| pipeline::SequenceOptions {
+            frames: q.frames,
+            fps: q.fps,
+            outputs: q.outputs,
+        })
 }
 
 /// Renders the samples of `opts.shard` that are not complete yet, then writes the shard's
@@ -262,6 +288,14 @@ fn render_sample(
     let dir = SampleDir::create(&out.join(sample_path(k)))?;
     fs::write(dir.file("scene.toml"), &text)
         .with_context(|| format!("cannot write the scene of sample {k}"))?;
+    if let Some(opts) = sequence_options(sweep) {
+        let mut scene = scene;
+        let root = dir.file("");
+        pipeline::render_sequence_into(&mut scene, Path::new("scene.toml"), &root, &opts, &|| {})?;
+        write_sequence_meta(&scene, &root, &opts)?;
+        dir.commit()?;
+        return Ok(());
+    }
     let (frame, _) = pipeline::render_rgb_on(&scene, gpu, &|| {})?;
     let sensor = pipeline::render_sensor(&scene, gpu)?;
     pipeline::write_sample(
@@ -274,6 +308,46 @@ fn render_sample(
         record,
     )?;
     Ok(())
+}
+
+/// The `meta.json` of a sequence sample: the scene's record at rest (cameras, liquid, container),
+/// `sequence` with the frame count, rate and outputs, and in `files` every frame's files (so
+/// `liquidsim inspect` checks them all).
+fn write_sequence_meta(scene: &Scene, root: &Path, opts: &pipeline::SequenceOptions) -> Result<()> {
+    let mut meta = pipeline::meta(scene, Path::new("scene.toml"));
+    let mut files = serde_json::Map::new();
+    files.insert("scene.toml".into(), Value::Null);
+    files.insert("sequence.json".into(), Value::Null);
+    let mut valid = Vec::new();
+    for k in 0..opts.frames {
+        let frame = format!("frames/{k:05}");
+        let fm: Value =
+            serde_json::from_str(&fs::read_to_string(root.join(&frame).join("meta.json"))?)?;
+        if let Some(v) = fm["depth"]["valid_fraction"].as_f64() {
+            valid.push(v);
+        }
+        for (name, camera) in fm["files"].as_object().into_iter().flatten() {
+            files.insert(format!("{frame}/{name}"), camera.clone());
+        }
+    }
+    meta["files"] = Value::Object(files);
+    meta["sequence"] = json!({
+        "frames": opts.frames,
+        "fps": opts.fps,
+        "outputs": match opts.outputs {
+            pipeline::SequenceOutputs::All => "all",
+            pipeline::SequenceOutputs::Depth => "depth",
+        },
+        "push": scene.desc.slosh.as_ref().map(|d| json!({
+            "distance_m": d.distance_m,
+            "duration_s": d.duration_s,
+            "direction_deg": d.direction_deg,
+        })),
+    });
+    if !valid.is_empty() && meta["depth"].is_object() {
+        meta["depth"]["valid_fraction"] = json!(valid.iter().sum::<f64>() / valid.len() as f64);
+    }
+    super::formats::write_json(&root.join("meta.json"), &meta)
 }
 
 /// An f32 as the f64 with the same shortest decimal form (0.7, not 0.699999988079071).
@@ -310,7 +384,14 @@ fn manifest_line(sweep: &Sweep, spec: &SampleSpec, meta: &Value) -> Value {
         "azimuth_deg": short(spec.azimuth_deg),
         "distance_m": short(spec.distance_m),
         "valid_depth_fraction": meta["depth"]["valid_fraction"],
-        "files": files,
+        "viscosity_cst": meta["liquid"]["viscosity_cst"],
+        "push": spec.push.map(|p| json!({
+            "distance_m": short(p.distance_m),
+            "duration_s": p.duration_s.map(short),
+            "direction_deg": short(p.direction_deg),
+        })),
+        "frames": meta["sequence"]["frames"],
+        "files": if meta["sequence"].is_object() { json!(["meta.json", "scene.toml", "sequence.json", "frames/"]) } else { json!(files) },
     })
 }
 
@@ -449,11 +530,24 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(u64, u64)> {
 fn copy_dir(from: &Path, to: &Path) -> Result<()> {
     let tmp = to.with_extension(format!("copy-{}", std::process::id()));
     fs::create_dir_all(&tmp)?;
+    copy_tree(from, &tmp)?;
+    fs::rename(&tmp, to)?;
+    Ok(())
+}
+
+/// Copies the folder `from` into the existing folder `to`, sub-folders (a sequence's frames)
+/// included.
+fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     for entry in fs::read_dir(from)? {
         let entry = entry?;
-        fs::copy(entry.path(), tmp.join(entry.file_name()))
-            .with_context(|| format!("cannot copy {}", entry.path().display()))?;
+        let target = to.join(entry.file_name());
+        if entry.file_type()?.is_dir() {
+            fs::create_dir_all(&target)?;
+            copy_tree(&entry.path(), &target)?;
+        } else {
+            fs::copy(entry.path(), &target)
+                .with_context(|| format!("cannot copy {}", entry.path().display()))?;
+        }
     }
-    fs::rename(&tmp, to)?;
     Ok(())
 }

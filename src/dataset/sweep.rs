@@ -27,6 +27,20 @@
 //! render = { width_px = 320, height_px = 240, spp = 4 }
 //! ```
 //!
+//! A sweep with a `[sequence]` table renders *sequences* instead of still samples (paper 2): each
+//! run is one trial, a push with its distance, duration and direction drawn from the table's
+//! ranges, rendered as `liquidsim sequence` would (`views_per_run` must then be 1):
+//!
+//! ```toml
+//! [sequence]
+//! frames = 500                             # at fps (30)
+//! outputs = "depth"                        # or "all"
+//! push = "human"                           # or "robot"
+//! distance_m = [0.004, 0.008]              # each trial draws uniformly in [lo, hi]
+//! duration_s = [0.12, 0.2]                 # default: the push kind's own
+//! direction_deg = [0.0, 360.0]             # default [0, 0]
+//! ```
+//!
 //! Expansion order: container, liquid, level, lighting, sensor profile, run, view; the sample index
 //! is the position in that order. Every random draw is a hash of (sweep seed, what it is for,
 //! index), so a sample depends on the sweep and its index alone.
@@ -57,6 +71,61 @@ pub struct SweepDesc {
     /// and `render.seed` are set by the sweep and must not be given here).
     #[serde(default)]
     pub base: toml::Table,
+    /// Render every run as a pushed sequence (paper 2) instead of still views.
+    pub sequence: Option<SequenceSweep>,
+}
+
+/// `[sequence]`: each run is a trial, a push drawn from these ranges.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SequenceSweep {
+    /// Frames per trial. Paper 2 records 500.
+    pub frames: u32,
+    /// Frame rate, Hz. Default 30 (the Kinect's).
+    #[serde(default = "thirty")]
+    pub fps: f64,
+    /// What each frame writes. Default `depth` (what paper 2's estimator reads).
+    #[serde(default = "depth_outputs")]
+    pub outputs: crate::pipeline::SequenceOutputs,
+    /// `human` or `robot`.
+    pub push: crate::scene::desc::PushKind,
+    /// Push distance range, metres; each trial draws uniformly in [lo, hi].
+    pub distance_m: [f32; 2],
+    /// Push duration range, seconds. Default: the push kind's (0.15 s human, 0.6 s robot).
+    pub duration_s: Option<[f32; 2]>,
+    /// Push direction range, degrees from +x. Default [0, 0].
+    #[serde(default)]
+    pub direction_deg: [f32; 2],
+    /// Radial modes in the model, 1–12. Default 4.
+    #[serde(default = "four")]
+    pub modes: u32,
+    /// Boundary-layer surface factor, 1–3. Default 1.
+    #[serde(default = "one")]
+    pub surface_factor: f32,
+}
+
+fn thirty() -> f64 {
+    30.0
+}
+fn four() -> u32 {
+    4
+}
+fn one() -> f32 {
+    1.0
+}
+fn depth_outputs() -> crate::pipeline::SequenceOutputs {
+    crate::pipeline::SequenceOutputs::Depth
+}
+
+/// One trial's push, drawn from [`SequenceSweep`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrialPush {
+    /// Distance, metres.
+    pub distance_m: f32,
+    /// Duration, seconds (`None`: the push kind's default).
+    pub duration_s: Option<f32>,
+    /// Direction, degrees from +x.
+    pub direction_deg: f32,
 }
 
 /// `[sweep]`.
@@ -191,6 +260,8 @@ pub struct SampleSpec {
     pub azimuth_deg: f32,
     /// Camera distance, metres.
     pub distance_m: f32,
+    /// The trial's push, for a sequence sweep.
+    pub push: Option<TrialPush>,
 }
 
 /// A loaded, validated sweep.
@@ -210,6 +281,7 @@ const DRAW_FILL: u32 = 1;
 const DRAW_RUN: u32 = 2;
 const DRAW_VIEW: u32 = 3;
 const DRAW_SEED: u32 = 4;
+const DRAW_PUSH: u32 = 5;
 
 fn invalid(path: &Path, field: &str, message: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("{}: {field}: {message}", path.display())
@@ -334,6 +406,16 @@ impl Sweep {
             angle_deg: angle,
             azimuth_deg: azimuth,
             distance_m: distance,
+            push: self.desc.sequence.as_ref().map(|q| {
+                let mut rng =
+                    SampleRng::new(seed, DRAW_PUSH, run_index as u32, (run_index >> 32) as u32);
+                let mut draw = |r: [f32; 2]| r[0] + rng.next_f32() * (r[1] - r[0]);
+                TrialPush {
+                    distance_m: draw(q.distance_m),
+                    duration_s: q.duration_s.map(&mut draw),
+                    direction_deg: draw(q.direction_deg),
+                }
+            }),
         }
     }
 
@@ -386,6 +468,25 @@ impl Sweep {
             let mut sensor = table(&mut doc, "sensor");
             sensor.insert("profile".into(), Value::String(s.sensor_profile.clone()));
             doc.insert("sensor".into(), Value::Table(sensor));
+        }
+        if let (Some(q), Some(p)) = (&self.desc.sequence, s.push) {
+            let mut slosh = toml::Table::new();
+            let kind = match q.push {
+                crate::scene::desc::PushKind::Human => "human",
+                crate::scene::desc::PushKind::Robot => "robot",
+            };
+            slosh.insert("push".into(), Value::String(kind.into()));
+            slosh.insert("distance_m".into(), Value::Float(p.distance_m as f64));
+            if let Some(d) = p.duration_s {
+                slosh.insert("duration_s".into(), Value::Float(d as f64));
+            }
+            slosh.insert("direction_deg".into(), Value::Float(p.direction_deg as f64));
+            slosh.insert("modes".into(), Value::Integer(q.modes as i64));
+            slosh.insert(
+                "surface_factor".into(),
+                Value::Float(q.surface_factor as f64),
+            );
+            doc.insert("slosh".into(), Value::Table(slosh));
         }
         toml::to_string(&doc).expect("a TOML table always serialises")
     }
@@ -490,6 +591,15 @@ fn validate(path: &Path, d: &SweepDesc) -> Result<Vec<f32>> {
             ));
         }
     }
+    if let Some(q) = &d.sequence {
+        validate_sequence(path, d, q)?;
+    } else if d.base.contains_key("slosh") {
+        return Err(invalid(
+            path,
+            "base.slosh",
+            "a still-sample sweep renders no pushes; give a [sequence] table to sweep sequences",
+        ));
+    }
     let p = &d.path;
     for (field, v) in [
         ("path.angle_from_vertical_deg", p.angle_from_vertical_deg),
@@ -525,6 +635,76 @@ fn validate(path: &Path, d: &SweepDesc) -> Result<Vec<f32>> {
         }
     }
     Ok(fills)
+}
+
+/// Checks a `[sequence]` table and what it implies for the rest of the sweep.
+fn validate_sequence(path: &Path, d: &SweepDesc, q: &SequenceSweep) -> Result<()> {
+    if d.base.contains_key("slosh") {
+        return Err(invalid(
+            path,
+            "base.slosh",
+            "is set per trial by [sequence]; remove it from [base]",
+        ));
+    }
+    if d.axes.views_per_run != 1 {
+        return Err(invalid(
+            path,
+            "axes.views_per_run",
+            format!(
+                "a sequence sweep films each trial from one camera: must be 1 (got {})",
+                d.axes.views_per_run
+            ),
+        ));
+    }
+    if !(1..=100_000).contains(&q.frames) {
+        return Err(invalid(
+            path,
+            "sequence.frames",
+            format!("must be 1–100000 (got {})", q.frames),
+        ));
+    }
+    if !(q.fps.is_finite() && q.fps > 0.0 && q.fps <= 1000.0) {
+        return Err(invalid(
+            path,
+            "sequence.fps",
+            format!("must lie in (0, 1000] Hz (got {})", q.fps),
+        ));
+    }
+    let ranges = [
+        ("sequence.distance_m", Some(q.distance_m), -0.5, 0.5),
+        ("sequence.duration_s", q.duration_s, 1e-3, 30.0),
+        (
+            "sequence.direction_deg",
+            Some(q.direction_deg),
+            -3600.0,
+            3600.0,
+        ),
+    ];
+    for (field, r, lo, hi) in ranges {
+        let Some(r) = r else { continue };
+        if !(r.iter().all(|x| x.is_finite() && (lo..=hi).contains(x)) && r[0] <= r[1]) {
+            return Err(invalid(
+                path,
+                field,
+                format!("needs finite lo <= hi within [{lo}, {hi}] (got {r:?})"),
+            ));
+        }
+    }
+    if !(1..=12).contains(&q.modes) {
+        return Err(invalid(
+            path,
+            "sequence.modes",
+            format!("must be 1–12 (got {})", q.modes),
+        ));
+    }
+    if !(q.surface_factor.is_finite() && (1.0..=3.0).contains(&q.surface_factor)) {
+        return Err(invalid(
+            path,
+            "sequence.surface_factor",
+            format!("must lie in [1, 3] (got {})", q.surface_factor),
+        ));
+    }
+    Ok(())
 }
 
 /// FNV-1a, 64 bit: a stable fingerprint of the sweep file (not a security hash).

@@ -227,6 +227,21 @@ impl<'a> ColumnSums<'a> {
                 .collect()
         };
         let (si, sr) = (stats(ii), stats(ir));
+        // ZNCC = (Σ I·R − n·μ_I·μ_R) / (n·σ_I·σ_R): the per-pixel factors once per row, so the
+        // inner loop multiplies instead of dividing (0 marks a flat window).
+        let scale = |v: &[(f32, f32)]| -> Vec<(f64, f64)> {
+            v.iter()
+                .map(|&(m, d)| {
+                    if d > 0.0 {
+                        (m as f64, 1.0 / (n as f64 * d as f64))
+                    } else {
+                        (0.0, 0.0)
+                    }
+                })
+                .collect()
+        };
+        let (si, sr) = (scale(&si), scale(&sr));
+        let n = n as f64;
         let mut scores = vec![-2.0f32; w * shifts];
         for k in 0..shifts {
             let delta = self.d_min + k as i64;
@@ -240,13 +255,12 @@ impl<'a> ColumnSums<'a> {
                 if ur < r as i64 || ur + r as i64 >= w as i64 {
                     continue;
                 }
-                let (mi, di) = si[u];
-                let (mr, dr) = sr[ur as usize];
-                if di <= 0.0 || dr <= 0.0 {
+                let (mi, inv_i) = si[u];
+                let (mr, inv_r) = sr[ur as usize];
+                if inv_i == 0.0 || inv_r == 0.0 {
                     continue;
                 }
-                scores[u * shifts + k] =
-                    ((acc - (n * mi * mr) as f64) / (n * di * dr) as f64) as f32;
+                scores[u * shifts + k] = ((acc - n * mi * mr) * (inv_i * n * inv_r)) as f32;
             }
         }
         scores

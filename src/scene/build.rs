@@ -253,6 +253,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
         media,
         lights,
         [env.x, env.y, env.z, 0.0],
+        obvhs::BvhBuildParams::medium_build(),
     );
     let sensor = match (&desc.sensor, rig) {
         (Some(d), Some(rig)) => Some(crate::sensor::structured_light::StructuredLight::new(
@@ -472,6 +473,7 @@ fn resolve_fill(l: &LiquidDesc, c: &ContainerInfo) -> Result<(Fill, Option<FreeS
 
 /// The world of a container (split at the free surface when there is liquid), its liquid surface
 /// and the table.
+#[allow(clippy::too_many_arguments)] // the world's parts, each a plain value
 fn assemble_world(
     container: &Mesh,
     wetting: Option<&Wetting>,
@@ -480,6 +482,7 @@ fn assemble_world(
     media: Vec<GpuMedium>,
     lights: Vec<GpuLight>,
     environment: [f32; 4],
+    params: obvhs::BvhBuildParams,
 ) -> World {
     let mut parts = Vec::new();
     match wetting {
@@ -512,7 +515,7 @@ fn assemble_world(
     if let Some(t) = table {
         parts.push(WorldPart::uniform(t, MAT_TABLE, MEDIUM_AIR, MEDIUM_AIR));
     }
-    World::build(&parts, materials, media, lights, environment)
+    World::build_with(&parts, materials, media, lights, environment, params)
 }
 
 impl Scene {
@@ -550,6 +553,10 @@ impl Scene {
             self.world.media.clone(),
             self.world.lights.clone(),
             self.world.environment,
+            // Rebuilt every frame of a sequence: obvhs' fastest build (no reinsertion, one
+            // triangle per leaf) halves the frame time against the medium build of a still
+            // scene, for a slightly slower traversal (measured in the README).
+            obvhs::BvhBuildParams::fastest_build(),
         );
         self.surface = Some(surface);
         Ok(())

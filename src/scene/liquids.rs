@@ -104,7 +104,7 @@ const fn diffuse(n: f32, albedo: [f32; 3]) -> Optics {
 }
 
 /// All liquids of the library, in the order of paper 1 then paper 2.
-pub const LIQUIDS: [Liquid; 9] = [
+pub const LIQUIDS: [Liquid; 12] = [
     Liquid {
         name: "water",
         n_589nm: 1.3333,
@@ -199,6 +199,45 @@ pub const LIQUIDS: [Liquid; 9] = [
         density_kg_m3: 1035.0,
         surface_tension_n_m: 0.045,
     },
+    // Paper 2's unseen test liquids (§VI): it gives no viscosities for them, so these are
+    // documented choices, not measurements.
+    Liquid {
+        name: "buttermilk_cream_mix",
+        n_589nm: 1.3490,
+        n_830nm: 1.3450,
+        visible: diffuse(1.3490, [0.88, 0.87, 0.80]),
+        ir: diffuse(1.3450, [0.85; 3]),
+        // Equal parts buttermilk (50 cSt) and cream (20 cSt), by the Arrhenius mixing rule
+        // ln ν = ½ ln ν₁ + ½ ln ν₂: √(50 · 20) ≈ 31.6 cSt (paper 2 mixed them for an intermediate
+        // viscosity).
+        viscosity_cst: 31.6,
+        density_kg_m3: 1018.0,
+        surface_tension_n_m: 0.045,
+    },
+    Liquid {
+        name: "kefir",
+        n_589nm: 1.3470,
+        n_830nm: 1.3430,
+        visible: diffuse(1.3470, [0.89, 0.88, 0.83]),
+        ir: diffuse(1.3430, [0.85; 3]),
+        // Drinking kefir at the low shear of sloshing: tens of mPa·s (shear thinning); 40 cSt
+        // chosen, between cream and buttermilk.
+        viscosity_cst: 40.0,
+        density_kg_m3: 1030.0,
+        surface_tension_n_m: 0.045,
+    },
+    Liquid {
+        name: "yogurt",
+        n_589nm: 1.3480,
+        n_830nm: 1.3440,
+        visible: diffuse(1.3480, [0.92, 0.91, 0.87]),
+        ir: diffuse(1.3440, [0.88; 3]),
+        // Stirred yogurt: thousands of cSt with a yield stress (physics.md §3): overdamped, it
+        // creeps back without ringing.
+        viscosity_cst: 3000.0,
+        density_kg_m3: 1050.0,
+        surface_tension_n_m: 0.045,
+    },
 ];
 
 /// Looks a liquid up by its library name.
@@ -218,7 +257,15 @@ mod tests {
     #[test]
     fn paper_one_classes_hold() {
         // Paper 1: milk and orange juice are opaque in IR; cola is dark in RGB but clear in IR.
-        for name in ["milk", "orange_juice", "cream", "buttermilk"] {
+        for name in [
+            "milk",
+            "orange_juice",
+            "cream",
+            "buttermilk",
+            "buttermilk_cream_mix",
+            "kefir",
+            "yogurt",
+        ] {
             assert!(by_name(name).unwrap().opaque_ir(), "{name}");
         }
         for name in ["water", "vodka", "olive_oil", "cola", "apple_juice"] {

@@ -150,6 +150,15 @@ impl StructuredLight {
         })
     }
 
+    /// The sensor depth of one frame of `world` alone: in ideal mode the IR image is not
+    /// rendered at all (the triangulation needs none).
+    pub fn capture_depth(&self, world: &World, surface: Option<&FreeSurface>) -> DepthImage {
+        match self.rig.params.depth_mode {
+            DepthMode::Ideal => ideal::render(world, surface, &self.rig),
+            DepthMode::BlockMatching => self.capture(world, surface).depth,
+        }
+    }
+
     /// Captures one frame of `world`.
     pub fn capture(&self, world: &World, surface: Option<&FreeSurface>) -> SensorFrame {
         let ir = ir::render(world, surface, &self.rig, &self.pattern, &self.ir);

@@ -55,6 +55,11 @@ impl Push {
         }
     }
 
+    /// How long the push lasts, s.
+    pub fn duration_s(&self) -> f64 {
+        self.params().1
+    }
+
     /// Container displacement at time t, m.
     pub fn displacement(&self, t: f64) -> f64 {
         let (d, dur) = self.params();

@@ -11,8 +11,11 @@
 //! - [`excitation`]: pushes (ballistic human, minimum-jerk robot) and the forced damped modal
 //!   oscillators; [`surface`]: the resulting elevation of a cylinder's surface, with spill checks.
 //!
-//! Still to come (issue 7): the moving heightfield surface in the tracer (both backends) and
-//! `liquidsim sequence`.
+//! - [`sequence`]: a scene's plan (its container's modes, damped, driven by its `[slosh]` push)
+//!   turned into each frame's free surface; `pipeline::render_sequence` renders the frames and the
+//!   dataset generator sweeps trials of them.
+//!
+//! Still to come (issue 7): the moving surface on the GPU backend (the CPU renders it).
 
 pub mod container;
 pub mod damping;

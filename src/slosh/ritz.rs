@@ -84,8 +84,37 @@ pub fn solve(
     if !(rs.is_finite() && rs > 0.0) {
         return Err(format!("the free surface has no extent (radius {rs} m)"));
     }
-    let h = depth_m / rs; // dimensionless depth; lengths are in units of R_s from here on
-    let n = terms.max(2);
+    // Below about two surface radii the liquid barely moves (a cylinder's fundamental feels its
+    // bottom through tanh(1.84 h/R): 1 − 5·10⁻³ at h = 1.5 R, 1 − 5·10⁻⁴ at 2 R), while the solid
+    // harmonics grow like ρ^l and make the Gram matrix singular: a deeper liquid is solved on its
+    // top MAX_DEPTH_RADII·R_s, its wall shape there kept.
+    let skip = (depth_m - MAX_DEPTH_RADII * rs).max(0.0);
+    let h = (depth_m - skip) / rs; // dimensionless depth; lengths are in units of R_s from here on
+    let radius_at = |z: f64| radius_at(z + skip);
+    // Fewer terms where the full set is numerically dependent (deep or very narrow domains).
+    let mut n = terms.max(2);
+    loop {
+        match solve_terms(&radius_at, rs, h, m, n) {
+            Err(_) if n > MIN_TERMS => n -= 2,
+            other => return other,
+        }
+    }
+}
+
+/// Truncation depth of the Ritz domain, in free-surface radii.
+const MAX_DEPTH_RADII: f64 = 2.5;
+
+/// Fewest solid harmonics tried before giving up.
+const MIN_TERMS: usize = 8;
+
+/// [`solve`] with `n` terms on the dimensionless depth `h` (surface radius `rs`, metres).
+fn solve_terms(
+    radius_at: &dyn Fn(f64) -> f64,
+    rs: f64,
+    h: f64,
+    m: u32,
+    n: usize,
+) -> Result<RitzModes, String> {
     let (xq, wq) = gauss_legendre(24);
     let segments = 16;
     let mut a = DMatrix::<f64>::zeros(n, n);
@@ -144,10 +173,9 @@ pub fn solve(
             b[(i, j)] *= scale[i] * scale[j];
         }
     }
-    let chol = a
-        .clone()
-        .cholesky()
-        .ok_or("the trial functions are linearly dependent on this domain (too many terms)")?;
+    let chol = a.clone().cholesky().ok_or(format!(
+        "the trial functions are linearly dependent on this domain (even with {n} terms)"
+    ))?;
     let l = chol.l();
     let l_inv = l.clone().try_inverse().ok_or("singular Cholesky factor")?;
     let c = &l_inv * &b * l_inv.transpose();
@@ -310,6 +338,23 @@ mod tests {
         );
         // Frequencies: ω = sqrt(λ g / R_s).
         assert!((cyl.omega(0) - (1.75080 * super::super::G / 0.05).sqrt()).abs() < 0.05);
+    }
+
+    #[test]
+    fn deep_liquids_are_solved_on_their_moving_top() {
+        // Cylinders 1.5, 3 and 6 radii deep: λ = ξ' tanh(ξ' h/R) (ξ' = 1.84118), within 0.5 %;
+        // the deeper ones used to make the Gram matrix singular.
+        let xi = 1.84118f64;
+        for depth_radii in [1.5, 3.0, 6.0] {
+            let (r, h) = (0.04, 0.04 * depth_radii);
+            let cyl = solve(&|_| r, h, 1, 20).unwrap();
+            let exact = xi * (xi * depth_radii).tanh();
+            assert!(
+                (cyl.lambdas[0] / exact - 1.0).abs() < 0.005,
+                "h = {depth_radii} R: {} vs {exact}",
+                cyl.lambdas[0]
+            );
+        }
     }
 
     #[test]
