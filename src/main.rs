@@ -197,6 +197,18 @@ enum EstimateWhat {
         #[arg(long)]
         json: bool,
     },
+    /// Paper 2's liquid class (nearest neighbour) and kinematic viscosity (polynomial
+    /// regression) from the surface motion of a depth sequence after a push.
+    Viscosity {
+        /// A sequence folder (`frames/NNNNN/depth.exr` with `meta.json`).
+        sequence_dir: PathBuf,
+        /// The trained model (model.json from `eval viscosity`).
+        #[arg(long)]
+        model: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -210,6 +222,22 @@ enum EvalWhat {
         #[arg(long)]
         train: Option<PathBuf>,
         /// Report folder (default: DATASET/eval_fill).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Paper 2's protocol: train the viscosity model on a sequence dataset (leave-one-out
+    /// errors, parameter search), test it on further datasets, and write report.md,
+    /// report.json, model.json and PNG plots.
+    Viscosity {
+        /// Training dataset of sequences (e.g. from scenes/sweeps/paper_viscosity_train.toml).
+        dataset: PathBuf,
+        /// Test datasets (unseen containers, liquids, fills, robot pushes); repeatable.
+        #[arg(long)]
+        test: Vec<PathBuf>,
+        /// Report folder (default: DATASET/eval_viscosity).
         #[arg(long)]
         out: Option<PathBuf>,
         /// No progress bar.
@@ -249,6 +277,29 @@ fn run(cli: Cli) -> Result<()> {
                     json,
                 },
         } => estimate_fill(&run_dir, run, model.as_deref(), json),
+        Command::Estimate {
+            what:
+                EstimateWhat::Viscosity {
+                    sequence_dir,
+                    model,
+                    json,
+                },
+        } => estimate_viscosity(&sequence_dir, &model, json),
+        Command::Eval {
+            what:
+                EvalWhat::Viscosity {
+                    dataset,
+                    test,
+                    out,
+                    quiet,
+                },
+        } => {
+            let out = out.unwrap_or_else(|| dataset.join("eval_viscosity"));
+            let report = liquidsim::eval::viscosity::evaluate(&dataset, &test, &out, quiet)?;
+            print!("{}", report.summary());
+            println!("report -> {}", out.join("report.md").display());
+            Ok(())
+        }
         Command::Eval {
             what:
                 EvalWhat::Fill {
@@ -484,6 +535,30 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+fn estimate_viscosity(dir: &std::path::Path, model: &std::path::Path, json: bool) -> Result<()> {
+    use liquidsim::estimate::viscosity::{surface_motion, ViscosityModel};
+    let model = ViscosityModel::load(model)?;
+    let motion = surface_motion(dir, model.window)?;
+    let est = model
+        .estimate(&motion.sigma)
+        .with_context(|| format!("{}: no viscosity estimate", dir.display()))?;
+    if json {
+        let v = serde_json::json!({ "sequence": dir, "estimate": est });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "{}: {} (nearest neighbour), {:.1} cSt (regression, nearest class {}); decay k = {:.4}/frame from frame {}",
+        dir.display(),
+        est.nn_class,
+        est.viscosity_cst,
+        model.classes[est.regression_label].name,
+        est.k_per_frame,
+        est.start_frame
+    );
+    Ok(())
 }
 
 fn estimate_fill(

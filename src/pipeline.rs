@@ -394,7 +394,8 @@ pub struct SequenceTimings {
     pub frames: u32,
     /// The modal model (plan and every frame's amplitudes).
     pub model_s: f64,
-    /// Rebuilding the moved container and the free surface (mesh and BVH).
+    /// Rebuilding the moved container and the free surface (mesh and BVH), overlapped with the
+    /// previous frame's rendering.
     pub surface_s: f64,
     /// The depth sensor (IR image and depth; with `All`, its ground truth too).
     pub sensor_s: f64,
@@ -418,7 +419,7 @@ impl std::fmt::Display for SequenceTimings {
         let per = |s: f64| 1e3 * s / self.frames.max(1) as f64;
         write!(
             f,
-            "{} frames in {:.2} s ({:.1} frames/s); per frame: surface {:.1} ms, sensor {:.1} ms, rgb {:.1} ms, write {:.1} ms (model {:.1} ms in all)",
+            "{} frames in {:.2} s ({:.1} frames/s); per frame: surface {:.1} ms (overlapped), sensor {:.1} ms, rgb {:.1} ms, write {:.1} ms (model {:.1} ms in all)",
             self.frames,
             self.total_s,
             self.frames_per_second(),
@@ -523,20 +524,31 @@ pub fn render_sequence_into(
         .with_context(|| format!("cannot create {}", frames_dir.display()))?;
     let mut per_frame = Vec::new();
     let record = BackendRecord::cpu();
+    // Frame k's world (its moved container split at its surface, and the BVH) is built while
+    // frame k − 1 renders and writes: the build is mostly serial, the sensor parallel.
+    let amplitudes_at = |k: usize| -> Vec<f64> { amps.iter().map(|m| m[k]).collect() };
+    let surface_of = |k: usize| {
+        let offset = plan.offset_at(times[k]);
+        (plan.surface(&amplitudes_at(k), offset), offset)
+    };
+    let frame_error = |k: usize, e: crate::scene::Invalid| {
+        anyhow::anyhow!(
+            "{}: frame {k}: {}: {}",
+            scene_path.display(),
+            e.field,
+            e.message
+        )
+    };
+    let lap = Instant::now();
+    let (first, first_offset) = surface_of(0);
+    let mut next = Some((scene.world_at(&first, first_offset), first));
+    t.surface_s += lap.elapsed().as_secs_f64();
     for (k, time) in times.iter().enumerate() {
-        let lap = Instant::now();
-        let a: Vec<f64> = amps.iter().map(|m| m[k]).collect();
+        let a = amplitudes_at(k);
         let offset = plan.offset_at(*time);
-        scene
-            .set_surface_at(plan.surface(&a, offset), offset)
-            .map_err(|e| {
-                anyhow::anyhow!(
-                    "{}: frame {k}: {}: {}",
-                    scene_path.display(),
-                    e.field,
-                    e.message
-                )
-            })?;
+        let (world, surface) = next.take().expect("built ahead");
+        scene.world = world.map_err(|e| frame_error(k, e))?;
+        scene.surface = Some(surface);
         scene.rgb.frame = k as u32;
         if let Some(s) = scene.sensor.as_mut() {
             s.ir.frame = k as u32;
@@ -544,36 +556,58 @@ pub fn render_sequence_into(
         let frame_dir = frames_dir.join(format!("{k:05}"));
         std::fs::create_dir(&frame_dir)
             .with_context(|| format!("cannot create {}", frame_dir.display()))?;
-        t.surface_s += lap.elapsed().as_secs_f64();
-        match opts.outputs {
-            SequenceOutputs::All => {
-                let lap = Instant::now();
-                let (frame, _) = render_rgb(scene, &|| {});
-                t.rgb_s += lap.elapsed().as_secs_f64();
-                let lap = Instant::now();
-                let sensor = render_sensor(scene, None)?;
-                t.sensor_s += lap.elapsed().as_secs_f64();
-                let lap = Instant::now();
-                write_sample_files(
-                    scene,
-                    scene_path,
-                    &frame,
-                    sensor.as_ref(),
-                    &|name| frame_dir.join(name),
-                    false,
-                    &record,
-                )?;
-                t.write_s += lap.elapsed().as_secs_f64();
-            }
-            SequenceOutputs::Depth => {
-                let lap = Instant::now();
-                let sl = scene.sensor.as_ref().expect("checked above");
-                let depth = sl.capture_depth(&scene.world, scene.surface.as_ref());
-                t.sensor_s += lap.elapsed().as_secs_f64();
-                let lap = Instant::now();
-                write_depth_frame(scene, scene_path, &depth, &frame_dir)?;
-                t.write_s += lap.elapsed().as_secs_f64();
-            }
+        let scene_now: &Scene = scene;
+        let (done, ahead) = rayon::join(
+            || -> Result<[f64; 3]> {
+                let mut spent = [0.0; 3]; // rgb, sensor, write
+                match opts.outputs {
+                    SequenceOutputs::All => {
+                        let lap = Instant::now();
+                        let (frame, _) = render_rgb(scene_now, &|| {});
+                        spent[0] = lap.elapsed().as_secs_f64();
+                        let lap = Instant::now();
+                        let sensor = render_sensor(scene_now, None)?;
+                        spent[1] = lap.elapsed().as_secs_f64();
+                        let lap = Instant::now();
+                        write_sample_files(
+                            scene_now,
+                            scene_path,
+                            &frame,
+                            sensor.as_ref(),
+                            &|name| frame_dir.join(name),
+                            false,
+                            &record,
+                        )?;
+                        spent[2] = lap.elapsed().as_secs_f64();
+                    }
+                    SequenceOutputs::Depth => {
+                        let lap = Instant::now();
+                        let sl = scene_now.sensor.as_ref().expect("checked above");
+                        let depth = sl.capture_depth(&scene_now.world, scene_now.surface.as_ref());
+                        spent[1] = lap.elapsed().as_secs_f64();
+                        let lap = Instant::now();
+                        write_depth_frame(scene_now, scene_path, &depth, &frame_dir)?;
+                        spent[2] = lap.elapsed().as_secs_f64();
+                    }
+                }
+                Ok(spent)
+            },
+            || {
+                (k + 1 < times.len()).then(|| {
+                    let lap = Instant::now();
+                    let (surface, offset) = surface_of(k + 1);
+                    let world = scene_now.world_at(&surface, offset);
+                    (world, surface, lap.elapsed().as_secs_f64())
+                })
+            },
+        );
+        let [rgb_s, sensor_s, write_s] = done?;
+        t.rgb_s += rgb_s;
+        t.sensor_s += sensor_s;
+        t.write_s += write_s;
+        if let Some((world, surface, seconds)) = ahead {
+            t.surface_s += seconds;
+            next = Some((world, surface));
         }
         per_frame.push(json!({
             "frame": k,

@@ -3,3 +3,4 @@
 
 pub mod fill;
 pub mod plot;
+pub mod viscosity;

@@ -533,19 +533,26 @@ impl Scene {
         surface: FreeSurface,
         offset: glam::Vec2,
     ) -> Result<(), Invalid> {
+        self.world = self.world_at(&surface, offset)?;
+        self.surface = Some(surface);
+        Ok(())
+    }
+    /// The world of [`Scene::set_surface_at`] without installing it (a sequence builds the next
+    /// frame's world while the current one renders).
+    pub fn world_at(&self, surface: &FreeSurface, offset: glam::Vec2) -> Result<World, Invalid> {
         let field = fill_field(&self.desc.liquid);
         let mut moved = self.container.mesh.clone();
         for p in &mut moved.positions {
             *p += offset.extend(0.0);
         }
-        let wetting = geometry::wet(&moved, &surface).ok_or_else(|| {
+        let wetting = geometry::wet(&moved, surface).ok_or_else(|| {
             Invalid::new(
                 field,
                 "the free surface does not meet the container's inner wall",
             )
         })?;
         let table = table_mesh(&self.desc.table)?;
-        self.world = assemble_world(
+        Ok(assemble_world(
             &moved,
             Some(&wetting),
             table.as_ref(),
@@ -557,9 +564,7 @@ impl Scene {
             // triangle per leaf) halves the frame time against the medium build of a still
             // scene, for a slightly slower traversal (measured in the README).
             obvhs::BvhBuildParams::fastest_build(),
-        );
-        self.surface = Some(surface);
-        Ok(())
+        ))
     }
 }
 

@@ -123,7 +123,7 @@ fn check_size(path: &Path, got: (u32, u32), cam: &Pinhole, field: &str) -> Resul
     Ok(())
 }
 
-fn camera(cameras: &Value, name: &str, meta: &Path) -> Result<(Pinhole, Mat4)> {
+pub(crate) fn camera(cameras: &Value, name: &str, meta: &Path) -> Result<(Pinhole, Mat4)> {
     let c = &cameras[name];
     if c.is_null() {
         bail!("{}: no cameras.{name}", meta.display());

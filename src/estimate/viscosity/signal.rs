@@ -1,0 +1,105 @@
+//! Paper 2 §IV: the elevation maps e_t over C, the variance map v_t over the last n frames and
+//! the scalar surface-motion signal σ[t].
+//!
+//! e_t[x] is the height above the table (mm) of pixel x's point when its horizontal projection
+//! lies in C, and 0 otherwise (missing depth included). v_t[x] is the variance of e_t'[x] over
+//! the window W = {t − n + 1, …, t} when none of them is 0, and −1 otherwise (so flickering points
+//! never contribute extreme variances). σ[t] is the mean of the v_t[x] ≥ 0: the paper's text calls
+//! it the "selective mean" while its formula prints a max; the mean is taken (a max over a few
+//! thousand pixels would follow the noisiest one). The paper leaves n open: n = 15 frames (0.5 s
+//! at 30 Hz) spans at least one period of the fundamentals of its containers (≥ 2 Hz), so the
+//! variance measures the sloshing amplitude rather than the phase.
+
+use super::recording::DepthSequence;
+use super::surface::SurfaceRegion;
+use rayon::prelude::*;
+
+/// Default variance window n, frames.
+pub const DEFAULT_WINDOW: usize = 15;
+
+/// The elevation map of one depth frame over C, millimetres (0 outside C or without depth).
+pub fn elevation_map(depth: &[f32], seq: &DepthSequence, region: &SurfaceRegion) -> Vec<f32> {
+    let cam = &seq.camera;
+    let w = cam.width as usize;
+    depth
+        .iter()
+        .enumerate()
+        .map(|(i, &z)| {
+            if z <= 0.0 {
+                return 0.0;
+            }
+            let p = cam.unproject((i % w) as f32, (i / w) as f32) * z;
+            if region.inside(p) {
+                // A reading exactly at table height would alias "missing": keep it non-zero.
+                (1e3 * region.height(p)).max(f32::MIN_POSITIVE)
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// σ[t] for every frame t of `seq` (mm²); frames before the first full window read 0.
+pub fn surface_signal(seq: &DepthSequence, region: &SurfaceRegion, window: usize) -> Vec<f64> {
+    let maps: Vec<Vec<f32>> = seq
+        .frames
+        .par_iter()
+        .map(|d| elevation_map(d, seq, region))
+        .collect();
+    sigma_from_maps(&maps, window)
+}
+
+/// σ[t] from the elevation maps (see the module docs).
+pub fn sigma_from_maps(maps: &[Vec<f32>], window: usize) -> Vec<f64> {
+    let n = window.max(2);
+    (0..maps.len())
+        .into_par_iter()
+        .map(|t| {
+            if t + 1 < n {
+                return 0.0;
+            }
+            let w = &maps[t + 1 - n..=t];
+            let (mut sum, mut count) = (0.0f64, 0usize);
+            for x in 0..maps[t].len() {
+                if w.iter().any(|m| m[x] == 0.0) {
+                    continue; // v_t[x] = −1
+                }
+                let mean = w.iter().map(|m| m[x] as f64).sum::<f64>() / n as f64;
+                let var = w.iter().map(|m| (m[x] as f64 - mean).powi(2)).sum::<f64>() / n as f64;
+                sum += var;
+                count += 1;
+            }
+            if count == 0 {
+                0.0
+            } else {
+                sum / count as f64
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sigma_is_the_mean_variance_of_the_pixels_seen_in_every_frame() {
+        // Pixel 0 oscillates ±a (variance a² over a window of whole periods), pixel 1 is still,
+        // pixel 2 drops out once (excluded), pixel 3 is outside C (always 0).
+        let a = 2.0f32;
+        let maps: Vec<Vec<f32>> = (0..8)
+            .map(|t| {
+                let s = if t % 2 == 0 { a } else { -a };
+                vec![50.0 + s, 50.0, if t == 5 { 0.0 } else { 50.0 }, 0.0]
+            })
+            .collect();
+        let sigma = sigma_from_maps(&maps, 4);
+        assert_eq!(sigma[..3], [0.0, 0.0, 0.0]);
+        // Windows ending at 3 and 4 include frame ≤ 4: pixels 0, 1, 2 count → (a² + 0 + 0) / 3.
+        assert!((sigma[3] - (a * a) as f64 / 3.0).abs() < 1e-9);
+        // Windows that hold frame 5 drop pixel 2: (a² + 0) / 2.
+        for (t, s) in sigma.iter().enumerate().skip(5) {
+            assert!((s - (a * a) as f64 / 2.0).abs() < 1e-9, "{t}");
+        }
+    }
+}

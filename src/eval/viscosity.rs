@@ -1,0 +1,545 @@
+//! `liquidsim eval viscosity`: paper 2's protocol on simulated sequences, against the truth.
+//!
+//! Training (§V-B/C): σ[t] of every sequence of the training dataset, the model with its
+//! parameter search, and the leave-one-out errors E_NN and E_R with the regression-based
+//! classification, per condition (liquid, container, fill) as in Fig. 5. Tests (§VI–VII): every
+//! `--test` dataset classified and regressed by the trained model, per condition as in Fig. 6
+//! (unseen liquids get the nearest training class and a viscosity). Sequences that fail (no
+//! surface found, a trigger that never fires, too short for N_raw) are counted and listed.
+//! Also a physics check the paper could not make: the fitted decay k against the model's 2γ.
+
+use crate::estimate::viscosity::{
+    self, models, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal, Trial, ViscosityModel,
+};
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Paper 2's training figures (§VI): NN leave-one-out errors 7 of 360, regression-based
+/// classification errors 12 of 360.
+pub const PAPER_TRAINING: (f64, f64) = (7.0 / 360.0, 12.0 / 360.0);
+/// Paper 2's optimum parameter sets (N_d, N_ft, λ_d, λ_ft): NN and regression.
+pub const PAPER_PARAMS: [(usize, usize, f64, f64); 2] =
+    [(15, 6, 5.0 / 15.0, 1.0 / 6.0), (6, 13, 1.0, 1.0)];
+/// Paper 2's robot test (§VII): NN classification rates for milk, cream, buttermilk.
+pub const PAPER_ROBOT: [(&str, f64); 3] = [("milk", 1.0), ("cream", 0.82), ("buttermilk", 0.0)];
+
+/// One sequence of a dataset with its truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct SequenceTruth {
+    /// Folder.
+    pub dir: PathBuf,
+    /// Liquid name.
+    pub liquid: String,
+    /// Its kinematic viscosity, cSt.
+    pub viscosity_cst: f64,
+    /// Container kind and index in the sweep's axis.
+    pub container: String,
+    /// See `container`.
+    pub container_index: u64,
+    /// Fill fraction of full.
+    pub fill_fraction: f64,
+    /// Trial (run) number within its combination.
+    pub trial: u64,
+    /// The fundamental's damping rate γ, 1/s (σ decays at 2γ).
+    pub gamma_per_s: f64,
+    /// Frame rate, Hz.
+    pub fps: f64,
+}
+
+impl SequenceTruth {
+    /// The condition label of Fig. 5/6: container (index), fill, liquid.
+    pub fn condition(&self) -> String {
+        format!(
+            "{}#{} {:.2} {}",
+            self.container, self.container_index, self.fill_fraction, self.liquid
+        )
+    }
+}
+
+/// Reads a sequence dataset's manifest and each sequence's truth.
+pub fn read_dataset(dir: &Path) -> Result<Vec<SequenceTruth>> {
+    let manifest = dir.join("manifest.jsonl");
+    let text = std::fs::read_to_string(&manifest)
+        .with_context(|| format!("{}: not a dataset (no manifest.jsonl)", dir.display()))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let at = || format!("{}:{}", manifest.display(), i + 1);
+        let v: Value = serde_json::from_str(line).with_context(|| format!("{}: damaged", at()))?;
+        if v["frames"].is_null() {
+            bail!(
+                "{}: sample {} is a still view, not a sequence: evaluate a sequence sweep",
+                at(),
+                v["index"]
+            );
+        }
+        let path = dir.join(
+            v["path"]
+                .as_str()
+                .with_context(|| format!("{}: no path", at()))?,
+        );
+        let seq_path = path.join("sequence.json");
+        let seq: Value = serde_json::from_str(
+            &std::fs::read_to_string(&seq_path)
+                .with_context(|| format!("{}: cannot read", seq_path.display()))?,
+        )
+        .with_context(|| format!("{}: damaged", seq_path.display()))?;
+        let num =
+            |x: &Value, what: &str| x.as_f64().with_context(|| format!("{}: no {what}", at()));
+        out.push(SequenceTruth {
+            dir: path.clone(),
+            liquid: v["liquid"].as_str().unwrap_or("?").to_string(),
+            viscosity_cst: num(&v["viscosity_cst"], "viscosity_cst")?,
+            container: v["container"].as_str().unwrap_or("?").to_string(),
+            container_index: v["container_index"].as_u64().unwrap_or(0),
+            fill_fraction: num(&v["fill_fraction"], "fill_fraction")?,
+            trial: v["run_in_combination"].as_u64().unwrap_or(0),
+            gamma_per_s: seq["modes"][0]["gamma_per_s"].as_f64().unwrap_or(f64::NAN),
+            fps: seq["fps"].as_f64().unwrap_or(30.0),
+        });
+    }
+    if out.is_empty() {
+        bail!("{}: the dataset holds no sequences", dir.display());
+    }
+    Ok(out)
+}
+
+/// One evaluated sequence.
+#[derive(Clone, Debug, Serialize)]
+pub struct SequenceResult {
+    /// Its truth.
+    pub truth: SequenceTruth,
+    /// The NN class (or the error that stopped it).
+    pub nn_class: Option<String>,
+    /// The regression's viscosity, cSt.
+    pub viscosity_cst: Option<f64>,
+    /// The class nearest the regression's viscosity.
+    pub regression_class: Option<String>,
+    /// Fitted decay k, per frame, and the model's 2γ/fps.
+    pub k: Option<(f64, f64)>,
+    /// Why it failed, if it did.
+    pub error: Option<String>,
+}
+
+impl SequenceResult {
+    fn nn_correct(&self) -> Option<bool> {
+        self.nn_class.as_ref().map(|c| *c == self.truth.liquid)
+    }
+    fn regression_correct(&self) -> Option<bool> {
+        self.regression_class
+            .as_ref()
+            .map(|c| *c == self.truth.liquid)
+    }
+}
+
+/// The results of one dataset.
+#[derive(Clone, Debug, Serialize)]
+pub struct DatasetResults {
+    /// Its folder.
+    pub dataset: PathBuf,
+    /// Per sequence.
+    pub sequences: Vec<SequenceResult>,
+}
+
+impl DatasetResults {
+    /// (failed sequences, all).
+    pub fn failures(&self) -> (usize, usize) {
+        (
+            self.sequences.iter().filter(|s| s.error.is_some()).count(),
+            self.sequences.len(),
+        )
+    }
+
+    /// (NN errors, regression-class errors, evaluated) over sequences of known liquids.
+    pub fn errors(&self, known: &[String]) -> (usize, usize, usize) {
+        let ok: Vec<&SequenceResult> = self
+            .sequences
+            .iter()
+            .filter(|s| s.error.is_none() && known.contains(&s.truth.liquid))
+            .collect();
+        (
+            ok.iter().filter(|s| s.nn_correct() == Some(false)).count(),
+            ok.iter()
+                .filter(|s| s.regression_correct() == Some(false))
+                .count(),
+            ok.len(),
+        )
+    }
+
+    /// Per condition: (NN correct, n, regression mean, std, truth ν).
+    pub fn by_condition(&self) -> BTreeMap<String, (usize, usize, f64, f64, f64)> {
+        let mut groups: BTreeMap<String, Vec<&SequenceResult>> = BTreeMap::new();
+        for s in self.sequences.iter().filter(|s| s.error.is_none()) {
+            groups.entry(s.truth.condition()).or_default().push(s);
+        }
+        groups
+            .into_iter()
+            .map(|(k, v)| {
+                let nus: Vec<f64> = v.iter().filter_map(|s| s.viscosity_cst).collect();
+                let (m, sd) = super::fill::mean_std(&nus);
+                let correct = v.iter().filter(|s| s.nn_correct() == Some(true)).count();
+                (k, (correct, v.len(), m, sd, v[0].truth.viscosity_cst))
+            })
+            .collect()
+    }
+}
+
+/// The whole evaluation.
+#[derive(Clone, Debug, Serialize)]
+pub struct ViscosityReport {
+    /// The training dataset's leave-one-out results.
+    pub training: DatasetResults,
+    /// E_NN and E_R (cSt) of the chosen parameters.
+    pub e_nn: f64,
+    /// See `e_nn`.
+    pub e_r_cst: f64,
+    /// The test datasets' results.
+    pub tests: Vec<DatasetResults>,
+    /// The trained model.
+    pub model: ViscosityModel,
+    /// Per training liquid, the mean ratio of the fitted k to the model's 2γ/fps.
+    pub k_over_2gamma: BTreeMap<String, f64>,
+    /// One trial per training liquid for the plots: (liquid, d_raw, k, α, t_cutoff, spectrum).
+    #[serde(skip)]
+    pub examples: Vec<(String, Trial)>,
+}
+
+/// σ[t] of every sequence, in parallel over sequences (errors kept per sequence).
+fn signals(truths: &[SequenceTruth], quiet: bool) -> Vec<Result<Vec<f64>, String>> {
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(truths.len() as u64).with_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} sequences {bar:40} {pos}/{len} [{elapsed} < {eta}]",
+            )
+            .expect("static template"),
+        )
+    };
+    let out = truths
+        .iter()
+        .map(|t| {
+            let r = viscosity::surface_motion(&t.dir, DEFAULT_WINDOW)
+                .map(|m| m.sigma)
+                .map_err(|e| format!("{e:#}"));
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    out
+}
+
+/// Trains on `train`, evaluates leave-one-out and on every `tests` dataset, and writes
+/// report.md, report.json, model.json and the plots into `out`.
+pub fn evaluate(
+    train: &Path,
+    tests: &[PathBuf],
+    out: &Path,
+    quiet: bool,
+) -> Result<ViscosityReport> {
+    let truths = read_dataset(train)?;
+    let sig = signals(&truths, quiet);
+    // Classes: the training liquids, by viscosity.
+    let mut classes: Vec<LiquidClass> = Vec::new();
+    for t in &truths {
+        if !classes.iter().any(|c| c.name == t.liquid) {
+            classes.push(LiquidClass {
+                name: t.liquid.clone(),
+                viscosity_cst: t.viscosity_cst,
+            });
+        }
+    }
+    classes.sort_by(|a, b| a.viscosity_cst.total_cmp(&b.viscosity_cst));
+    if classes.len() < 2 {
+        bail!(
+            "{}: the training set needs at least two liquids",
+            train.display()
+        );
+    }
+    let label = |name: &str| classes.iter().position(|c| c.name == name).unwrap_or(0);
+    let usable: Vec<usize> = (0..truths.len()).filter(|&i| sig[i].is_ok()).collect();
+    let training_signals: Vec<TrainingSignal> = usable
+        .iter()
+        .map(|&i| TrainingSignal {
+            sigma: sig[i].clone().unwrap_or_default(),
+            label: label(&truths[i].liquid),
+        })
+        .collect();
+    let (model, trials) = ViscosityModel::train(
+        &training_signals,
+        classes.clone(),
+        DEFAULT_WINDOW,
+        viscosity::crop::N_RAW,
+    )?;
+    // Leave-one-out predictions over the trials that trained the model (in its order).
+    let proj: Vec<_> = model.training.iter().map(|t| t.0.clone()).collect();
+    let labels: Vec<usize> = model.training.iter().map(|t| t.1).collect();
+    let nn_pred = models::nn_loo(&models::features_all(&proj, &model.nn), &labels);
+    let targets: Vec<f64> = labels.iter().map(|l| classes[*l].viscosity_cst).collect();
+    let (_, loo) = models::PolyRegression::fit(
+        &models::features_all(&proj, &model.regression_params),
+        &targets,
+    );
+    let loo = loo.unwrap_or_else(|| vec![f64::NAN; targets.len()]);
+    let mut seqs = Vec::new();
+    let mut k_ratio: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut examples: Vec<(String, Trial)> = Vec::new();
+    let mut next = 0;
+    let mut usable_k = 0;
+    for (i, t) in truths.iter().enumerate() {
+        let err = match &sig[i] {
+            Err(e) => Some(e.clone()),
+            Ok(_) => {
+                let tr = &trials[usable_k];
+                usable_k += 1;
+                tr.as_ref().err().cloned()
+            }
+        };
+        if let Some(e) = err {
+            seqs.push(SequenceResult {
+                truth: t.clone(),
+                nn_class: None,
+                viscosity_cst: None,
+                regression_class: None,
+                k: None,
+                error: Some(e),
+            });
+            continue;
+        }
+        let tr = trials[usable_k - 1].as_ref().expect("checked");
+        let nu = targets[next] - loo[next];
+        let expect_k = 2.0 * t.gamma_per_s / t.fps;
+        k_ratio
+            .entry(t.liquid.clone())
+            .or_default()
+            .push(tr.fit.k / expect_k);
+        if !examples.iter().any(|(l, _)| *l == t.liquid) {
+            examples.push((t.liquid.clone(), tr.clone()));
+        }
+        seqs.push(SequenceResult {
+            truth: t.clone(),
+            nn_class: Some(classes[nn_pred[next]].name.clone()),
+            viscosity_cst: Some(nu),
+            regression_class: Some(classes[model.nearest_class(nu)].name.clone()),
+            k: Some((tr.fit.k, expect_k)),
+            error: None,
+        });
+        next += 1;
+    }
+    let training = DatasetResults {
+        dataset: train.to_path_buf(),
+        sequences: seqs,
+    };
+    let mut test_results = Vec::new();
+    for dir in tests {
+        let truths = read_dataset(dir)?;
+        let sig = signals(&truths, quiet);
+        let sequences = truths
+            .iter()
+            .zip(sig)
+            .map(|(t, s)| {
+                let est = s.and_then(|s| model.estimate(&s).map_err(|e| format!("{e:#}")));
+                match est {
+                    Ok(e) => SequenceResult {
+                        truth: t.clone(),
+                        nn_class: Some(e.nn_class),
+                        viscosity_cst: Some(e.viscosity_cst),
+                        regression_class: Some(classes[e.regression_label].name.clone()),
+                        k: Some((e.k_per_frame, 2.0 * t.gamma_per_s / t.fps)),
+                        error: None,
+                    },
+                    Err(e) => SequenceResult {
+                        truth: t.clone(),
+                        nn_class: None,
+                        viscosity_cst: None,
+                        regression_class: None,
+                        k: None,
+                        error: Some(e),
+                    },
+                }
+            })
+            .collect();
+        test_results.push(DatasetResults {
+            dataset: dir.clone(),
+            sequences,
+        });
+    }
+    let report = ViscosityReport {
+        e_nn: model.search.nn.best_error,
+        e_r_cst: model.search.regression.best_error,
+        training,
+        tests: test_results,
+        k_over_2gamma: k_ratio
+            .into_iter()
+            .map(|(l, v)| (l, v.iter().sum::<f64>() / v.len() as f64))
+            .collect(),
+        model,
+        examples,
+    };
+    write(&report, out)?;
+    Ok(report)
+}
+
+impl ViscosityReport {
+    fn known(&self) -> Vec<String> {
+        self.model.classes.iter().map(|c| c.name.clone()).collect()
+    }
+
+    /// A few lines for the terminal.
+    pub fn summary(&self) -> String {
+        let known = self.known();
+        let (f, n) = self.training.failures();
+        let (nn, rc, m) = self.training.errors(&known);
+        let mut s = format!(
+            "training ({} sequences, {f} failed): NN leave-one-out errors {nn}/{m} ({:.1} %; paper 7/360 = 1.9 %), regression-based classification errors {rc}/{m} ({:.1} %; paper 12/360 = 3.3 %), E_R = {:.1} cSt\n",
+            n,
+            100.0 * nn as f64 / m.max(1) as f64,
+            100.0 * rc as f64 / m.max(1) as f64,
+            self.e_r_cst
+        );
+        for t in &self.tests {
+            let (f, n) = t.failures();
+            let (nn, rc, m) = t.errors(&known);
+            let _ = writeln!(
+                s,
+                "test {} ({n} sequences, {f} failed): NN errors {nn}/{m}, regression-class errors {rc}/{m} (known liquids)",
+                t.dataset.display()
+            );
+        }
+        s
+    }
+
+    /// report.md.
+    pub fn markdown(&self) -> String {
+        let known = self.known();
+        let mut s = String::new();
+        let m = &self.model;
+        let _ = writeln!(
+            s,
+            "# Viscosity estimation (paper 2) against the ground truth\n"
+        );
+        let _ = writeln!(
+            s,
+            "Training set: `{}`. Classes: {}. θ_sigma floor {:.4} mm², relative trigger ρ = {}, variance window n = {}, N_raw = {}.\n",
+            self.training.dataset.display(),
+            m.classes
+                .iter()
+                .map(|c| format!("{} ({} cSt)", c.name, c.viscosity_cst))
+                .collect::<Vec<_>>()
+                .join(", "),
+            m.theta_sigma,
+            m.trigger_rho,
+            m.window,
+            m.n_raw
+        );
+        let _ = writeln!(s, "## Training, leave-one-out (paper 2 §VI, Fig. 5)\n");
+        let (f, n) = self.training.failures();
+        let (nn, rc, k) = self.training.errors(&known);
+        let _ = writeln!(s, "| measure | liquidsim | paper 2 |\n| --- | --- | --- |");
+        let _ = writeln!(
+            s,
+            "| NN classification error | {nn}/{k} = {:.1} % | 7/360 = 1.9 % |",
+            100.0 * nn as f64 / k.max(1) as f64
+        );
+        let _ = writeln!(
+            s,
+            "| regression-based classification error | {rc}/{k} = {:.1} % | 12/360 = 3.3 % |",
+            100.0 * rc as f64 / k.max(1) as f64
+        );
+        let _ = writeln!(s, "| regression E_R | {:.2} cSt | — |", self.e_r_cst);
+        let _ = writeln!(
+            s,
+            "| NN parameters (N_d, N_ft, λ_d, λ_ft) | ({}, {}, {:.3}, {:.3}) | (15, 6, 5/15, 1/6) |",
+            m.nn.n_d, m.nn.n_ft, m.nn.lambda_d, m.nn.lambda_ft
+        );
+        let _ = writeln!(
+            s,
+            "| regression parameters | ({}, {}, 1, 1) | (6, 13, 1, 1) |",
+            m.regression_params.n_d, m.regression_params.n_ft
+        );
+        let _ = writeln!(s, "| failed sequences | {f}/{n} | — |\n");
+        let _ = writeln!(
+            s,
+            "Nelder–Mead weights: λ_d = {:.3}/N_d, λ_ft = {:.3}/N_ft (paper: 5/N_d, 1/N_ft).\n",
+            m.search.weights.0, m.search.weights.1
+        );
+        let _ = writeln!(
+            s,
+            "Physics check: fitted k / the model's 2γ (σ is a variance: it decays at twice the amplitude's rate): {}.\n",
+            self.k_over_2gamma
+                .iter()
+                .map(|(l, r)| format!("{l} {r:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        conditions_table(&mut s, &self.training);
+        for t in &self.tests {
+            let (f, n) = t.failures();
+            let (nn, rc, k) = t.errors(&known);
+            let _ = writeln!(s, "## Test `{}` (paper 2 Fig. 6)\n", t.dataset.display());
+            let _ = writeln!(
+                s,
+                "{n} sequences, {f} failed. Known liquids: NN errors {nn}/{k}, regression-class errors {rc}/{k}. Unseen liquids get the nearest training class (the paper colours those blue).\n"
+            );
+            if t.sequences
+                .iter()
+                .any(|s| s.truth.container_index == 0 && s.truth.liquid == "milk")
+            {
+                let _ = writeln!(
+                    s,
+                    "Paper 2's robot test (§VII) classified milk 100 %, cream ≈ 82 %, buttermilk 0 % of the time.\n"
+                );
+            }
+            conditions_table(&mut s, t);
+        }
+        let failures: Vec<&SequenceResult> = std::iter::once(&self.training)
+            .chain(&self.tests)
+            .flat_map(|d| &d.sequences)
+            .filter(|s| s.error.is_some())
+            .collect();
+        if !failures.is_empty() {
+            let _ = writeln!(s, "## Failed sequences\n");
+            for f in failures {
+                let _ = writeln!(
+                    s,
+                    "- `{}`: {}",
+                    f.truth.dir.display(),
+                    f.error.as_deref().unwrap_or("")
+                );
+            }
+            s.push('\n');
+        }
+        let _ = writeln!(s, "Plots: `sigma.png` (σ[t] with the fitted exponential), `spectra.png`, `search_nn.png` and `search_regression.png` (Fig. 4), `conditions.png` (Fig. 5/6).");
+        s
+    }
+}
+
+fn conditions_table(s: &mut String, d: &DatasetResults) {
+    let _ = writeln!(
+        s,
+        "| condition (container, fill, liquid) | NN correct | regression ν [cSt] | true ν |\n| --- | --- | --- | --- |"
+    );
+    for (c, (ok, n, m, sd, nu)) in d.by_condition() {
+        let _ = writeln!(s, "| {c} | {ok}/{n} | {m:.1} ± {sd:.1} | {nu} |");
+    }
+    s.push('\n');
+}
+
+fn write(rep: &ViscosityReport, out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let put = |name: &str, bytes: &[u8]| -> Result<()> {
+        let tmp = out.join(format!(".{name}.tmp"));
+        std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
+        std::fs::rename(&tmp, out.join(name))
+            .with_context(|| format!("{}: cannot write", out.join(name).display()))
+    };
+    put("report.json", serde_json::to_string_pretty(rep)?.as_bytes())?;
+    put("model.json", serde_json::to_string(&rep.model)?.as_bytes())?;
+    super::plot::viscosity_plots(rep, out)?;
+    put("report.md", rep.markdown().as_bytes())?;
+    Ok(())
+}
