@@ -180,4 +180,27 @@ fn eval_viscosity_on_the_reduced_sweep() {
         model.to_str().unwrap(),
     ]));
     assert!(e.contains("too short"), "{e}");
+    // eval on a dataset of still views, or on no dataset at all.
+    let still = tmp.path().join("still");
+    std::fs::create_dir_all(&still).unwrap();
+    std::fs::write(
+        still.join("manifest.jsonl"),
+        "{\"index\": 0, \"path\": \"samples/000000\", \"liquid\": \"milk\"}\n",
+    )
+    .unwrap();
+    let e = err(liquidsim(&[
+        "eval",
+        "viscosity",
+        still.to_str().unwrap(),
+        "--quiet",
+    ]));
+    assert!(e.contains("still view, not a sequence"), "{e}");
+    let e = err(liquidsim(&[
+        "eval",
+        "viscosity",
+        short.to_str().unwrap(),
+        "--quiet",
+    ]));
+    assert!(e.contains("no manifest.jsonl"), "{e}");
+    assert!(!still.join("eval_viscosity").exists() && !short.join("eval_viscosity").exists());
 }

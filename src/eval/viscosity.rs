@@ -48,6 +48,8 @@ pub struct SequenceTruth {
     pub gamma_per_s: f64,
     /// Frame rate, Hz.
     pub fps: f64,
+    /// Who pushed: `human` or `robot`.
+    pub push: String,
 }
 
 impl SequenceTruth {
@@ -99,6 +101,7 @@ pub fn read_dataset(dir: &Path) -> Result<Vec<SequenceTruth>> {
             trial: v["run_in_combination"].as_u64().unwrap_or(0),
             gamma_per_s: seq["modes"][0]["gamma_per_s"].as_f64().unwrap_or(f64::NAN),
             fps: seq["fps"].as_f64().unwrap_or(30.0),
+            push: seq["push"]["kind"].as_str().unwrap_or("?").to_string(),
         });
     }
     if out.is_empty() {
@@ -440,26 +443,30 @@ impl ViscosityReport {
         let (f, n) = self.training.failures();
         let (nn, rc, k) = self.training.errors(&known);
         let _ = writeln!(s, "| measure | liquidsim | paper 2 |\n| --- | --- | --- |");
+        let paper = |x: f64| format!("{:.0}/360 = {:.1} %", x * 360.0, 100.0 * x);
         let _ = writeln!(
             s,
-            "| NN classification error | {nn}/{k} = {:.1} % | 7/360 = 1.9 % |",
-            100.0 * nn as f64 / k.max(1) as f64
+            "| NN classification error | {nn}/{k} = {:.1} % | {} |",
+            100.0 * nn as f64 / k.max(1) as f64,
+            paper(PAPER_TRAINING.0)
         );
         let _ = writeln!(
             s,
-            "| regression-based classification error | {rc}/{k} = {:.1} % | 12/360 = 3.3 % |",
-            100.0 * rc as f64 / k.max(1) as f64
+            "| regression-based classification error | {rc}/{k} = {:.1} % | {} |",
+            100.0 * rc as f64 / k.max(1) as f64,
+            paper(PAPER_TRAINING.1)
         );
         let _ = writeln!(s, "| regression E_R | {:.2} cSt | — |", self.e_r_cst);
+        let [pn, pr] = PAPER_PARAMS;
         let _ = writeln!(
             s,
-            "| NN parameters (N_d, N_ft, λ_d, λ_ft) | ({}, {}, {:.3}, {:.3}) | (15, 6, 5/15, 1/6) |",
-            m.nn.n_d, m.nn.n_ft, m.nn.lambda_d, m.nn.lambda_ft
+            "| NN parameters (N_d, N_ft, λ_d, λ_ft) | ({}, {}, {:.3}, {:.3}) | ({}, {}, {:.3}, {:.3}) |",
+            m.nn.n_d, m.nn.n_ft, m.nn.lambda_d, m.nn.lambda_ft, pn.0, pn.1, pn.2, pn.3
         );
         let _ = writeln!(
             s,
-            "| regression parameters | ({}, {}, 1, 1) | (6, 13, 1, 1) |",
-            m.regression_params.n_d, m.regression_params.n_ft
+            "| regression parameters | ({}, {}, 1, 1) | ({}, {}, {}, {}) |",
+            m.regression_params.n_d, m.regression_params.n_ft, pr.0, pr.1, pr.2, pr.3
         );
         let _ = writeln!(s, "| failed sequences | {f}/{n} | — |\n");
         let _ = writeln!(
@@ -485,13 +492,15 @@ impl ViscosityReport {
                 s,
                 "{n} sequences, {f} failed. Known liquids: NN errors {nn}/{k}, regression-class errors {rc}/{k}. Unseen liquids get the nearest training class (the paper colours those blue).\n"
             );
-            if t.sequences
-                .iter()
-                .any(|s| s.truth.container_index == 0 && s.truth.liquid == "milk")
-            {
+            if t.sequences.iter().any(|s| s.truth.push == "robot") {
+                let rates: Vec<String> = PAPER_ROBOT
+                    .iter()
+                    .map(|(l, r)| format!("{l} {:.0} %", 100.0 * r))
+                    .collect();
                 let _ = writeln!(
                     s,
-                    "Paper 2's robot test (§VII) classified milk 100 %, cream ≈ 82 %, buttermilk 0 % of the time.\n"
+                    "Paper 2's robot test (§VII) classified {} of the time.\n",
+                    rates.join(", ")
                 );
             }
             conditions_table(&mut s, t);
