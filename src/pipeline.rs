@@ -647,7 +647,8 @@ pub fn render_sequence_into(
         "push": {
             "kind": format!("{:?}", desc.push).to_lowercase(),
             "distance_m": desc.distance_m,
-            "duration_s": plan.push.duration_s(),
+            "duration_s": plan.push.push().duration_s(),
+            "back_and_forth": desc.back_and_forth,
             "direction_deg": desc.direction_deg,
             "surface_factor": desc.surface_factor,
         },

@@ -39,6 +39,7 @@
 //! distance_m = [0.004, 0.008]              # each trial draws uniformly in [lo, hi]
 //! duration_s = [0.12, 0.2]                 # default: the push kind's own
 //! direction_deg = [0.0, 360.0]             # default [0, 0]
+//! back_and_forth = true                    # out and back (paper 2's slide); default false
 //! ```
 //!
 //! Expansion order: container, liquid, level, lighting, sensor profile, run, view; the sample index
@@ -102,6 +103,9 @@ pub struct SequenceSweep {
     /// Boundary-layer surface factor, 1–3. Default 1.
     #[serde(default = "one")]
     pub surface_factor: f32,
+    /// Push out and back again (paper 2's movement). Default false.
+    #[serde(default)]
+    pub back_and_forth: bool,
 }
 
 fn thirty() -> f64 {
@@ -486,6 +490,7 @@ impl Sweep {
                 "surface_factor".into(),
                 Value::Float(q.surface_factor as f64),
             );
+            slosh.insert("back_and_forth".into(), Value::Boolean(q.back_and_forth));
             doc.insert("slosh".into(), Value::Table(slosh));
         }
         toml::to_string(&doc).expect("a TOML table always serialises")

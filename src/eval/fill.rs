@@ -715,12 +715,7 @@ impl FillReport {
 
 fn write(rep: &FillReport, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
-    let put = |name: &str, bytes: &[u8]| -> Result<()> {
-        let tmp = out.join(format!(".{name}.tmp"));
-        std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
-        std::fs::rename(&tmp, out.join(name))
-            .with_context(|| format!("{}: cannot write", out.join(name).display()))
-    };
+    let put = |name: &str, bytes: &[u8]| super::write_atomically(out, name, bytes);
     put("report.json", serde_json::to_string_pretty(rep)?.as_bytes())?;
     put(
         "model.json",

@@ -1,6 +1,18 @@
 //! Evaluation: the only place where estimates meet the ground truth. [`fill`] runs paper 1's
 //! estimators over a dataset and writes the analogues of its tables; [`plot`] draws the figures.
 
+use anyhow::{Context, Result};
+use std::path::Path;
+
 pub mod fill;
 pub mod plot;
 pub mod viscosity;
+
+/// Writes `bytes` to `out/name` through a hidden temporary file and a rename, so a report folder
+/// never holds a half-written file.
+pub(crate) fn write_atomically(out: &Path, name: &str, bytes: &[u8]) -> Result<()> {
+    let tmp = out.join(format!(".{name}.tmp"));
+    std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
+    std::fs::rename(&tmp, out.join(name))
+        .with_context(|| format!("{}: cannot write", out.join(name).display()))
+}

@@ -128,6 +128,18 @@ pub struct SequenceResult {
 }
 
 impl SequenceResult {
+    /// A sequence that gave no estimate, and why.
+    fn failed(truth: &SequenceTruth, error: String) -> SequenceResult {
+        SequenceResult {
+            truth: truth.clone(),
+            nn_class: None,
+            viscosity_cst: None,
+            regression_class: None,
+            k: None,
+            error: Some(error),
+        }
+    }
+
     fn nn_correct(&self) -> Option<bool> {
         self.nn_class.as_ref().map(|c| *c == self.truth.liquid)
     }
@@ -303,14 +315,7 @@ pub fn evaluate(
             }
         };
         if let Some(e) = err {
-            seqs.push(SequenceResult {
-                truth: t.clone(),
-                nn_class: None,
-                viscosity_cst: None,
-                regression_class: None,
-                k: None,
-                error: Some(e),
-            });
+            seqs.push(SequenceResult::failed(t, e));
             continue;
         }
         let tr = trials[usable_k - 1].as_ref().expect("checked");
@@ -355,14 +360,7 @@ pub fn evaluate(
                         k: Some((e.k_per_frame, 2.0 * t.gamma_per_s / t.fps)),
                         error: None,
                     },
-                    Err(e) => SequenceResult {
-                        truth: t.clone(),
-                        nn_class: None,
-                        viscosity_cst: None,
-                        regression_class: None,
-                        k: None,
-                        error: Some(e),
-                    },
+                    Err(e) => SequenceResult::failed(t, e),
                 }
             })
             .collect();
@@ -540,12 +538,7 @@ fn conditions_table(s: &mut String, d: &DatasetResults) {
 
 fn write(rep: &ViscosityReport, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
-    let put = |name: &str, bytes: &[u8]| -> Result<()> {
-        let tmp = out.join(format!(".{name}.tmp"));
-        std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
-        std::fs::rename(&tmp, out.join(name))
-            .with_context(|| format!("{}: cannot write", out.join(name).display()))
-    };
+    let put = |name: &str, bytes: &[u8]| super::write_atomically(out, name, bytes);
     put("report.json", serde_json::to_string_pretty(rep)?.as_bytes())?;
     put("model.json", serde_json::to_string(&rep.model)?.as_bytes())?;
     super::plot::viscosity_plots(rep, out)?;

@@ -77,6 +77,10 @@ pub struct SloshDesc {
     /// Boundary-layer surface factor c_s, 1 (clean) to 3. Default 1.
     #[serde(default = "one")]
     pub surface_factor: f32,
+    /// Push out and back again (paper 2's back-and-forth slide): the container ends where it
+    /// started, after twice `duration_s`. Default false.
+    #[serde(default)]
+    pub back_and_forth: bool,
 }
 
 fn push_distance() -> f32 {

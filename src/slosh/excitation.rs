@@ -97,6 +97,80 @@ impl Push {
     }
 }
 
+/// How the container moves: one stroke of a [`Push`], or the stroke and its mirror back to the
+/// start (paper 2's "fast acceleration/deceleration back and forth movement").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Motion {
+    /// The stroke alone: the container ends `distance_m` away.
+    Once(Push),
+    /// The stroke, then the same stroke reversed: the container ends where it started.
+    BackAndForth(Push),
+}
+
+impl From<Push> for Motion {
+    fn from(p: Push) -> Motion {
+        Motion::Once(p)
+    }
+}
+
+impl Motion {
+    /// The stroke.
+    pub fn push(&self) -> &Push {
+        match self {
+            Motion::Once(p) | Motion::BackAndForth(p) => p,
+        }
+    }
+
+    /// How long the motion lasts, s.
+    pub fn duration_s(&self) -> f64 {
+        match self {
+            Motion::Once(p) => p.duration_s(),
+            Motion::BackAndForth(p) => 2.0 * p.duration_s(),
+        }
+    }
+
+    /// Container displacement at time t, m.
+    pub fn displacement(&self, t: f64) -> f64 {
+        match self {
+            Motion::Once(p) => p.displacement(t),
+            Motion::BackAndForth(p) => {
+                let (d, dur) = p.params();
+                if t <= dur {
+                    p.displacement(t)
+                } else {
+                    d - p.displacement(t - dur)
+                }
+            }
+        }
+    }
+
+    /// Container acceleration at time t, m/s².
+    pub fn acceleration(&self, t: f64) -> f64 {
+        match self {
+            Motion::Once(p) => p.acceleration(t),
+            Motion::BackAndForth(p) => {
+                let dur = p.duration_s();
+                if t <= dur {
+                    p.acceleration(t)
+                } else {
+                    -p.acceleration(t - dur)
+                }
+            }
+        }
+    }
+
+    /// Times where the acceleration may jump (the integrator steps onto them), s.
+    fn switches(&self) -> Vec<f64> {
+        let dur = self.push().duration_s();
+        let strokes = if matches!(self, Motion::Once(_)) {
+            1
+        } else {
+            2
+        };
+        (1..=2 * strokes).map(|k| 0.5 * dur * k as f64).collect()
+    }
+}
+
 /// One driven mode: ẍ + 2γẋ + ω²x = −Γ a(t).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DrivenMode {
@@ -108,27 +182,29 @@ pub struct DrivenMode {
     pub participation: f64,
 }
 
-/// Integrates the modes through `push` from rest, returning each mode's wall elevation at
+/// Integrates the modes through `motion` from rest, returning each mode's wall elevation at
 /// `times` (ascending, s). Classical RK4 with steps ≤ 1 ms and ≤ 1/50 of the fastest period;
-/// the push's switch points fall on step boundaries.
-pub fn respond(modes: &[DrivenMode], push: &Push, times: &[f64]) -> Vec<Vec<f64>> {
+/// the motion's switch points fall on step boundaries.
+pub fn respond(modes: &[DrivenMode], motion: &Motion, times: &[f64]) -> Vec<Vec<f64>> {
     let fastest = modes.iter().map(|m| m.omega).fold(1.0, f64::max);
     let max_dt = (std::f64::consts::TAU / fastest / 50.0).min(1e-3);
-    let (_, duration) = push.params();
+    let switches = motion.switches();
     let mut out = vec![Vec::with_capacity(times.len()); modes.len()];
     for (k, m) in modes.iter().enumerate() {
         let f = |t: f64, x: f64, v: f64| {
             (
                 v,
-                -2.0 * m.gamma * v - m.omega * m.omega * x - m.participation * push.acceleration(t),
+                -2.0 * m.gamma * v
+                    - m.omega * m.omega * x
+                    - m.participation * motion.acceleration(t),
             )
         };
         let (mut t, mut x, mut v) = (0.0f64, 0.0f64, 0.0f64);
         for &target in times {
             while t < target - 1e-12 {
-                // Stop at the push's half-way switch and its end, so no step straddles a jump.
+                // Stop at every switch of the acceleration, so no step straddles a jump.
                 let mut stop = target;
-                for edge in [0.5 * duration, duration] {
+                for &edge in &switches {
                     if t < edge - 1e-12 && edge < stop {
                         stop = edge;
                     }
@@ -191,6 +267,41 @@ mod tests {
     }
 
     #[test]
+    fn back_and_forth_returns_to_the_start_and_ends_at_rest() {
+        for push in [
+            Push::Human {
+                distance_m: 0.01,
+                duration_s: 0.2,
+            },
+            Push::Robot {
+                distance_m: 0.01,
+                duration_s: 0.6,
+            },
+        ] {
+            let m = Motion::BackAndForth(push);
+            let dur = push.duration_s();
+            assert!((m.duration_s() - 2.0 * dur).abs() < 1e-15);
+            assert!((m.displacement(dur) - 0.01).abs() < 1e-12, "out");
+            assert!(m.displacement(2.0 * dur).abs() < 1e-12, "and back");
+            // The acceleration integrates twice to the displacement; the velocity ends at zero.
+            let n = 40_000;
+            let h = 2.0 * dur / n as f64;
+            let (mut v, mut x) = (0.0, 0.0);
+            for i in 0..n {
+                let t = i as f64 * h;
+                let a = 0.5 * (m.acceleration(t + 1e-9) + m.acceleration(t + h - 1e-9));
+                x += v * h + 0.5 * a * h * h;
+                v += a * h;
+                if (i + 1) % 10_000 == 0 {
+                    let want = m.displacement(t + h);
+                    assert!((x - want).abs() < 1e-5, "t {}: {x} vs {want}", t + h);
+                }
+            }
+            assert!(v.abs() < 1e-6 && x.abs() < 1e-5, "{v} {x}");
+        }
+    }
+
+    #[test]
     fn a_free_oscillator_decays_at_gamma_and_rings_at_omega() {
         // After a push, x(t) ∝ e^{−γt} cos(ω_d t + φ): compare with the closed form.
         let m = DrivenMode {
@@ -203,12 +314,12 @@ mod tests {
             duration_s: 0.1,
         };
         let times: Vec<f64> = (0..300).map(|i| 0.1 + i as f64 / 30.0).collect();
-        let x = &respond(&[m], &push, &times)[0];
+        let x = &respond(&[m], &push.into(), &times)[0];
         // State right after the push from the first two samples is not needed: fit the decay of
         // successive peaks of |x| instead.
         let wd = (m.omega * m.omega - m.gamma * m.gamma).sqrt();
         let fine: Vec<f64> = (0..20_000).map(|i| 0.1 + i as f64 * 5e-4).collect();
-        let xf = &respond(&[m], &push, &fine)[0];
+        let xf = &respond(&[m], &push.into(), &fine)[0];
         let peaks: Vec<(f64, f64)> = (1..xf.len() - 1)
             .filter(|&i| xf[i].abs() > xf[i - 1].abs() && xf[i].abs() >= xf[i + 1].abs())
             .map(|i| (fine[i], xf[i].abs().ln()))

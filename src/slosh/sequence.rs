@@ -7,7 +7,7 @@
 //! the boundary-layer area differs).
 
 use super::damping::driven_mode;
-use super::excitation::{respond, DrivenMode, Push};
+use super::excitation::{respond, DrivenMode, Motion, Push};
 use super::modes::Mode;
 use super::ritz::RitzModes;
 use crate::geometry::free_surface::RadialWaves;
@@ -19,8 +19,8 @@ use std::sync::Arc;
 /// The sloshing model of one scene.
 #[derive(Clone, Debug)]
 pub struct SloshPlan {
-    /// The push.
-    pub push: Push,
+    /// How the container moves.
+    pub push: Motion,
     /// Its direction, radians from +x.
     pub direction: f32,
     /// The container's m = 1 modes.
@@ -77,7 +77,7 @@ impl SloshPlan {
         if !desc.direction_deg.is_finite() {
             return Err(invalid("direction_deg", "must be finite"));
         }
-        let push = match desc.push {
+        let stroke = match desc.push {
             PushKind::Human => Push::Human {
                 distance_m: d,
                 duration_s: duration,
@@ -86,6 +86,11 @@ impl SloshPlan {
                 distance_m: d,
                 duration_s: duration,
             },
+        };
+        let push = if desc.back_and_forth {
+            Motion::BackAndForth(stroke)
+        } else {
+            Motion::Once(stroke)
         };
         let modes = super::container::scene_modes(scene, 1, 20)?;
         let count = (desc.modes as usize).min(modes.lambdas.len());

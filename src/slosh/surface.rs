@@ -79,7 +79,7 @@ impl CylinderSlosh {
     pub fn history(&self, times: &[f64]) -> SloshHistory {
         SloshHistory {
             times: times.to_vec(),
-            amplitudes: respond(&self.driven, &self.push, times),
+            amplitudes: respond(&self.driven, &self.push.into(), times),
         }
     }
 

@@ -53,30 +53,7 @@ pub fn read_view(dir: &Path) -> Result<View> {
         .with_context(|| format!("{}: this sample has no usable depth camera", dir.display()))?;
     let (rgb_camera, world_from_rgb) = camera(cameras, "rgb", &meta_path)?;
 
-    let depth_path = dir.join("depth.exr");
-    let depth = if depth_path.exists() {
-        let (w, h, z) = read_depth_exr(&depth_path)?;
-        check_size(&depth_path, (w, h), &depth_camera, "cameras.ir")?;
-        z
-    } else {
-        let mm_path = dir.join("depth_mm.png");
-        let img = image::open(&mm_path)
-            .with_context(|| {
-                format!(
-                    "{}: no depth.exr and no readable depth_mm.png",
-                    dir.display()
-                )
-            })?
-            .into_luma16();
-        check_size(&mm_path, img.dimensions(), &depth_camera, "cameras.ir")?;
-        img.pixels().map(|p| p.0[0] as f32 * 1e-3).collect()
-    };
-    if depth.iter().any(|z| !z.is_finite() || *z < 0.0) {
-        bail!(
-            "{}: depth values must be finite and ≥ 0",
-            depth_path.display()
-        );
-    }
+    let depth = read_depth(dir, &depth_camera)?;
 
     let rgb_path = dir.join("rgb.png");
     let rgb = image::open(&rgb_path)
@@ -107,6 +84,37 @@ pub fn read_view(dir: &Path) -> Result<View> {
         rgb_from_depth: world_from_rgb.inverse() * world_from_depth,
         world_from_depth,
     })
+}
+
+/// The sensor depth of the sample folder `dir`: `depth.exr` (metres), or else `depth_mm.png`
+/// (16-bit millimetres), checked against the depth camera's size and for finite, non-negative
+/// values.
+pub(crate) fn read_depth(dir: &Path, cam: &Pinhole) -> Result<Vec<f32>> {
+    let depth_path = dir.join("depth.exr");
+    let depth = if depth_path.exists() {
+        let (w, h, z) = read_depth_exr(&depth_path)?;
+        check_size(&depth_path, (w, h), cam, "cameras.ir")?;
+        z
+    } else {
+        let mm_path = dir.join("depth_mm.png");
+        let img = image::open(&mm_path)
+            .with_context(|| {
+                format!(
+                    "{}: no depth.exr and no readable depth_mm.png",
+                    dir.display()
+                )
+            })?
+            .into_luma16();
+        check_size(&mm_path, img.dimensions(), cam, "cameras.ir")?;
+        img.pixels().map(|p| p.0[0] as f32 * 1e-3).collect()
+    };
+    if depth.iter().any(|z| !z.is_finite() || *z < 0.0) {
+        bail!(
+            "{}: depth values must be finite and ≥ 0",
+            depth_path.display()
+        );
+    }
+    Ok(depth)
 }
 
 fn check_size(path: &Path, got: (u32, u32), cam: &Pinhole, field: &str) -> Result<()> {

@@ -2,8 +2,7 @@
 //! the depth camera of each frame's `meta.json` (`cameras.ir`). Nothing else is read: the liquid,
 //! the push and `sequence.json` are ground truth.
 
-use crate::dataset::formats::read_depth_exr;
-use crate::estimate::fill::recording::{camera, Pinhole};
+use crate::estimate::fill::recording::{camera, read_depth, Pinhole};
 use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -60,43 +59,4 @@ pub fn read_sequence(dir: &Path) -> Result<DepthSequence> {
         camera: cam,
         frames,
     })
-}
-
-/// One frame's depth, checked against the camera's size.
-fn read_depth(dir: &Path, cam: &Pinhole) -> Result<Vec<f32>> {
-    let exr = dir.join("depth.exr");
-    let (size, z, path) = if exr.exists() {
-        let (w, h, z) = read_depth_exr(&exr)?;
-        ((w, h), z, exr)
-    } else {
-        let png = dir.join("depth_mm.png");
-        let img = image::open(&png)
-            .with_context(|| {
-                format!(
-                    "{}: no depth.exr and no readable depth_mm.png",
-                    dir.display()
-                )
-            })?
-            .into_luma16();
-        let size = img.dimensions();
-        (
-            size,
-            img.pixels().map(|p| p.0[0] as f32 * 1e-3).collect(),
-            png,
-        )
-    };
-    if size != (cam.width, cam.height) {
-        bail!(
-            "{}: image is {}x{} but the sequence's depth camera is {}x{}",
-            path.display(),
-            size.0,
-            size.1,
-            cam.width,
-            cam.height
-        );
-    }
-    if z.iter().any(|v| !v.is_finite() || *v < 0.0) {
-        bail!("{}: depth values must be finite and ≥ 0", path.display());
-    }
-    Ok(z)
 }
