@@ -17,6 +17,9 @@
 //!      dataset (PNG / EXR / JSON, atomic sample folders, manifest.jsonl, inspect, preview)
 //!                                                         ▼
 //!      estimate::fill (reads sensor outputs only) ─▶ eval::fill (joins the truth: tables, plots)
+//!
+//! slosh (modes, damping, push) ─▶ each frame's free surface ─▶ pipeline::render_sequence
+//!      ─▶ frames/NNNNN/depth.exr + sequence.json ─▶ estimate::viscosity ─▶ eval::viscosity
 //! ```
 //!
 //! - [`scene`] parses strict TOML ([`scene::desc`]), looks liquids up in the library
@@ -29,7 +32,10 @@
 //!   (projector, IR image, [`depth`] by block matching); [`pipeline`] renders and writes one sample.
 //! - [`gpu`] runs the same passes as WGSL compute kernels; every kernel mirrors a CPU function and
 //!   is tested against it.
-//! - [`dataset`] expands sweeps, renders them resumably and shardably, and inspects the result.
+//! - [`slosh`] makes the liquid move: the container's sloshing modes (exact cylinder modes, a
+//!   Rayleigh–Ritz solve for any axisymmetric wall), their viscous damping and a push.
+//! - [`dataset`] expands sweeps (still views or pushed sequences), renders them resumably and
+//!   shardably, and inspects the result.
 //! - [`estimate`] holds the papers' estimators, which see only what a sensor gives; [`eval`] runs
 //!   them over datasets and reports against the ground truth.
 

@@ -163,7 +163,8 @@ fn eval_viscosity_on_the_reduced_sweep() {
     );
     let short = tmp.path().join("short");
     std::fs::create_dir_all(short.join("frames")).unwrap();
-    for k in 0..120 {
+    // 400 frames: the trigger fires (at about frame 160 for milk in the pot), N_raw = 500 do not fit.
+    for k in 0..400 {
         let name = format!("{k:05}");
         let from = one.join("frames").join(&name);
         let to = short.join("frames").join(&name);

@@ -32,7 +32,7 @@ pub fn trigger_relative(sigma: &[f64], floor: f64, rho: f64) -> Result<usize> {
         bail!("the trigger never fires: σ peaks at {peak:.4} mm², under θ_sigma = {floor:.4} mm²");
     }
     bail!(
-        "the trigger never re-arms: σ stays above {:.4} mm² to the end",
+        "the trigger never re-arms: σ stays above {:.4} mm² to the end (the sequence is too short for the liquid to settle)",
         floor.max(rho * peak)
     )
 }
