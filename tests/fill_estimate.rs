@@ -2,26 +2,12 @@
 //! seeds (train, test), `liquidsim eval fill TEST --train TRAIN`, and `estimate fill` on one run;
 //! plus the clear errors on bad input.
 
+mod common;
+
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn liquidsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_liquidsim"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn ok(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "failed: {}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+use common::{expect_ok as ok, run_cli as liquidsim};
 
 /// A reduced dataset one: water, olive oil and milk at half and full, one run of four views
 /// (20°–50° from vertical at 0.6–0.8 m), the Kinect at 640x480 with one IR sample per pixel.

@@ -5,24 +5,9 @@
 mod common;
 
 use serde_json::Value;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn liquidsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_liquidsim"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn ok(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "failed: {}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+use common::{expect_ok as ok, run_cli as liquidsim};
 
 #[test]
 fn eval_viscosity_on_the_reduced_sweep() {

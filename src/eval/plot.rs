@@ -57,6 +57,21 @@ fn e<E: std::fmt::Display>(x: E) -> anyhow::Error {
     anyhow!("plotting: {x}")
 }
 
+/// The series legend every plot uses: a light box with a black border.
+fn legend<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>) -> Result<()>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(e)
+}
+
 /// Writes errors_by_method.png, error_by_level.png and refractiveness.png.
 pub fn fill_plots(rep: &FillReport, out: &Path) -> Result<()> {
     let pd = usize::from(rep.sweep.contains("two"));
@@ -133,13 +148,7 @@ pub fn fill_plots(rep: &FillReport, out: &Path) -> Result<()> {
             .map_err(e)?
             .label(format!("paper 1, dataset {}", ["one", "two"][pd]))
             .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], RED.mix(0.5).filled()));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(e)?;
+        legend(&mut chart)?;
         Ok(())
     })?;
     // Mean |error| in % of full per level, one line per method.
@@ -200,13 +209,7 @@ pub fn fill_plots(rep: &FillReport, out: &Path) -> Result<()> {
                 .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
                 .map_err(e)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(e)?;
+        legend(&mut chart)?;
         Ok(())
     })?;
     // Estimated refractiveness per run against the tabulated index (∞ drawn at the top).
@@ -308,13 +311,7 @@ pub fn viscosity_plots(rep: &super::viscosity::ViscosityReport, out: &Path) -> R
                 ))
                 .map_err(e)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(e)?;
+        legend(&mut chart)?;
         Ok(())
     })?;
     // Power spectra (Fig. 3, right), first 150 bins.
@@ -365,13 +362,7 @@ pub fn viscosity_plots(rep: &super::viscosity::ViscosityReport, out: &Path) -> R
                 .label(liquid.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], c));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(e)?;
+        legend(&mut chart)?;
         Ok(())
     })?;
     // The parameter-search maps (Fig. 4).

@@ -33,3 +33,23 @@ pub fn load(path: &Path, w: u32, h: u32, spp: u32) -> Scene {
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
+
+/// Runs the `liquidsim` binary with `args` and collects its output.
+pub fn run_cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_liquidsim"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Asserts that a command succeeded (printing its stdout and stderr otherwise) and returns its
+/// stdout.
+pub fn expect_ok(o: &std::process::Output) -> String {
+    assert!(
+        o.status.success(),
+        "failed: {}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
