@@ -7,6 +7,9 @@
 @group(1) @binding(3) var<storage, read_write> depth_out: array<f32>;
 @group(1) @binding(4) var<storage, read_write> gt_depth: array<f32>;
 @group(1) @binding(5) var<storage, read_write> gt_label: array<u32>;
+// The sloshing surface (geometry::RadialWaves) when `params.wave_samples` > 0: centre x, y,
+// cos θ₀, sin θ₀, table radius (metres), three unused, then B at the table's radii.
+@group(1) @binding(6) var<storage, read> waves: array<f32>;
 
 // Projector::sample: bilinear, 0 outside the raster.
 fn pattern_sample(x: f32, y: f32) -> f32 {
@@ -66,6 +69,98 @@ fn refraction_point_flat(p: vec3<f32>, s: vec3<f32>, n: f32, zs: f32) -> vec3<f3
     return vec3<f32>(p.xy + h * (r / dist), zs);
 }
 
+// RadialWaves::b_at: (B, dB/dr) at radius r, linear between table entries.
+fn wave_b(r: f32) -> vec2<f32> {
+    let n = params.wave_samples;
+    let radius = waves[4];
+    if r > radius {
+        return vec2<f32>(waves[WAVE_TABLE + n - 1u], 0.0);
+    }
+    let h = radius / f32(n - 1u);
+    let x = clamp(r / h, 0.0, f32(n - 1u));
+    let k = min(u32(x), n - 2u);
+    let t = x - f32(k);
+    let b0 = waves[WAVE_TABLE + k];
+    let b1 = waves[WAVE_TABLE + k + 1u];
+    return vec2<f32>(b0 + t * (b1 - b0), (b1 - b0) / h);
+}
+
+const WAVE_TABLE: u32 = 8u;
+
+// FreeSurface::height_at.
+fn surface_height(q: vec2<f32>) -> f32 {
+    if params.wave_samples == 0u {
+        return params.surface_z_m;
+    }
+    let d = q - vec2<f32>(waves[0], waves[1]);
+    return params.surface_z_m + wave_b(length(d)).x * (d.x * waves[2] + d.y * waves[3]);
+}
+
+// FreeSurface::gradient_at.
+fn surface_gradient(q: vec2<f32>) -> vec2<f32> {
+    if params.wave_samples == 0u {
+        return vec2<f32>(0.0);
+    }
+    let d = q - vec2<f32>(waves[0], waves[1]);
+    let cs = vec2<f32>(waves[2], waves[3]);
+    let r = length(d);
+    let b = wave_b(r);
+    if r <= 0.0 {
+        return b.x * cs;
+    }
+    return b.y * d / r * dot(d, cs) + b.x * cs;
+}
+
+// ∂L/∂(x, y) of the optical path L = n|X − P| + |X − S|, X = (x, y, h(x, y)).
+fn fermat_gradient(q: vec2<f32>, p: vec3<f32>, s: vec3<f32>, n: f32) -> vec2<f32> {
+    let x = vec3<f32>(q, surface_height(q));
+    let g = n * normalize(x - p) + normalize(x - s);
+    return g.xy + g.z * surface_gradient(q);
+}
+
+fn optical_path(q: vec2<f32>, p: vec3<f32>, s: vec3<f32>, n: f32) -> f32 {
+    let x = vec3<f32>(q, surface_height(q));
+    return n * length(x - p) + length(x - s);
+}
+
+// connection::refraction_point on the sloshing heightfield: Newton on the surface coordinates
+// of X with a finite-difference Hessian and a backtracking line search, from the same start.
+// In f32: the Hessian's step is 0.1 mm (the gradient is good to ~1e-7), the line search
+// tolerates 1 µm of optical path (rounding; an overshoot costs millimetres) and convergence is
+// a step under 0.1 µm. w = 1 when it converged.
+fn refraction_point_waves(p: vec3<f32>, s: vec3<f32>, n: f32) -> vec4<f32> {
+    let z0 = surface_height(p.xy);
+    let t = clamp((z0 - p.z) / (s.z - p.z), 0.0, 1.0);
+    var q = (p + (s - p) * t).xy;
+    let hstep = 1e-4;
+    for (var k = 0; k < 64; k++) {
+        let g = fermat_gradient(q, p, s, n);
+        let gx = (fermat_gradient(q + vec2<f32>(hstep, 0.0), p, s, n)
+            - fermat_gradient(q - vec2<f32>(hstep, 0.0), p, s, n)) / (2.0 * hstep);
+        let gy = (fermat_gradient(q + vec2<f32>(0.0, hstep), p, s, n)
+            - fermat_gradient(q - vec2<f32>(0.0, hstep), p, s, n)) / (2.0 * hstep);
+        let det = gx.x * gy.y - gy.x * gx.y;
+        if !(abs(det) > 1e-30) {
+            return vec4<f32>(0.0);
+        }
+        var delta = vec2<f32>((-g.x * gy.y + gy.x * g.y) / det, (-gx.x * g.y + gx.y * g.x) / det);
+        if dot(delta, g) > 0.0 {
+            delta = -g * 1e-3;
+        }
+        let here = optical_path(q, p, s, n);
+        var step = 1.0;
+        while optical_path(q + delta * step, p, s, n) > here + 1e-6 && step > 1e-12 {
+            step *= 0.5;
+        }
+        let moved = delta * step;
+        q += moved;
+        if length(moved) < 1e-7 {
+            return vec4<f32>(q, surface_height(q), 1.0);
+        }
+    }
+    return vec4<f32>(0.0);
+}
+
 struct Connection {
     found: bool,
     dir_from_source: vec3<f32>,
@@ -96,7 +191,16 @@ fn connect(p: vec3<f32>, normal: vec3<f32>, in_liquid: bool) -> Connection {
         return no_connection();
     }
     let n_liquid = media[MEDIUM_LIQUID].n_ir;
-    let x = refraction_point_flat(p, source, n_liquid, params.surface_z_m);
+    var x: vec3<f32>;
+    if params.wave_samples == 0u {
+        x = refraction_point_flat(p, source, n_liquid, params.surface_z_m);
+    } else {
+        let solved = refraction_point_waves(p, source, n_liquid);
+        if solved.w == 0.0 {
+            return no_connection();
+        }
+        x = solved.xyz;
+    }
     let to_x = x - source;
     let len_air = length(to_x);
     let dir = to_x / len_air;

@@ -112,7 +112,7 @@ struct SensorParams {
     left_right_px: f32,
     grid_nx: u32,
     grid_ny: u32,
-    _pad0: u32,
+    wave_samples: u32,
     _pad1: u32,
     _pad2: u32,
 }

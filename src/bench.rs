@@ -388,10 +388,17 @@ pub struct SequenceBench {
     pub size: (u32, u32),
     /// Depth mode of the scene as written.
     pub mode: &'static str,
+    /// The same two sequences on the GPU, when one was selected: (adapter, as given, ideal).
+    pub gpu: Option<(
+        String,
+        crate::pipeline::SequenceTimings,
+        crate::pipeline::SequenceTimings,
+    )>,
 }
 
-/// Renders `frames` depth-only frames of `scene_path` at 30 Hz, as given and in ideal mode.
-pub fn run_sequence(scene_path: &Path, frames: u32) -> Result<SequenceBench> {
+/// Renders `frames` depth-only frames of `scene_path` at 30 Hz, as given and in ideal mode, on
+/// the CPU and (when `backend` selects one) on the GPU.
+pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<SequenceBench> {
     use crate::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
     let text = std::fs::read_to_string(scene_path)
         .with_context(|| format!("cannot read {}", scene_path.display()))?;
@@ -423,19 +430,30 @@ pub fn run_sequence(scene_path: &Path, frames: u32) -> Result<SequenceBench> {
         fps: 30.0,
         outputs: SequenceOutputs::Depth,
     };
-    let run = |scene: &mut scene::Scene, name: &str| {
-        let r = render_sequence(scene, scene_path, &scratch.join(name), &opts, &|| {});
+    let gpu = crate::gpu::select(backend)?;
+    let run = |scene: &mut scene::Scene, name: &str, gpu: Option<&crate::gpu::GpuContext>| {
+        let r = render_sequence(scene, scene_path, &scratch.join(name), &opts, gpu, &|| {});
         std::fs::remove_dir_all(scratch.join(name)).ok();
         r
     };
-    let as_given = run(&mut given, "given");
-    let ideal_t = run(&mut ideal, "ideal");
+    let as_given = run(&mut given, "given", None);
+    let ideal_t = run(&mut ideal, "ideal", None);
+    let on_gpu = gpu.as_ref().map(|ctx| {
+        let g = run(&mut given, "gpu_given", Some(ctx));
+        let i = run(&mut ideal, "gpu_ideal", Some(ctx));
+        (ctx.describe(), g, i)
+    });
     std::fs::remove_dir_all(&scratch).ok();
+    let gpu = match on_gpu {
+        Some((name, g, i)) => Some((name, g?, i?)),
+        None => None,
+    };
     Ok(SequenceBench {
         as_given: as_given?,
         ideal: ideal_t?,
         size: (k.width, k.height),
         mode,
+        gpu,
     })
 }
 
@@ -446,7 +464,15 @@ impl std::fmt::Display for SequenceBench {
             "depth sequence {}x{}, {} frames at 30 Hz, depth only:",
             self.size.0, self.size.1, self.as_given.frames
         )?;
-        writeln!(f, "  {:<15} {}", self.mode, self.as_given)?;
-        write!(f, "  {:<15} {}", "ideal", self.ideal)
+        writeln!(f, "  cpu {:<15} {}", self.mode, self.as_given)?;
+        write!(f, "  cpu {:<15} {}", "ideal", self.ideal)?;
+        if let Some((adapter, given, ideal)) = &self.gpu {
+            write!(
+                f,
+                "\n  gpu {:<15} {given}\n  gpu {:<15} {ideal}\n  (gpu: {adapter})",
+                self.mode, "ideal"
+            )?;
+        }
+        Ok(())
     }
 }

@@ -221,11 +221,11 @@ pub struct GpuSensorParams {
     pub grid_nx: u32,
     /// See `grid_nx`.
     pub grid_ny: u32,
+    /// Entries of the sloshing surface's B(r) table in the waves buffer (0: flat surface).
+    pub wave_samples: u32,
     /// Padding to a multiple of 16 bytes (separate fields: uniform arrays have a 16-byte stride).
-    pub _pad0: u32,
-    /// See `_pad0`.
     pub _pad1: u32,
-    /// See `_pad0`.
+    /// See `_pad1`.
     pub _pad2: u32,
 }
 

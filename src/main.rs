@@ -145,6 +145,9 @@ enum Command {
         /// `meta.json`, what paper 2's estimator reads; much faster).
         #[arg(long, value_enum, default_value_t = pipeline::SequenceOutputs::All)]
         outputs: pipeline::SequenceOutputs,
+        /// Where to render (see `render --backend`); the surfaces are built on the CPU.
+        #[arg(long, value_enum, default_value_t = Backend::Auto)]
+        backend: Backend,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -403,7 +406,7 @@ fn run(cli: Cli) -> Result<()> {
             frames,
         } => {
             if let Some(path) = sequence {
-                println!("{}", bench::run_sequence(&path, frames)?);
+                println!("{}", bench::run_sequence(&path, frames, backend)?);
                 return Ok(());
             }
             if let Some(sweep) = dataset {
@@ -484,9 +487,11 @@ fn run(cli: Cli) -> Result<()> {
             frames,
             fps,
             outputs,
+            backend,
             quiet,
         } => {
             let mut scene = scene::load(&path, &Overrides::default())?;
+            let gpu = gpu::select(backend)?;
             let bar = if quiet {
                 ProgressBar::hidden()
             } else {
@@ -502,7 +507,10 @@ fn run(cli: Cli) -> Result<()> {
                 fps,
                 outputs,
             };
-            let t = pipeline::render_sequence(&mut scene, &path, &out, &opts, &|| bar.inc(1))?;
+            let t =
+                pipeline::render_sequence(&mut scene, &path, &out, &opts, gpu.as_ref(), &|| {
+                    bar.inc(1)
+                })?;
             bar.finish_and_clear();
             println!("{t} -> {}", out.display());
             Ok(())

@@ -436,15 +436,17 @@ impl std::fmt::Display for SequenceTimings {
 /// `frames/NNNNN/` per frame and `sequence.json` with the per-frame truth. The whole folder is
 /// written beside `out` and moved into place when complete, so a failure leaves no partial
 /// sequence (and an older sequence at `out` stays until the new one is done).
+/// Renders on `gpu` when given (RGB and sensor; the surfaces and worlds are built on the CPU).
 pub fn render_sequence(
     scene: &mut Scene,
     scene_path: &Path,
     out: &Path,
     opts: &SequenceOptions,
+    gpu: Option<&GpuContext>,
     on_frame: &dyn Fn(),
 ) -> Result<SequenceTimings> {
     let dir = SampleDir::create(out)?;
-    let timings = render_sequence_into(scene, scene_path, &dir.file(""), opts, on_frame)?;
+    let timings = render_sequence_into(scene, scene_path, &dir.file(""), opts, gpu, on_frame)?;
     dir.commit()?;
     Ok(timings)
 }
@@ -504,6 +506,7 @@ pub fn render_sequence_into(
     scene_path: &Path,
     out: &Path,
     opts: &SequenceOptions,
+    gpu: Option<&GpuContext>,
     on_frame: &dyn Fn(),
 ) -> Result<SequenceTimings> {
     let start = Instant::now();
@@ -523,7 +526,17 @@ pub fn render_sequence_into(
     std::fs::create_dir_all(&frames_dir)
         .with_context(|| format!("cannot create {}", frames_dir.display()))?;
     let mut per_frame = Vec::new();
-    let record = BackendRecord::cpu();
+    let record = match gpu {
+        Some(ctx) => BackendRecord {
+            rgb: "gpu",
+            sensor: "gpu",
+            adapter: Some(ctx.describe()),
+        },
+        None => BackendRecord::cpu(),
+    };
+    // On the GPU one sensor serves every frame: the pattern and the reference stay uploaded,
+    // each frame replaces the world and the surface's table.
+    let mut gpu_sensor: Option<GpuSensor> = None;
     // Frame k's world (its moved container split at its surface, and the BVH) is built while
     // frame k − 1 renders and writes: the build is mostly serial, the sensor parallel.
     let amplitudes_at = |k: usize| -> Vec<f64> { amps.iter().map(|m| m[k]).collect() };
@@ -557,16 +570,44 @@ pub fn render_sequence_into(
         std::fs::create_dir(&frame_dir)
             .with_context(|| format!("cannot create {}", frame_dir.display()))?;
         let scene_now: &Scene = scene;
+        let gpu_sensor = &mut gpu_sensor;
         let (done, ahead) = rayon::join(
             || -> Result<[f64; 3]> {
                 let mut spent = [0.0; 3]; // rgb, sensor, write
+                                          // The sensor frame on the GPU (None on the CPU path).
+                let mut on_gpu = || -> Result<Option<SensorOutputs>> {
+                    let (Some(ctx), Some(sl)) = (gpu, scene_now.sensor.as_ref()) else {
+                        return Ok(None);
+                    };
+                    let lap = Instant::now();
+                    let surface = scene_now.surface.as_ref();
+                    match gpu_sensor {
+                        Some(g) => g.set_world(&scene_now.world, surface)?,
+                        None => {
+                            *gpu_sensor = Some(GpuSensor::new(ctx, &scene_now.world, sl, surface)?)
+                        }
+                    }
+                    let capture = gpu_sensor
+                        .as_mut()
+                        .expect("set above")
+                        .capture(sl.ir.frame)?;
+                    Ok(Some(SensorOutputs {
+                        frame: capture.frame,
+                        depth_gt: capture.depth_gt,
+                        labels: capture.labels,
+                        seconds: lap.elapsed().as_secs_f64(),
+                    }))
+                };
                 match opts.outputs {
                     SequenceOutputs::All => {
                         let lap = Instant::now();
-                        let (frame, _) = render_rgb(scene_now, &|| {});
+                        let (frame, _) = render_rgb_on(scene_now, gpu, &|| {})?;
                         spent[0] = lap.elapsed().as_secs_f64();
                         let lap = Instant::now();
-                        let sensor = render_sensor(scene_now, None)?;
+                        let sensor = match on_gpu()? {
+                            Some(s) => Some(s),
+                            None => render_sensor(scene_now, None)?,
+                        };
                         spent[1] = lap.elapsed().as_secs_f64();
                         let lap = Instant::now();
                         write_sample_files(
@@ -583,10 +624,13 @@ pub fn render_sequence_into(
                     SequenceOutputs::Depth => {
                         let lap = Instant::now();
                         let sl = scene_now.sensor.as_ref().expect("checked above");
-                        let depth = sl.capture_depth(&scene_now.world, scene_now.surface.as_ref());
+                        let depth = match on_gpu()? {
+                            Some(s) => s.frame.depth,
+                            None => sl.capture_depth(&scene_now.world, scene_now.surface.as_ref()),
+                        };
                         spent[1] = lap.elapsed().as_secs_f64();
                         let lap = Instant::now();
-                        write_depth_frame(scene_now, scene_path, &depth, &frame_dir)?;
+                        write_depth_frame(scene_now, scene_path, &depth, &frame_dir, &record)?;
                         spent[2] = lap.elapsed().as_secs_f64();
                     }
                 }
@@ -669,11 +713,15 @@ fn write_depth_frame(
     scene_path: &Path,
     depth: &crate::depth::DepthImage,
     dir: &Path,
+    backend: &BackendRecord,
 ) -> Result<()> {
     formats::write_depth_exr(&dir.join("depth.exr"), depth.width, depth.height, &depth.z)?;
     let mut meta = meta(scene, scene_path);
     meta["files"] = json!({ "depth.exr": "ir", "meta.json": null });
-    meta["backend"] = json!({ "sensor": "cpu" });
+    meta["backend"] = json!({ "sensor": backend.sensor });
+    if let Some(adapter) = &backend.adapter {
+        meta["backend"]["adapter"] = json!(adapter);
+    }
     meta["depth"]["valid_fraction"] = json!(depth.valid_fraction());
     shortest_floats(&mut meta);
     formats::write_json(&dir.join("meta.json"), &meta)

@@ -9,6 +9,8 @@
 
 mod common;
 
+use liquidsim::geometry::free_surface::RadialWaves;
+use liquidsim::geometry::FreeSurface;
 use liquidsim::gpu::rgb::GpuRgb;
 use liquidsim::gpu::sensor::GpuSensor;
 use liquidsim::gpu::GpuContext;
@@ -252,4 +254,177 @@ fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
     }
     // The noise is keyed by the frame: consecutive frames differ.
     assert_ne!(streamed[0].1.frame.ir.values, streamed[1].1.frame.ir.values);
+}
+
+/// `scene` with its flat water surface replaced by a sloshing one: the m = 1 mode's shape
+/// J₁(1.8412 r/R), `wall_mm` high at the wall, crest towards `direction` (radians).
+fn sloshing(mut scene: Scene, wall_mm: f64, direction: f32) -> Scene {
+    let (z, radius) = (scene.fill.surface_z_m, scene.fill.surface_radius_m as f64);
+    // J₁ by its series (enough terms for x ≤ 2).
+    let j1 = |x: f64| {
+        (0..8)
+            .fold((0.0, x / 2.0), |(sum, term), k| {
+                let next = -term * x * x / (4.0 * (k as f64 + 1.0) * (k as f64 + 2.0));
+                (sum + term, next)
+            })
+            .0
+    };
+    let amplitude = move |r: f64| 1e-3 * wall_mm * j1(1.8412 * r / radius) / j1(1.8412);
+    let waves = RadialWaves::from_profile(amplitude, (radius * 1.05) as f32, direction, 512);
+    scene
+        .set_surface(FreeSurface::Waves {
+            z_m: z,
+            waves: std::sync::Arc::new(waves),
+        })
+        .unwrap();
+    scene
+}
+
+#[test]
+fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
+    let Some(ctx) = gpu() else { return };
+    // Water (the pattern refracts through the moving surface onto the bottom) with waves of
+    // 4 mm at the wall: the connection's Newton solve on both backends.
+    for mode in ["ideal", "block_matching"] {
+        let flat = shipped_with_sensor("kinect_mug_water.toml", mode);
+        let flat_depth = flat
+            .sensor
+            .as_ref()
+            .unwrap()
+            .capture_depth(&flat.world, flat.surface.as_ref());
+        let scene = sloshing(flat, 4.0, 0.7);
+        let a = compare(&ctx, &scene);
+        eprintln!(
+            "sloshing water {mode}: gt {:.5}, labels {:.5}, depth equal {:.5} (cpu valid {:.3}), IR MAE {:.4} of mean {:.1}, {:.5} of pixels off by > 1",
+            a.gt_close, a.labels_equal, a.depth_equal, a.depth_valid_cpu, a.ir_mae, a.ir_mean, a.ir_off_by_one
+        );
+        assert!(a.gt_close >= 0.999 && a.labels_equal >= 0.999);
+        assert!(a.depth_equal >= 0.99, "{mode}: depth {}", a.depth_equal);
+        assert!(a.ir_mae <= 1.0 / 64.0, "{mode}: IR MAE {}", a.ir_mae);
+        assert!(a.ir_off_by_one <= 1e-3, "{mode}: {}", a.ir_off_by_one);
+        // The waves move the refracted pattern: the depth differs from the flat surface's.
+        let sl = scene.sensor.as_ref().unwrap();
+        let waved = sl.capture_depth(&scene.world, scene.surface.as_ref());
+        let changed = waved
+            .z
+            .iter()
+            .zip(&flat_depth.z)
+            .filter(|(a, b)| a != b)
+            .count();
+        let liquid = (0..sl.rig.ir.intrinsics.height)
+            .flat_map(|v| (0..sl.rig.ir.intrinsics.width).map(move |u| (u, v)))
+            .filter(|&(u, v)| {
+                ground_truth(&scene.world, &sl.rig.ir, u as f32, v as f32).1
+                    == liquidsim::geometry::Label::LiquidSurface as u8
+            })
+            .count();
+        eprintln!("{mode}: {liquid} pixels see the liquid, the waves changed {changed}");
+        assert!(
+            changed * 2 > liquid,
+            "{mode}: the waves changed {changed} of {liquid} pixels"
+        );
+    }
+}
+
+#[test]
+fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
+    let Some(ctx) = gpu() else { return };
+    let first = sloshing(
+        shipped_with_sensor("kinect_mug_water.toml", "ideal"),
+        3.0,
+        0.0,
+    );
+    let second = sloshing(
+        shipped_with_sensor("kinect_mug_water.toml", "ideal"),
+        -2.0,
+        1.2,
+    );
+    let sl = first.sensor.as_ref().unwrap();
+    let mut moved = GpuSensor::new(&ctx, &first.world, sl, first.surface.as_ref()).unwrap();
+    let before = moved.capture(0).unwrap();
+    moved
+        .set_world(&second.world, second.surface.as_ref())
+        .unwrap();
+    let after = moved.capture(0).unwrap();
+    let fresh = GpuSensor::new(&ctx, &second.world, sl, second.surface.as_ref())
+        .unwrap()
+        .capture(0)
+        .unwrap();
+    assert_eq!(after.frame.depth.z, fresh.frame.depth.z);
+    assert_eq!(after.frame.ir.values, fresh.frame.ir.values);
+    assert_eq!(after.labels, fresh.labels);
+    assert_ne!(before.frame.depth.z, after.frame.depth.z);
+    // And back to a flat surface (the waves table shrinks to its header).
+    let flat = shipped_with_sensor("kinect_mug_water.toml", "ideal");
+    moved.set_world(&flat.world, flat.surface.as_ref()).unwrap();
+    let cpu = sl.capture_depth(&flat.world, flat.surface.as_ref());
+    let gpu = moved.capture(0).unwrap();
+    let equal = cpu
+        .z
+        .iter()
+        .zip(&gpu.frame.depth.z)
+        .filter(|(a, b)| (*a - *b).abs() <= 1e-5 * a.max(**b))
+        .count();
+    assert!(
+        equal as f64 >= 0.99 * cpu.z.len() as f64,
+        "{equal} of {}",
+        cpu.z.len()
+    );
+}
+
+#[test]
+fn a_sloshing_water_sequence_renders_alike_on_both_backends() {
+    let Some(ctx) = gpu() else { return };
+    use liquidsim::dataset::formats::read_depth_exr;
+    use liquidsim::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
+    // Water pushed 5 mm: the pattern reaches the bottom through the moving surface. Frames 12–17
+    // (0.4–0.57 s) are after the push, with the waves at full height.
+    let text = std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml"))
+        .unwrap()
+        .replace("name = \"milk\"", "name = \"water\"")
+        .replace(
+            "ir_width_px = 320\nir_height_px = 240",
+            "ir_width_px = 160\nir_height_px = 120",
+        )
+        .replace("depth_mode = \"block_matching\"", "depth_mode = \"ideal\"");
+    let (dir, path) = common::scene_file("scene.toml", &text);
+    let opts = SequenceOptions {
+        frames: 18,
+        fps: 30.0,
+        outputs: SequenceOutputs::Depth,
+    };
+    let out = |name: &str| dir.path().join(name);
+    let load = || liquidsim::scene::load(&path, &Default::default()).unwrap();
+    render_sequence(&mut load(), &path, &out("cpu"), &opts, None, &|| {}).unwrap();
+    render_sequence(&mut load(), &path, &out("gpu"), &opts, Some(&ctx), &|| {}).unwrap();
+    let (mut either, mut equal, mut moved) = (0usize, 0usize, 0usize);
+    let first = read_depth_exr(&out("cpu").join("frames/00000/depth.exr"))
+        .unwrap()
+        .2;
+    for k in 12..18 {
+        let frame = |side: &str| {
+            read_depth_exr(&out(side).join(format!("frames/{k:05}/depth.exr")))
+                .unwrap()
+                .2
+        };
+        let (cpu, gpu) = (frame("cpu"), frame("gpu"));
+        for ((a, b), z0) in cpu.iter().zip(&gpu).zip(&first) {
+            if *a > 0.0 || *b > 0.0 {
+                either += 1;
+                equal += ((a - b).abs() <= 1e-5 * a.max(*b)) as usize;
+            }
+            moved += (a != z0) as usize;
+        }
+    }
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out("gpu").join("frames/00012/meta.json")).unwrap(),
+    )
+    .unwrap();
+    eprintln!(
+        "sloshing sequence: {equal} of {either} depths equal, {moved} moved; gpu meta backend {}",
+        meta["backend"]
+    );
+    assert_eq!(meta["backend"]["sensor"], "gpu");
+    assert!(equal as f64 >= 0.99 * either as f64, "{equal} of {either}");
+    assert!(moved > 100, "the surface moved only {moved} depths");
 }

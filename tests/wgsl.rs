@@ -103,7 +103,7 @@ fn shared_structs_match_their_rust_twins() {
             max_range_m, max_row_mismatch_px, surface_z_m, has_surface, peak_at_1m, ambient, spp,
             seed, frame, noise, pattern_width, pattern_height, pattern_scale, pattern_half_x,
             pattern_half_y, window_px, d_min, shifts, min_correlation, min_texture,
-            uniqueness_margin, uniqueness_exclusion_px, left_right_px, grid_nx, grid_ny, _pad0,
+            uniqueness_margin, uniqueness_exclusion_px, left_right_px, grid_nx, grid_ny, wave_samples,
             _pad1, _pad2),
     );
     check(

@@ -291,7 +291,14 @@ fn render_sample(
     if let Some(opts) = sequence_options(sweep) {
         let mut scene = scene;
         let root = dir.file("");
-        pipeline::render_sequence_into(&mut scene, Path::new("scene.toml"), &root, &opts, &|| {})?;
+        pipeline::render_sequence_into(
+            &mut scene,
+            Path::new("scene.toml"),
+            &root,
+            &opts,
+            gpu,
+            &|| {},
+        )?;
         write_sequence_meta(&scene, &root, &opts)?;
         dir.commit()?;
         return Ok(());

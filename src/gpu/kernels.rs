@@ -10,7 +10,8 @@ use super::GpuContext;
 pub struct Kernels {
     /// Group 0 of the tracing kernels: the world's seven arrays.
     pub world_layout: wgpu::BindGroupLayout,
-    /// Group 1 of the sensor kernels: params, pattern, IR, depth, ground-truth depth and labels.
+    /// Group 1 of the sensor kernels: params, pattern, IR, depth, ground-truth depth, labels and
+    /// the sloshing surface's table.
     pub frame_layout: wgpu::BindGroupLayout,
     /// Group 0 of the block matcher: params, image, reference, statistics, back shifts, depth.
     pub match_layout: wgpu::BindGroupLayout,
@@ -57,6 +58,7 @@ impl Kernels {
         );
         let mut frame = vec![uniform_entry(0), storage_entry(1, true)];
         frame.extend((2..6).map(|i| storage_entry(i, false)));
+        frame.push(storage_entry(6, true));
         let frame_layout = layout("frame", frame);
         let mut matching = vec![
             uniform_entry(0),

@@ -81,16 +81,12 @@ pub fn sensor_params(
         min_range_m: rig.params.min_range_m,
         max_range_m: rig.params.max_range_m,
         max_row_mismatch_px: rig.params.max_row_mismatch_px,
-        surface_z_m: match surface {
-            Some(FreeSurface::Flat { z_m }) => *z_m,
-            Some(FreeSurface::Waves { .. }) => {
-                return Err(GpuError::Limits(
-                    "the GPU projector connection handles a flat liquid surface only; render a sloshing surface with --backend cpu".into(),
-                ))
-            }
-            None => 0.0,
-        },
+        surface_z_m: surface.map_or(0.0, FreeSurface::mean_z),
         has_surface: surface.is_some() as u32,
+        wave_samples: match surface {
+            Some(FreeSurface::Waves { waves, .. }) => waves.b.len() as u32,
+            _ => 0,
+        },
         peak_at_1m: sensor.ir.peak_at_1m,
         ambient: sensor.ir.ambient,
         spp: sensor.ir.spp,
@@ -116,6 +112,28 @@ pub fn sensor_params(
     })
 }
 
+/// The waves buffer of `sensor.wgsl` for `surface`: centre x, y, cos θ₀, sin θ₀, the table's
+/// radius, three unused, then the B(r) table (the header alone for a flat surface or none).
+pub fn wave_table(surface: Option<&FreeSurface>) -> Vec<f32> {
+    match surface {
+        Some(FreeSurface::Waves { waves, .. }) => {
+            let mut t = vec![
+                waves.centre[0],
+                waves.centre[1],
+                waves.direction.cos(),
+                waves.direction.sin(),
+                waves.radius_m,
+                0.0,
+                0.0,
+                0.0,
+            ];
+            t.extend_from_slice(&waves.b);
+            t
+        }
+        _ => vec![0.0; 8],
+    }
+}
+
 /// A sensor set up on the GPU for one world.
 pub struct GpuSensor<'c> {
     ctx: &'c GpuContext,
@@ -124,6 +142,9 @@ pub struct GpuSensor<'c> {
     mode: DepthMode,
     uniform: wgpu::Buffer,
     world: GpuWorld,
+    pattern: wgpu::Buffer,
+    waves: wgpu::Buffer,
+    waves_len: usize,
     frame_group: wgpu::BindGroup,
     match_group: wgpu::BindGroup,
     outputs: [wgpu::Buffer; 4],
@@ -177,18 +198,9 @@ impl<'c> GpuSensor<'c> {
                 staging_buffer(ctx, pixels * 16),
             ];
             let device = &ctx.device;
-            let frame_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("frame"),
-                layout: &kernels.frame_layout,
-                entries: &bind(&[
-                    &uniform,
-                    &pattern,
-                    &outputs[0],
-                    &outputs[1],
-                    &outputs[2],
-                    &outputs[3],
-                ]),
-            });
+            let table = wave_table(surface);
+            let waves = waves_buffer(ctx, &table);
+            let frame_group = frame_group(ctx, kernels, &uniform, &pattern, &outputs, &waves);
             let match_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("match"),
                 layout: &kernels.match_layout,
@@ -209,11 +221,49 @@ impl<'c> GpuSensor<'c> {
                 mode: sensor.rig.params.depth_mode,
                 uniform,
                 world: gpu_world,
+                pattern,
+                waves,
+                waves_len: table.len(),
                 frame_group,
                 match_group,
                 outputs,
                 staging,
                 pixels,
+            }
+        })
+    }
+
+    /// Replaces the world and the liquid's surface of the following captures (the next frame
+    /// of a sloshing sequence): the pattern, the reference and the buffers stay.
+    pub fn set_world(
+        &mut self,
+        world: &World,
+        surface: Option<&FreeSurface>,
+    ) -> Result<(), GpuError> {
+        self.world = GpuWorld::upload(self.ctx, world)?;
+        self.params.surface_z_m = surface.map_or(0.0, FreeSurface::mean_z);
+        self.params.has_surface = surface.is_some() as u32;
+        self.params.wave_samples = match surface {
+            Some(FreeSurface::Waves { waves, .. }) => waves.b.len() as u32,
+            _ => 0,
+        };
+        let table = wave_table(surface);
+        let ctx = self.ctx;
+        ctx.checked(|| {
+            if table.len() == self.waves_len {
+                ctx.queue
+                    .write_buffer(&self.waves, 0, bytemuck::cast_slice(&table));
+            } else {
+                self.waves = waves_buffer(ctx, &table);
+                self.waves_len = table.len();
+                self.frame_group = frame_group(
+                    ctx,
+                    self.kernels,
+                    &self.uniform,
+                    &self.pattern,
+                    &self.outputs,
+                    &self.waves,
+                );
             }
         })
     }
@@ -385,4 +435,39 @@ impl<'c> GpuSensor<'c> {
             labels,
         })
     }
+}
+
+/// The (rewritable) waves buffer holding `table`.
+fn waves_buffer(ctx: &GpuContext, table: &[f32]) -> wgpu::Buffer {
+    use wgpu::util::DeviceExt;
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("waves"),
+            contents: bytemuck::cast_slice(table),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        })
+}
+
+/// Group 1 of the sensor kernels.
+fn frame_group(
+    ctx: &GpuContext,
+    kernels: &Kernels,
+    uniform: &wgpu::Buffer,
+    pattern: &wgpu::Buffer,
+    outputs: &[wgpu::Buffer; 4],
+    waves: &wgpu::Buffer,
+) -> wgpu::BindGroup {
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("frame"),
+        layout: &kernels.frame_layout,
+        entries: &bind(&[
+            uniform,
+            pattern,
+            &outputs[0],
+            &outputs[1],
+            &outputs[2],
+            &outputs[3],
+            waves,
+        ]),
+    })
 }
