@@ -288,7 +288,8 @@ fn gamma_variate(shape: f32, rng: ptr<function, SampleRng>) -> f32 {
             continue;
         }
         let u = max(rng_next_f32(rng), 1e-12);
-        if log(u) < 0.5 * x * x + d - d * v + d * log(v) {
+        let x2 = x * x;
+        if u < 1.0 - 0.0331 * x2 * x2 || log(u) < 0.5 * x2 + d - d * v + d * log(v) {
             return d * v;
         }
     }

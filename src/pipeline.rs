@@ -537,6 +537,8 @@ pub fn render_sequence_into(
     // On the GPU one sensor serves every frame: the pattern and the reference stay uploaded,
     // each frame replaces the world and the surface's table.
     let mut gpu_sensor: Option<GpuSensor> = None;
+    // A depth-only frame rendered but not yet written.
+    let mut pending: Option<DepthFrame> = None;
     // Frame k's world (its moved container split at its surface, and the BVH) is built while
     // frame k − 1 renders and writes: the build is mostly serial, the sensor parallel.
     let amplitudes_at = |k: usize| -> Vec<f64> { amps.iter().map(|m| m[k]).collect() };
@@ -571,10 +573,12 @@ pub fn render_sequence_into(
             .with_context(|| format!("cannot create {}", frame_dir.display()))?;
         let scene_now: &Scene = scene;
         let gpu_sensor = &mut gpu_sensor;
+        let written = pending.take();
         let (done, ahead) = rayon::join(
-            || -> Result<[f64; 3]> {
+            || -> Result<([f64; 3], Option<DepthFrame>)> {
                 let mut spent = [0.0; 3]; // rgb, sensor, write
-                                          // The sensor frame on the GPU (None on the CPU path).
+                let mut deferred = None;
+                // The sensor frame on the GPU (None on the CPU path).
                 let mut on_gpu = || -> Result<Option<SensorOutputs>> {
                     let (Some(ctx), Some(sl)) = (gpu, scene_now.sensor.as_ref()) else {
                         return Ok(None);
@@ -629,26 +633,37 @@ pub fn render_sequence_into(
                             None => sl.capture_depth(&scene_now.world, scene_now.surface.as_ref()),
                         };
                         spent[1] = lap.elapsed().as_secs_f64();
-                        let lap = Instant::now();
-                        write_depth_frame(scene_now, scene_path, &depth, &frame_dir, &record)?;
-                        spent[2] = lap.elapsed().as_secs_f64();
+                        // Written while the next frame renders (below).
+                        deferred = Some(DepthFrame {
+                            meta: depth_frame_meta(scene_now, scene_path, &depth, &record),
+                            depth,
+                            dir: frame_dir.clone(),
+                        });
                     }
                 }
-                Ok(spent)
+                Ok((spent, deferred))
             },
             || {
-                (k + 1 < times.len()).then(|| {
+                // The previous frame's depth files and the next frame's world: serial work
+                // beside the parallel sensor.
+                let lap = Instant::now();
+                let wrote = written.map(|f| f.write()).transpose();
+                let write_s = lap.elapsed().as_secs_f64();
+                let next = (k + 1 < times.len()).then(|| {
                     let lap = Instant::now();
                     let (surface, offset) = surface_of(k + 1);
                     let world = scene_now.world_at(&surface, offset);
                     (world, surface, lap.elapsed().as_secs_f64())
-                })
+                });
+                (wrote.map(|_| write_s), next)
             },
         );
-        let [rgb_s, sensor_s, write_s] = done?;
+        let ([rgb_s, sensor_s, write_s], deferred) = done?;
+        let (wrote, ahead) = ahead;
+        pending = deferred;
         t.rgb_s += rgb_s;
         t.sensor_s += sensor_s;
-        t.write_s += write_s;
+        t.write_s += write_s + wrote?;
         if let Some((world, surface, seconds)) = ahead {
             t.surface_s += seconds;
             next = Some((world, surface));
@@ -664,6 +679,9 @@ pub fn render_sequence_into(
         on_frame();
     }
     let lap = Instant::now();
+    if let Some(last) = pending.take() {
+        last.write()?;
+    }
     let modes: Vec<Value> = plan
         .driven
         .iter()
@@ -707,15 +725,29 @@ pub fn render_sequence_into(
     Ok(t)
 }
 
-/// Writes a depth-only sequence frame: `depth.exr` (sensor depth, IR camera) and `meta.json`.
-fn write_depth_frame(
+/// A depth-only sequence frame to write: `depth.exr` (sensor depth, IR camera) and `meta.json`
+/// into `dir`.
+struct DepthFrame {
+    dir: PathBuf,
+    depth: crate::depth::DepthImage,
+    meta: Value,
+}
+
+impl DepthFrame {
+    fn write(self) -> Result<()> {
+        let d = &self.depth;
+        formats::write_depth_exr(&self.dir.join("depth.exr"), d.width, d.height, &d.z)?;
+        formats::write_json(&self.dir.join("meta.json"), &self.meta)
+    }
+}
+
+/// The `meta.json` of a depth-only sequence frame (taken while the scene is at that frame).
+fn depth_frame_meta(
     scene: &Scene,
     scene_path: &Path,
     depth: &crate::depth::DepthImage,
-    dir: &Path,
     backend: &BackendRecord,
-) -> Result<()> {
-    formats::write_depth_exr(&dir.join("depth.exr"), depth.width, depth.height, &depth.z)?;
+) -> Value {
     let mut meta = meta(scene, scene_path);
     meta["files"] = json!({ "depth.exr": "ir", "meta.json": null });
     meta["backend"] = json!({ "sensor": backend.sensor });
@@ -724,5 +756,5 @@ fn write_depth_frame(
     }
     meta["depth"]["valid_fraction"] = json!(depth.valid_fraction());
     shortest_floats(&mut meta);
-    formats::write_json(&dir.join("meta.json"), &meta)
+    meta
 }

@@ -44,8 +44,12 @@ pub fn write_depth_exr(path: &Path, width: u32, height: u32, z: &[f32]) -> Resul
         Encoding::SMALL_LOSSLESS,
         AnyChannels::sort(smallvec::smallvec![channel]),
     );
+    // On the calling thread: the exr crate's parallel writer starts a thread pool per image,
+    // which costs more than it saves for one small channel and competes with the renderer's
+    // own threads (a sequence writes each frame beside the next frame's rendering).
     Image::from_layer(layer)
         .write()
+        .non_parallel()
         .to_file(path)
         .with_context(|| format!("writing {}", path.display()))
 }

@@ -98,7 +98,6 @@ pub fn shift_range(rig: &Rig, width: usize, window_px: usize) -> Option<(i64, us
 /// Block-matched depth of `image` against `reference` (both from the rig's IR camera).
 pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings) -> DepthImage {
     let (w, h) = (image.width as usize, image.height as usize);
-    let r = s.window_px / 2;
     let Some((d_min, shifts)) = shift_range(rig, w, s.window_px) else {
         return DepthImage {
             width: image.width,
@@ -109,29 +108,19 @@ pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings)
     let ii = Integral::new(&image.values, w, h);
     let ir = Integral::new(&reference.values, w, h);
     let rows: Vec<usize> = (0..h).collect();
+    let task = Task {
+        image,
+        reference,
+        rig,
+        s,
+        ii: &ii,
+        ir: &ir,
+        d_min,
+        shifts,
+    };
     let z = rows
         .par_chunks(ROWS_PER_TASK)
-        .flat_map_iter(|chunk| {
-            let mut window = ColumnSums::new(image, reference, r, d_min, shifts);
-            let mut out = Vec::with_capacity(chunk.len() * w);
-            for &v in chunk {
-                let mut row = vec![0.0f32; w];
-                if v >= r && v + r < h {
-                    window.move_to(v);
-                    let scores = window.scores(&ii, &ir, v);
-                    for (u, z) in row.iter_mut().enumerate() {
-                        *z = pick(&scores, u, w, r, d_min, shifts, &ii, v, s)
-                            .map(|delta| rig.depth_from_disparity(rig.quantise(-delta)))
-                            .filter(|z| {
-                                (rig.params.min_range_m..=rig.params.max_range_m).contains(z)
-                            })
-                            .unwrap_or(0.0);
-                    }
-                }
-                out.extend(row);
-            }
-            out
-        })
+        .flat_map_iter(|chunk| task.run(chunk))
         .collect();
     DepthImage {
         width: image.width,
@@ -140,12 +129,60 @@ pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings)
     }
 }
 
-/// Rows matched by one task: the vertical window sums slide down within a task.
+/// What every task of one image reads.
+struct Task<'a> {
+    image: &'a IrImage,
+    reference: &'a IrImage,
+    rig: &'a Rig,
+    s: &'a MatchSettings,
+    ii: &'a Integral,
+    ir: &'a Integral,
+    d_min: i64,
+    shifts: usize,
+}
+
+impl Task<'_> {
+    /// The depth of `rows` (consecutive), row-major.
+    fn run(&self, rows: &[usize]) -> Vec<f32> {
+        let (w, h) = (self.image.width as usize, self.image.height as usize);
+        let (s, rig, shifts, d_min) = (self.s, self.rig, self.shifts, self.d_min);
+        let r = s.window_px / 2;
+        let mut window = ColumnSums::new(self.image, self.reference, r, d_min, shifts);
+        let mut out = Vec::with_capacity(rows.len() * w);
+        let mut scores = Vec::new();
+        for &v in rows {
+            let mut row = vec![0.0f32; w];
+            if v >= r && v + r < h {
+                window.move_to(v);
+                window.scores(self.ii, self.ir, v, &mut scores);
+                let back = back_matches(&scores, w, d_min, shifts);
+                for (u, z) in row.iter_mut().enumerate() {
+                    *z = pick(&scores, &back, u, w, r, d_min, shifts, self.ii, v, s)
+                        .map(|delta| rig.depth_from_disparity(rig.quantise(-delta)))
+                        .filter(|z| (rig.params.min_range_m..=rig.params.max_range_m).contains(z))
+                        .unwrap_or(0.0);
+                }
+            }
+            out.extend(row);
+        }
+        out
+    }
+}
+
+/// Rows matched by one task: the vertical window sums slide down within a task (and start
+/// afresh, exact, at each task's first row).
 const ROWS_PER_TASK: usize = 16;
 
-/// Per shift and column, the sum over the window's rows of I(u, y)·R(u + δ, y), kept up to date
-/// as the window slides down one row at a time (two products per entry and row instead of one
-/// per window row).
+/// Columns after which the horizontal window sums are summed afresh instead of slid (bounds the
+/// f32 rounding that sliding accumulates).
+const RESUM_EVERY: usize = 16;
+
+/// Per column u and shift k, the sum over the window's rows of I(u, y)·R(u + δ_k, y), kept up to
+/// date as the window slides down one row at a time (two products per entry and row instead of
+/// one per window row). Stored u-major (`sums[u · shifts + k]`): for a fixed column the
+/// reference pixels of consecutive shifts are consecutive, so every inner loop runs over
+/// contiguous memory and vectorises. f32: products of 10-bit values and their sums over a window
+/// column stay far inside f32's exact range, and a task slides over at most 16 rows.
 struct ColumnSums<'a> {
     image: &'a IrImage,
     reference: &'a IrImage,
@@ -153,7 +190,7 @@ struct ColumnSums<'a> {
     d_min: i64,
     shifts: usize,
     row: Option<usize>,
-    sums: Vec<f64>,
+    sums: Vec<f32>,
 }
 
 impl<'a> ColumnSums<'a> {
@@ -175,18 +212,44 @@ impl<'a> ColumnSums<'a> {
         }
     }
 
-    /// Adds `sign` × the products of image row `y` at every shift.
-    fn add_row(&mut self, y: usize, sign: f64) {
+    /// The shifts k whose reference column u + δ_k lies inside [lo, hi): k in [k0, k1).
+    fn shifts_within(&self, u: usize, lo: i64, hi: i64) -> (usize, usize) {
+        let base = u as i64 + self.d_min;
+        let k0 = (lo - base).clamp(0, self.shifts as i64) as usize;
+        let k1 = (hi - base).clamp(k0 as i64, self.shifts as i64) as usize;
+        (k0, k1)
+    }
+
+    #[inline(always)]
+    /// Adds the products of image row `add` and subtracts those of row `sub` (if any), at every
+    /// column and shift.
+    fn update(&mut self, add: usize, sub: Option<usize>) {
         let w = self.image.width as usize;
-        let img = &self.image.values[y * w..(y + 1) * w];
-        let reference = &self.reference.values[y * w..(y + 1) * w];
-        for k in 0..self.shifts {
-            let delta = self.d_min + k as i64;
-            let sums = &mut self.sums[k * w..(k + 1) * w];
-            let lo = (-delta).max(0) as usize;
-            let hi = (w as i64 - delta).clamp(0, w as i64) as usize;
-            for u in lo..hi {
-                sums[u] += sign * (img[u] * reference[(u as i64 + delta) as usize]) as f64;
+        let row = |img: &'a IrImage, y: usize| &img.values[y * w..(y + 1) * w];
+        let (img_add, ref_add) = (row(self.image, add), row(self.reference, add));
+        let sub = sub.map(|y| (row(self.image, y), row(self.reference, y)));
+        for u in 0..w {
+            let (k0, k1) = self.shifts_within(u, 0, w as i64);
+            if k0 == k1 {
+                continue;
+            }
+            let j0 = (u as i64 + self.d_min + k0 as i64) as usize;
+            let sums = &mut self.sums[u * self.shifts + k0..u * self.shifts + k1];
+            let a = img_add[u];
+            let ra = &ref_add[j0..j0 + (k1 - k0)];
+            match sub {
+                Some((img_sub, ref_sub)) => {
+                    let b = img_sub[u];
+                    let rb = &ref_sub[j0..j0 + (k1 - k0)];
+                    for ((s, x), y) in sums.iter_mut().zip(ra).zip(rb) {
+                        *s += a * x - b * y;
+                    }
+                }
+                None => {
+                    for (s, x) in sums.iter_mut().zip(ra) {
+                        *s += a * x;
+                    }
+                }
             }
         }
     }
@@ -195,14 +258,11 @@ impl<'a> ColumnSums<'a> {
     fn move_to(&mut self, v: usize) {
         let r = self.r;
         match self.row {
-            Some(prev) if prev + 1 == v => {
-                self.add_row(prev - r, -1.0);
-                self.add_row(v + r, 1.0);
-            }
+            Some(prev) if prev + 1 == v => self.update(v + r, Some(prev - r)),
             _ => {
                 self.sums.iter_mut().for_each(|x| *x = 0.0);
                 for y in v - r..=v + r {
-                    self.add_row(y, 1.0);
+                    self.update(y, None);
                 }
             }
         }
@@ -211,66 +271,167 @@ impl<'a> ColumnSums<'a> {
 
     /// ZNCC of every pixel of row `v` at every shift: `scores[u · shifts + k]` for shift
     /// `d_min + k` (−2 where the shifted window leaves the image or a window is flat).
-    fn scores(&self, ii: &Integral, ir: &Integral, v: usize) -> Vec<f32> {
+    #[inline(always)]
+    fn scores(&self, ii: &Integral, ir: &Integral, v: usize, scores: &mut Vec<f32>) {
         let (w, r, shifts) = (self.image.width as usize, self.r, self.shifts);
         let n = ((2 * r + 1) * (2 * r + 1)) as f32;
-        // Window statistics of both images along this row, computed once.
-        let stats = |t: &Integral| -> Vec<(f32, f32)> {
+        // Window statistics of both images along this row, computed once: the mean and
+        // 1/(n·σ) (0 marks a flat window or one that leaves the image), so the inner loop
+        // multiplies instead of dividing. ZNCC = (Σ I·R − n·μ_I·μ_R) / (n·σ_I·σ_R).
+        let stats = |t: &Integral| -> (Vec<f32>, Vec<f32>) {
             (0..w)
                 .map(|u| {
                     if u < r || u + r >= w {
-                        (0.0, 0.0)
-                    } else {
-                        t.stats(u - r, u + r + 1, v - r, v + r + 1)
+                        return (0.0, 0.0);
                     }
-                })
-                .collect()
-        };
-        let (si, sr) = (stats(ii), stats(ir));
-        // ZNCC = (Σ I·R − n·μ_I·μ_R) / (n·σ_I·σ_R): the per-pixel factors once per row, so the
-        // inner loop multiplies instead of dividing (0 marks a flat window).
-        let scale = |v: &[(f32, f32)]| -> Vec<(f64, f64)> {
-            v.iter()
-                .map(|&(m, d)| {
+                    let (m, d) = t.stats(u - r, u + r + 1, v - r, v + r + 1);
                     if d > 0.0 {
-                        (m as f64, 1.0 / (n as f64 * d as f64))
+                        (m, (1.0 / (n as f64 * d as f64)) as f32)
                     } else {
                         (0.0, 0.0)
                     }
                 })
-                .collect()
+                .unzip()
         };
-        let (si, sr) = (scale(&si), scale(&sr));
-        let n = n as f64;
-        let mut scores = vec![-2.0f32; w * shifts];
-        for k in 0..shifts {
-            let delta = self.d_min + k as i64;
-            let column = &self.sums[k * w..(k + 1) * w];
-            let mut acc: f64 = column[..(2 * r + 1).min(w)].iter().sum();
-            for u in r..w.saturating_sub(r) {
-                if u > r {
-                    acc += column[u + r] - column[u - r - 1];
+        let ((mean_i, inv_i), (mean_r, inv_r)) = (stats(ii), stats(ir));
+        // Every entry is written below (−2 or a score): the buffer is reused from row to row.
+        scores.resize(w * shifts, -2.0);
+        let mut window = vec![0.0f32; shifts];
+        let column = |u: usize| &self.sums[u * shifts..(u + 1) * shifts];
+        // Columns whose window leaves the image.
+        for u in (0..r.min(w)).chain(w.saturating_sub(r).max(r)..w) {
+            scores[u * shifts..(u + 1) * shifts].fill(-2.0);
+        }
+        for u in r..w.saturating_sub(r) {
+            // Horizontal window sums of every shift: slid from the previous column, summed
+            // afresh every RESUM_EVERY columns.
+            if u == r || (u - r) % RESUM_EVERY == 0 {
+                window.iter_mut().for_each(|x| *x = 0.0);
+                for j in u - r..=u + r {
+                    for (acc, c) in window.iter_mut().zip(column(j)) {
+                        *acc += c;
+                    }
                 }
-                let ur = u as i64 + delta;
-                if ur < r as i64 || ur + r as i64 >= w as i64 {
-                    continue;
+            } else {
+                for ((acc, add), sub) in window.iter_mut().zip(column(u + r)).zip(column(u - r - 1))
+                {
+                    *acc += add - sub;
                 }
-                let (mi, inv_i) = si[u];
-                let (mr, inv_r) = sr[ur as usize];
-                if inv_i == 0.0 || inv_r == 0.0 {
-                    continue;
-                }
-                scores[u * shifts + k] = ((acc - n * mi * mr) * (inv_i * n * inv_r)) as f32;
+            }
+            let pixel = &mut scores[u * shifts..(u + 1) * shifts];
+            let (k0, k1) = self.shifts_within(u, r as i64, (w - r) as i64);
+            if inv_i[u] == 0.0 || k0 == k1 {
+                pixel.fill(-2.0);
+                continue;
+            }
+            pixel[..k0].fill(-2.0);
+            pixel[k1..].fill(-2.0);
+            let j0 = (u as i64 + self.d_min + k0 as i64) as usize;
+            let len = k1 - k0;
+            let (mi, scale) = (n * mean_i[u], n * inv_i[u]);
+            let out = &mut pixel[k0..k1];
+            let sums = &window[k0..k1];
+            let (mr, ivr) = (&mean_r[j0..j0 + len], &inv_r[j0..j0 + len]);
+            for (((o, acc), m), iv) in out.iter_mut().zip(sums).zip(mr).zip(ivr) {
+                let zncc = (acc - mi * m) * (scale * iv);
+                *o = if *iv == 0.0 { -2.0 } else { zncc };
             }
         }
-        scores
     }
+}
+
+/// Per reference pixel of a row, the shift whose image pixel matches it best (the left-right
+/// check's other direction), or `u32::MAX` where no shift reaches it: the last best in order of
+/// increasing shift, as a scan over shifts would find it. One pass over the scores in memory
+/// order: image pixel u at shift k lands on reference pixel u + δ_k, and for a fixed u those are
+/// consecutive, so a reference pixel meets its shifts from the largest down and keeps the first
+/// best (strictly greater replaces).
+#[inline(always)]
+fn back_matches(scores: &[f32], w: usize, d_min: i64, shifts: usize) -> Vec<u32> {
+    let mut best = vec![f32::NEG_INFINITY; w];
+    let mut shift = vec![u32::MAX; w];
+    for u in 0..w {
+        let base = u as i64 + d_min;
+        let k0 = (-base).clamp(0, shifts as i64) as usize;
+        let k1 = (w as i64 - base).clamp(k0 as i64, shifts as i64) as usize;
+        if k0 == k1 {
+            continue;
+        }
+        let j0 = (base + k0 as i64) as usize;
+        let row = &scores[u * shifts + k0..u * shifts + k1];
+        let len = k1 - k0;
+        let (best, shift) = (&mut best[j0..j0 + len], &mut shift[j0..j0 + len]);
+        // Branch-free bit selects over equal-width lanes, so that the loop vectorises.
+        for i in 0..len {
+            let take = ((row[i] > best[i]) as u32).wrapping_neg();
+            best[i] = select(take, row[i], best[i]);
+            shift[i] = (take & (k0 + i) as u32) | (!take & shift[i]);
+        }
+    }
+    shift
+}
+
+/// `a` where `mask` is all ones, `b` where it is zero (a branch-free select that SSE2 vectorises).
+#[inline(always)]
+fn select(mask: u32, a: f32, b: f32) -> f32 {
+    f32::from_bits((mask & a.to_bits()) | (!mask & b.to_bits()))
+}
+
+/// Lanes of the vectorised reductions over a pixel's shifts.
+const LANES: usize = 8;
+
+/// (index, value) of the largest entry of `row`, the last one among equals (as
+/// `Iterator::max_by` picks), or `None` for an empty row.
+fn last_argmax(row: &[f32]) -> Option<(usize, f32)> {
+    let mut value = [f32::NEG_INFINITY; LANES];
+    let mut index = [u32::MAX; LANES];
+    let chunks = row.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for (c, chunk) in chunks.enumerate() {
+        for l in 0..LANES {
+            let take = ((chunk[l] >= value[l]) as u32).wrapping_neg();
+            value[l] = select(take, chunk[l], value[l]);
+            index[l] = (take & (c * LANES + l) as u32) | (!take & index[l]);
+        }
+    }
+    let mut best: Option<(usize, f32)> = None;
+    let lanes = (0..LANES)
+        .filter(|&l| index[l] != u32::MAX)
+        .map(|l| (index[l] as usize, value[l]));
+    let rest = tail
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| (row.len() - tail.len() + i, x));
+    for (i, x) in lanes.chain(rest) {
+        best = match best {
+            Some((bi, bx)) if bx > x || (bx == x && bi > i) => Some((bi, bx)),
+            _ => Some((i, x)),
+        };
+    }
+    best
+}
+
+/// The largest entry of `row` (−2, the "no score" mark, for an empty one).
+fn max_of(row: &[f32]) -> f32 {
+    let mut m = [-2.0f32; LANES];
+    let chunks = row.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for chunk in chunks {
+        for l in 0..LANES {
+            m[l] = if chunk[l] > m[l] { chunk[l] } else { m[l] };
+        }
+    }
+    tail.iter()
+        .chain(&m)
+        .fold(-2.0f32, |a, &b| if b > a { b } else { a })
 }
 
 /// The refined shift of pixel `u`, if it passes the validity checks.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn pick(
     scores: &[f32],
+    back: &[u32],
     u: usize,
     w: usize,
     r: usize,
@@ -288,29 +449,22 @@ fn pick(
         return None;
     }
     let row = &scores[u * shifts..(u + 1) * shifts];
-    let (best_k, &best) = row.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    let (best_k, best) = last_argmax(row)?;
     if best < s.min_correlation {
         return None;
     }
-    let second = row
-        .iter()
-        .enumerate()
-        .filter(|(k, _)| k.abs_diff(best_k) > s.uniqueness_exclusion_px)
-        .map(|(_, v)| *v)
-        .fold(-2.0f32, f32::max);
-    if second > best - s.uniqueness_margin {
+    // The best shift outside its own peak.
+    let excl = s.uniqueness_exclusion_px;
+    let below = max_of(&row[..best_k.saturating_sub(excl)]);
+    let above = max_of(&row[(best_k + excl + 1).min(shifts)..]);
+    if below.max(above) > best - s.uniqueness_margin {
         return None;
     }
     // Left-right: the reference pixel u + δ must match back to (nearly) the same shift.
     let delta = d_min + best_k as i64;
     let ur = u as i64 + delta;
-    let back = (0..shifts)
-        .filter_map(|k| {
-            let ui = ur - (d_min + k as i64);
-            (ui >= 0 && (ui as usize) < w).then(|| (k, scores[ui as usize * shifts + k]))
-        })
-        .max_by(|a, b| a.1.total_cmp(&b.1))?;
-    if (back.0 as f32 - best_k as f32).abs() > s.left_right_px {
+    let back = back[ur as usize];
+    if back == u32::MAX || (back as f32 - best_k as f32).abs() > s.left_right_px {
         return None;
     }
     // Parabola through the neighbours.

@@ -160,7 +160,10 @@ pub fn gamma(shape: f32, rng: &mut SampleRng) -> f32 {
             continue;
         }
         let u = rng.next_f32().max(1e-12);
-        if u.ln() < 0.5 * x * x + d - d * v + d * v.ln() {
+        // Marsaglia & Tsang's squeeze accepts ~98 % of draws without the logarithms; the full
+        // test decides the rest (the same draws, the same decisions).
+        let x2 = x * x;
+        if u < 1.0 - 0.0331 * x2 * x2 || u.ln() < 0.5 * x2 + d - d * v + d * v.ln() {
             return d * v;
         }
     }
