@@ -481,3 +481,66 @@ fn pick(
     };
     Some(delta as f32 + sub)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SampleRng;
+
+    /// Scores with many ties (a coarse grid of values) and −2 marks, as a matcher row holds.
+    fn tied_scores(w: usize, shifts: usize, seed: u32) -> Vec<f32> {
+        (0..w * shifts)
+            .map(|i| {
+                let x = SampleRng::new(seed, 0, i as u32, 0).next_f32();
+                if x < 0.2 {
+                    -2.0
+                } else {
+                    (x * 8.0).floor() / 8.0
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_peak_search_picks_what_max_by_picks() {
+        for len in [0usize, 1, 5, 8, 13, 78, 131] {
+            for seed in 0..20 {
+                let row = tied_scores(len, 1, seed);
+                let naive = row
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .max_by(|a, b| a.1.total_cmp(&b.1));
+                assert_eq!(last_argmax(&row), naive, "len {len} seed {seed}");
+                let max = row.iter().copied().fold(-2.0f32, f32::max);
+                assert_eq!(max_of(&row), max);
+            }
+        }
+    }
+
+    #[test]
+    fn back_matches_equal_a_scan_over_the_shifts_of_each_reference_pixel() {
+        let (w, shifts) = (40usize, 11usize);
+        for d_min in [-15i64, -5, 0, 3] {
+            for seed in 0..5 {
+                let scores = tied_scores(w, shifts, seed);
+                let fast = back_matches(&scores, w, d_min, shifts);
+                for ur in 0..w as i64 {
+                    // The original left-right check: every shift whose image pixel is inside.
+                    let naive = (0..shifts)
+                        .filter_map(|k| {
+                            let ui = ur - (d_min + k as i64);
+                            (ui >= 0 && (ui as usize) < w)
+                                .then(|| (k, scores[ui as usize * shifts + k]))
+                        })
+                        .max_by(|a, b| a.1.total_cmp(&b.1))
+                        .map_or(u32::MAX, |(k, _)| k as u32);
+                    assert_eq!(
+                        fast[ur as usize], naive,
+                        "d_min {d_min} seed {seed} ur {ur}"
+                    );
+                }
+            }
+        }
+    }
+}

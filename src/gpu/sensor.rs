@@ -83,10 +83,7 @@ pub fn sensor_params(
         max_row_mismatch_px: rig.params.max_row_mismatch_px,
         surface_z_m: surface.map_or(0.0, FreeSurface::mean_z),
         has_surface: surface.is_some() as u32,
-        wave_samples: match surface {
-            Some(FreeSurface::Waves { waves, .. }) => waves.b.len() as u32,
-            _ => 0,
-        },
+        wave_samples: wave_samples(surface),
         peak_at_1m: sensor.ir.peak_at_1m,
         ambient: sensor.ir.ambient,
         spp: sensor.ir.spp,
@@ -110,6 +107,14 @@ pub fn sensor_params(
         grid_ny: ny,
         ..Default::default()
     })
+}
+
+/// Entries of the B(r) table in the waves buffer (0: a flat surface or none).
+fn wave_samples(surface: Option<&FreeSurface>) -> u32 {
+    match surface {
+        Some(FreeSurface::Waves { waves, .. }) => waves.b.len() as u32,
+        _ => 0,
+    }
 }
 
 /// The waves buffer of `sensor.wgsl` for `surface`: centre x, y, cos θ₀, sin θ₀, the table's
@@ -243,10 +248,7 @@ impl<'c> GpuSensor<'c> {
         self.world = GpuWorld::upload(self.ctx, world)?;
         self.params.surface_z_m = surface.map_or(0.0, FreeSurface::mean_z);
         self.params.has_surface = surface.is_some() as u32;
-        self.params.wave_samples = match surface {
-            Some(FreeSurface::Waves { waves, .. }) => waves.b.len() as u32,
-            _ => 0,
-        };
+        self.params.wave_samples = wave_samples(surface);
         let table = wave_table(surface);
         let ctx = self.ctx;
         ctx.checked(|| {
