@@ -31,9 +31,24 @@ pub fn trigger_relative(sigma: &[f64], floor: f64, rho: f64) -> Result<usize> {
     if !armed {
         bail!("the trigger never fires: σ peaks at {peak:.4} mm², under θ_sigma = {floor:.4} mm²");
     }
+    // Why: a σ that still decays was cut short; one as high at the end as just after its peak
+    // sits on the sensor's noise floor (a push too weak to show over it).
+    let median = |x: &[f64]| {
+        let mut x = x.to_vec();
+        x.sort_by(f64::total_cmp);
+        x.get(x.len() / 2).copied().unwrap_or(0.0)
+    };
+    let at_peak = sigma.iter().position(|&s| s == peak).unwrap_or(0);
+    let early = median(&sigma[at_peak..(at_peak + 100).min(sigma.len())]);
+    let settled = median(&sigma[sigma.len().saturating_sub(100)..]);
     bail!(
-        "the trigger never re-arms: σ stays above {:.4} mm² to the end (the sequence is too short for the liquid to settle)",
-        floor.max(rho * peak)
+        "the trigger never re-arms: σ stays above {:.4} mm² to the end (peak {peak:.4} mm², median of the last 100 frames {settled:.4} mm²): {}",
+        floor.max(rho * peak),
+        if settled > 0.9 * early {
+            "σ hardly rises above the sensor's noise floor (the push is too weak for this sensor and distance)"
+        } else {
+            "the sequence is too short for the liquid to settle"
+        }
     )
 }
 
@@ -209,6 +224,24 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("never re-arms"));
+    }
+
+    #[test]
+    fn a_trigger_that_never_re_arms_says_whether_noise_or_a_slow_decay_kept_it_up() {
+        // A push barely above a noise floor of ~4 mm² (the block-matched sensor at 0.85 m).
+        let noisy: Vec<f64> = (0..700)
+            .map(|t| 4.0 + 0.6 * ((t as f64) * 1.7).sin() + if t == 40 { 1.8 } else { 0.0 })
+            .collect();
+        let e = trigger_relative(&noisy, 0.5, 0.5).unwrap_err().to_string();
+        assert!(e.contains("noise floor"), "{e}");
+        // A decay too slow for the sequence: σ halves only after its end.
+        let slow: Vec<f64> = (0..300)
+            .map(|t| 10.0 * (-(t as f64) / 1000.0).exp())
+            .collect();
+        let e = trigger_relative(&[&[0.0, 12.0][..], &slow].concat(), 0.5, 0.5)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("too short for the liquid to settle"), "{e}");
     }
 
     #[test]

@@ -178,10 +178,14 @@ impl ViscosityModel {
             .filter_map(|(t, s)| t.as_ref().ok().map(|t| (t, s.label)))
             .collect();
         if good.len() < 4 {
+            // Say why: the first failure stands for the rest (a sweep's recordings usually
+            // fail alike, e.g. pushes too weak to lift σ clear of the sensor's noise).
+            let first = trials.iter().find_map(|t| t.as_ref().err());
             bail!(
-                "only {} of {} training recordings gave a trial: too few to train",
+                "only {} of {} training recordings gave a trial: too few to train{}",
                 good.len(),
-                signals.len()
+                signals.len(),
+                first.map_or(String::new(), |e| format!(" (the first failure: {e})"))
             );
         }
         let keep = MAX_COMPONENTS.min(good.len() - 1);
