@@ -708,7 +708,8 @@ pub fn render_sequence_into(
         "oscillates": plan.oscillates,
         "push": {
             "kind": format!("{:?}", desc.push).to_lowercase(),
-            "distance_m": desc.distance_m,
+            "distance_m": plan.distance_m(),
+            "peak_fraction": desc.peak_fraction,
             "duration_s": plan.push.push().duration_s(),
             "back_and_forth": desc.back_and_forth,
             "direction_deg": desc.direction_deg,

@@ -472,6 +472,51 @@ fn a_sequence_sweep_renders_one_pushed_trial_per_run() {
 }
 
 #[test]
+fn a_sweep_by_peak_fraction_records_the_distance_each_trial_resolved_to() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path().join("seq.toml");
+    let text = SEQUENCES
+        .replace("distance_m = [0.002, 0.004]", "peak_fraction = [0.5, 0.9]")
+        .replace("frames = 6", "frames = 30");
+    std::fs::write(&sweep, text).unwrap();
+    let out = tmp.path().join("out");
+    ok(&dataset(&sweep, &out, &[]));
+    let manifest = std::fs::read_to_string(out.join("manifest.jsonl")).unwrap();
+    let mut distances: Vec<f64> = Vec::new();
+    for l in manifest.lines() {
+        let l: serde_json::Value = serde_json::from_str(l).unwrap();
+        let f = l["push"]["peak_fraction"].as_f64().unwrap();
+        assert!((0.5..=0.9).contains(&f), "{l}");
+        let d = l["push"]["distance_m"].as_f64().unwrap();
+        let dir = out.join(l["path"].as_str().unwrap());
+        let seq: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("sequence.json")).unwrap())
+                .unwrap();
+        assert_eq!(seq["push"]["distance_m"].as_f64(), Some(d));
+        assert!((seq["push"]["peak_fraction"].as_f64().unwrap() - f).abs() < 1e-6);
+        // The scene file keeps the fraction: re-rendering it resolves the same distance.
+        let scene = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
+        assert!(scene.contains("peak_fraction") && !scene.contains("\ndistance_m = 0.0"));
+        // This pot is deep (kh ≈ 2) and far from its rim, so its limit is the steepness cap,
+        // a fifth of the surface radius: the frames peak at f of it (sampled every 33 ms).
+        let r = seq["surface_radius_m"].as_f64().unwrap();
+        let seen = seq["per_frame"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|fr| {
+                let a = fr["modal_amplitudes_m"].as_array().unwrap();
+                a.iter().map(|x| x.as_f64().unwrap()).sum::<f64>().abs()
+            })
+            .fold(0.0, f64::max);
+        let share = seen / (0.2 * r * f);
+        assert!((0.85..=1.02).contains(&share), "{share}: {l}");
+        distances.push(d);
+    }
+    assert_eq!(distances.len(), 4);
+}
+
+#[test]
 fn bad_sequence_sweeps_are_refused_with_the_field_named() {
     refused(
         &SEQUENCES.replace("views_per_run = 1", "views_per_run = 2"),
@@ -497,6 +542,24 @@ fn bad_sequence_sweeps_are_refused_with_the_field_named() {
         &SEQUENCES.replace("push = \"human\"", "push = \"shove\""),
         &[],
         &["unknown variant `shove`"],
+    );
+    refused(
+        &SEQUENCES.replace(
+            "distance_m = [0.002, 0.004]",
+            "distance_m = [0.002, 0.004]\npeak_fraction = [0.5, 0.9]",
+        ),
+        &[],
+        &["sequence.peak_fraction", "not both"],
+    );
+    refused(
+        &SEQUENCES.replace("distance_m = [0.002, 0.004]\n", ""),
+        &[],
+        &["sequence.distance_m", "missing"],
+    );
+    refused(
+        &SEQUENCES.replace("distance_m = [0.002, 0.004]", "peak_fraction = [0.5, 1.2]"),
+        &[],
+        &["sequence.peak_fraction", "(0, 1)"],
     );
     // A trial whose push would leave the linear regime is named before anything renders.
     refused(

@@ -338,6 +338,7 @@ fn write_sequence_meta(scene: &Scene, root: &Path, opts: &pipeline::SequenceOpti
         }
     }
     meta["files"] = Value::Object(files);
+    let rendered: Value = serde_json::from_str(&fs::read_to_string(root.join("sequence.json"))?)?;
     meta["sequence"] = json!({
         "frames": opts.frames,
         "fps": opts.fps,
@@ -345,11 +346,13 @@ fn write_sequence_meta(scene: &Scene, root: &Path, opts: &pipeline::SequenceOpti
             pipeline::SequenceOutputs::All => "all",
             pipeline::SequenceOutputs::Depth => "depth",
         },
-        "push": scene.desc.slosh.as_ref().map(|d| json!({
-            "distance_m": d.distance_m,
-            "duration_s": d.duration_s,
-            "direction_deg": d.direction_deg,
-        })),
+        // The push as rendered (a `peak_fraction` resolved to its distance).
+        "push": {
+            "distance_m": rendered["push"]["distance_m"],
+            "peak_fraction": rendered["push"]["peak_fraction"],
+            "duration_s": rendered["push"]["duration_s"],
+            "direction_deg": rendered["push"]["direction_deg"],
+        },
     });
     if !valid.is_empty() && meta["depth"].is_object() {
         meta["depth"]["valid_fraction"] = json!(valid.iter().sum::<f64>() / valid.len() as f64);
@@ -393,8 +396,9 @@ fn manifest_line(sweep: &Sweep, spec: &SampleSpec, meta: &Value) -> Value {
         "valid_depth_fraction": meta["depth"]["valid_fraction"],
         "viscosity_cst": meta["liquid"]["viscosity_cst"],
         "push": spec.push.map(|p| json!({
-            "distance_m": short(p.distance_m),
-            "duration_s": p.duration_s.map(short),
+            "distance_m": meta["sequence"]["push"]["distance_m"],
+            "peak_fraction": p.peak_fraction.map(short),
+            "duration_s": meta["sequence"]["push"]["duration_s"],
             "direction_deg": short(p.direction_deg),
         })),
         "frames": meta["sequence"]["frames"],

@@ -37,6 +37,8 @@
 //! outputs = "depth"                        # or "all"
 //! push = "human"                           # or "robot"
 //! distance_m = [0.004, 0.008]              # each trial draws uniformly in [lo, hi]
+//! # or, in place of distance_m: a share of what each container allows (slosh.peak_fraction)
+//! # peak_fraction = [0.6, 0.95]
 //! duration_s = [0.12, 0.2]                 # default: the push kind's own
 //! direction_deg = [0.0, 360.0]             # default [0, 0]
 //! back_and_forth = true                    # out and back (paper 2's slide); default false
@@ -91,7 +93,11 @@ pub struct SequenceSweep {
     /// `human` or `robot`.
     pub push: crate::scene::desc::PushKind,
     /// Push distance range, metres; each trial draws uniformly in [lo, hi].
-    pub distance_m: [f32; 2],
+    pub distance_m: Option<[f32; 2]>,
+    /// In place of `distance_m`: each trial pushes as hard as a fraction drawn uniformly in
+    /// [lo, hi] ⊂ (0, 1) of the highest wall elevation its container allows (scene
+    /// `slosh.peak_fraction`), so that small and large containers slosh alike.
+    pub peak_fraction: Option<[f32; 2]>,
     /// Push duration range, seconds. Default: the push kind's (0.15 s human, 0.6 s robot).
     pub duration_s: Option<[f32; 2]>,
     /// Push direction range, degrees from +x. Default [0, 0].
@@ -124,8 +130,10 @@ fn depth_outputs() -> crate::pipeline::SequenceOutputs {
 /// One trial's push, drawn from [`SequenceSweep`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrialPush {
-    /// Distance, metres.
-    pub distance_m: f32,
+    /// Distance, metres (`None`: set by `peak_fraction`).
+    pub distance_m: Option<f32>,
+    /// Fraction of the highest wall elevation the container allows (`None`: set by distance).
+    pub peak_fraction: Option<f32>,
     /// Duration, seconds (`None`: the push kind's default).
     pub duration_s: Option<f32>,
     /// Direction, degrees from +x.
@@ -415,7 +423,8 @@ impl Sweep {
                     SampleRng::new(seed, DRAW_PUSH, run_index as u32, (run_index >> 32) as u32);
                 let mut draw = |r: [f32; 2]| r[0] + rng.next_f32() * (r[1] - r[0]);
                 TrialPush {
-                    distance_m: draw(q.distance_m),
+                    distance_m: q.distance_m.map(&mut draw),
+                    peak_fraction: q.peak_fraction.map(&mut draw),
                     duration_s: q.duration_s.map(&mut draw),
                     direction_deg: draw(q.direction_deg),
                 }
@@ -480,7 +489,12 @@ impl Sweep {
                 crate::scene::desc::PushKind::Robot => "robot",
             };
             slosh.insert("push".into(), Value::String(kind.into()));
-            slosh.insert("distance_m".into(), Value::Float(p.distance_m as f64));
+            if let Some(d) = p.distance_m {
+                slosh.insert("distance_m".into(), Value::Float(d as f64));
+            }
+            if let Some(f) = p.peak_fraction {
+                slosh.insert("peak_fraction".into(), Value::Float(f as f64));
+            }
             if let Some(d) = p.duration_s {
                 slosh.insert("duration_s".into(), Value::Float(d as f64));
             }
@@ -675,8 +689,34 @@ fn validate_sequence(path: &Path, d: &SweepDesc, q: &SequenceSweep) -> Result<()
             format!("must lie in (0, 1000] Hz (got {})", q.fps),
         ));
     }
+    match (q.distance_m, q.peak_fraction) {
+        (Some(_), Some(_)) => {
+            return Err(invalid(
+                path,
+                "sequence.peak_fraction",
+                "give either distance_m or peak_fraction, not both",
+            ))
+        }
+        (None, None) => {
+            return Err(invalid(
+                path,
+                "sequence.distance_m",
+                "missing: give the push's distance_m range (or a peak_fraction range)",
+            ))
+        }
+        _ => {}
+    }
+    if let Some(f) = q.peak_fraction {
+        if !(f.iter().all(|x| *x > 0.0 && *x < 1.0) && f[0] <= f[1]) {
+            return Err(invalid(
+                path,
+                "sequence.peak_fraction",
+                format!("needs lo <= hi within (0, 1) (got {f:?})"),
+            ));
+        }
+    }
     let ranges = [
-        ("sequence.distance_m", Some(q.distance_m), -0.5, 0.5),
+        ("sequence.distance_m", q.distance_m, -0.5, 0.5),
         ("sequence.duration_s", q.duration_s, 1e-3, 30.0),
         (
             "sequence.direction_deg",

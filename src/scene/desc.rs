@@ -63,9 +63,13 @@ pub enum PushKind {
 pub struct SloshDesc {
     /// `human` or `robot`.
     pub push: PushKind,
-    /// Distance the container moves, metres. Default 0.02.
-    #[serde(default = "push_distance")]
-    pub distance_m: f32,
+    /// Distance the container moves, metres. Default 0.02 (when `peak_fraction` is not given).
+    pub distance_m: Option<f32>,
+    /// In place of `distance_m`: push as hard as this fraction, in (0, 1), of the highest wall
+    /// elevation the model allows (its weakly nonlinear limit or the rim, whichever is lower);
+    /// the distance follows from the linear response. A person pushes a small pot more gently
+    /// than a large one.
+    pub peak_fraction: Option<f32>,
     /// Duration of the push, seconds. Default 0.15 (human) or 0.6 (robot).
     pub duration_s: Option<f32>,
     /// Direction of the push, degrees from +x. Default 0.
@@ -81,10 +85,6 @@ pub struct SloshDesc {
     /// started, after twice `duration_s`. Default false.
     #[serde(default)]
     pub back_and_forth: bool,
-}
-
-fn push_distance() -> f32 {
-    0.02
 }
 
 /// A sensor model with its published numbers.

@@ -60,6 +60,11 @@ impl Push {
         self.params().1
     }
 
+    /// How far the container moves, metres.
+    pub fn distance_m(&self) -> f64 {
+        self.params().0
+    }
+
     /// Container displacement at time t, m.
     pub fn displacement(&self, t: f64) -> f64 {
         let (d, dur) = self.params();

@@ -10,17 +10,18 @@
 //!   and the overdamped regime of very viscous liquids.
 //! - [`excitation`]: pushes (ballistic human, minimum-jerk robot) and the forced damped modal
 //!   oscillators; [`surface`]: the resulting elevation of a cylinder's surface, with spill checks.
+//! - [`nonlinear`]: how hard the linear model may be driven (the weakly nonlinear frequency
+//!   shift of Tadjbakhsh & Keller bounds the wall elevation).
 //!
 //! - [`sequence`]: a scene's plan (its container's modes, damped, driven by its `[slosh]` push)
 //!   turned into each frame's free surface; `pipeline::render_sequence` renders the frames and the
 //!   dataset generator sweeps trials of them.
-//!
-//! Still to come (issue 7): the moving surface on the GPU backend (the CPU renders it).
 
 pub mod container;
 pub mod damping;
 pub mod excitation;
 pub mod modes;
+pub mod nonlinear;
 pub mod ritz;
 pub mod sequence;
 pub mod surface;

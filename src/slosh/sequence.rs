@@ -16,6 +16,12 @@ use crate::scene::desc::{PushKind, SloshDesc};
 use crate::scene::Scene;
 use std::sync::Arc;
 
+/// The wall elevation of frame `i`: the highest point of the surface is at most Σ|x_n| (each
+/// shape peaks near 1).
+fn wall_peak(amps: &[Vec<f64>], i: usize) -> f64 {
+    amps.iter().map(|a| a[i]).sum::<f64>().abs()
+}
+
 /// The sloshing model of one scene.
 #[derive(Clone, Debug)]
 pub struct SloshPlan {
@@ -35,7 +41,15 @@ pub struct SloshPlan {
     pub surface_radius_m: f64,
     /// Height from the mean surface to the top of the inner wall, metres (spill limit).
     pub freeboard_m: f64,
+    /// The largest wall elevation the linear model accepts, metres: the weakly nonlinear limit
+    /// of the fundamental ([`super::nonlinear`]).
+    pub wall_limit_m: f64,
 }
+
+/// `distance_m` when neither it nor `peak_fraction` is given, metres.
+const DEFAULT_DISTANCE_M: f32 = 0.02;
+/// The longest push, metres.
+const MAX_DISTANCE_M: f64 = 0.5;
 
 fn invalid(field: &str, message: impl std::fmt::Display) -> String {
     format!("slosh.{field}: {message}")
@@ -44,13 +58,33 @@ fn invalid(field: &str, message: impl std::fmt::Display) -> String {
 impl SloshPlan {
     /// Plans the sloshing of `scene` under `desc`.
     pub fn new(scene: &Scene, desc: &SloshDesc) -> Result<SloshPlan, String> {
-        let d = desc.distance_m as f64;
-        if !(d.is_finite() && d.abs() <= 0.5) {
-            return Err(invalid(
-                "distance_m",
-                format!("must be finite and at most 0.5 m (got {d})"),
-            ));
-        }
+        let distance = match (desc.distance_m, desc.peak_fraction) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    "peak_fraction",
+                    "give either distance_m or peak_fraction, not both",
+                ))
+            }
+            (None, Some(f)) => {
+                if !(f > 0.0 && f < 1.0) {
+                    return Err(invalid(
+                        "peak_fraction",
+                        format!("must lie in (0, 1) (got {f})"),
+                    ));
+                }
+                None
+            }
+            (d, None) => {
+                let d = d.unwrap_or(DEFAULT_DISTANCE_M) as f64;
+                if !(d.is_finite() && d.abs() <= MAX_DISTANCE_M) {
+                    return Err(invalid(
+                        "distance_m",
+                        format!("must be finite and at most {MAX_DISTANCE_M} m (got {d})"),
+                    ));
+                }
+                Some(d)
+            }
+        };
         let duration = desc.duration_s.unwrap_or(match desc.push {
             PushKind::Human => 0.15,
             PushKind::Robot => 0.6,
@@ -77,21 +111,24 @@ impl SloshPlan {
         if !desc.direction_deg.is_finite() {
             return Err(invalid("direction_deg", "must be finite"));
         }
-        let stroke = match desc.push {
-            PushKind::Human => Push::Human {
-                distance_m: d,
-                duration_s: duration,
-            },
-            PushKind::Robot => Push::Robot {
-                distance_m: d,
-                duration_s: duration,
-            },
+        let motion = |d: f64| {
+            let stroke = match desc.push {
+                PushKind::Human => Push::Human {
+                    distance_m: d,
+                    duration_s: duration,
+                },
+                PushKind::Robot => Push::Robot {
+                    distance_m: d,
+                    duration_s: duration,
+                },
+            };
+            if desc.back_and_forth {
+                Motion::BackAndForth(stroke)
+            } else {
+                Motion::Once(stroke)
+            }
         };
-        let push = if desc.back_and_forth {
-            Motion::BackAndForth(stroke)
-        } else {
-            Motion::Once(stroke)
-        };
+        let push = motion(distance.unwrap_or(1.0));
         let modes = super::container::scene_modes(scene, 1, 20)?;
         let count = (desc.modes as usize).min(modes.lambdas.len());
         let rs = modes.surface_radius_m;
@@ -100,6 +137,7 @@ impl SloshPlan {
         let nu = liquid.viscosity_cst as f64 * 1e-6;
         let mut driven = Vec::new();
         let mut oscillates = true;
+        let mut wall_limit_m = f64::INFINITY;
         for i in 0..count {
             let lambda = modes.lambdas[i];
             let omega = modes.omega(i);
@@ -114,6 +152,10 @@ impl SloshPlan {
                 }
             }
             let xi = 0.5 * (lo + hi);
+            if i == 0 {
+                // The equivalent cylinder's tanh(ξ h / R) is λ / ξ.
+                wall_limit_m = super::nonlinear::amplitude_limit_m(xi / rs, (lambda / xi).min(1.0));
+            }
             let mode = Mode {
                 m: 1,
                 n: i as u32 + 1,
@@ -128,7 +170,7 @@ impl SloshPlan {
             }
             driven.push(d);
         }
-        Ok(SloshPlan {
+        let mut plan = SloshPlan {
             push,
             direction: desc.direction_deg.to_radians(),
             modes,
@@ -137,33 +179,82 @@ impl SloshPlan {
             surface_z_m: scene.fill.surface_z_m,
             surface_radius_m: rs,
             freeboard_m: (scene.container.inner_top_z_m - scene.fill.surface_z_m) as f64,
-        })
+            wall_limit_m,
+        };
+        if let (None, Some(f)) = (distance, desc.peak_fraction) {
+            // The response is linear in the distance: scale a 1 m push to the wanted peak.
+            let per_metre = plan.response_peak_m(&plan.transient_times());
+            let d = f as f64 * plan.peak_allowed_m() / per_metre;
+            if !(d.is_finite() && d <= MAX_DISTANCE_M) {
+                return Err(invalid(
+                    "peak_fraction",
+                    format!(
+                        "the liquid hardly responds to this push ({:.2} mm at the wall per metre pushed): no distance up to {MAX_DISTANCE_M} m raises it to {:.1} mm",
+                        per_metre * 1e3,
+                        f as f64 * plan.peak_allowed_m() * 1e3
+                    ),
+                ));
+            }
+            plan.push = motion(d);
+        }
+        Ok(plan)
+    }
+
+    /// Times that cover the push and four periods of the fundamental after it at 2 ms, s:
+    /// where the response peaks.
+    fn transient_times(&self) -> Vec<f64> {
+        let omega = self.driven.first().map_or(1.0, |m| m.omega.max(1e-3));
+        let end = self.push.duration_s() + 4.0 * std::f64::consts::TAU / omega;
+        (0..=(end / 2e-3).ceil() as usize)
+            .map(|i| i as f64 * 2e-3)
+            .collect()
+    }
+
+    /// The distance the container moves, metres (resolved from `peak_fraction` when given).
+    pub fn distance_m(&self) -> f64 {
+        self.push.push().distance_m()
     }
 
     /// Every mode's wall elevation at `times` (s), refusing a push that would spill or leave the
-    /// linear regime (10 % of the surface radius).
+    /// weakly nonlinear limit [`SloshPlan::wall_limit_m`].
     pub fn amplitudes(&self, times: &[f64]) -> Result<Vec<Vec<f64>>, String> {
         let amps = respond(&self.driven, &self.push, times);
-        for i in 0..times.len() {
-            // The highest point of the surface is at most Σ|x_n| (each shape peaks near 1).
-            let peak: f64 = amps.iter().map(|a| a[i]).sum::<f64>().abs();
+        for (i, &t) in times.iter().enumerate() {
+            let peak = wall_peak(&amps, i);
             if peak > self.freeboard_m {
                 return Err(format!(
                     "the push raises the liquid {:.1} mm at the wall at t = {:.2} s, more than the {:.1} mm to the rim: it would spill (push more gently)",
                     peak * 1e3,
-                    times[i],
+                    t,
                     self.freeboard_m * 1e3
                 ));
             }
-            if peak > 0.1 * self.surface_radius_m {
+            if peak > self.wall_limit_m {
                 return Err(format!(
-                    "the push raises the liquid {:.1} mm at the wall, beyond the linear model's limit (10 % of the {:.0} mm surface radius)",
+                    "the push raises the liquid {:.1} mm at the wall at t = {:.2} s, beyond the linear model's limit of {:.1} mm here (its frequency would shift by over {:.0} % or the wave steepen past k·a = {}: push more gently)",
                     peak * 1e3,
-                    self.surface_radius_m * 1e3
+                    t,
+                    self.wall_limit_m * 1e3,
+                    100.0 * super::nonlinear::MAX_FREQUENCY_SHIFT,
+                    super::nonlinear::MAX_STEEPNESS,
                 ));
             }
         }
         Ok(amps)
+    }
+
+    /// The largest wall elevation the push may raise without spilling or leaving the linear
+    /// model, metres.
+    pub fn peak_allowed_m(&self) -> f64 {
+        self.wall_limit_m.min(self.freeboard_m)
+    }
+
+    /// The largest wall elevation of the modes' response at `times`, metres (no checks).
+    pub fn response_peak_m(&self, times: &[f64]) -> f64 {
+        let amps = respond(&self.driven, &self.push, times);
+        (0..times.len())
+            .map(|i| wall_peak(&amps, i))
+            .fold(0.0, f64::max)
     }
 
     /// Where the container's axis is at time `t` (it starts at the origin), metres.
@@ -211,5 +302,116 @@ impl SloshPlan {
             den += wj * r;
         }
         0.5 * num / den
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{load_text, Overrides};
+    use std::path::Path;
+
+    fn scene(container: &str, fill: f32, slosh: &str) -> Scene {
+        let text = format!(
+            "[container]\n{container}\n[liquid]\nname = \"milk\"\nfill_fraction = {fill}\n[camera]\nangle_from_vertical_deg = 30\ndistance_m = 0.6\n[render]\nwidth_px = 8\nheight_px = 6\nspp = 1\n[slosh]\npush = \"human\"\nduration_s = 0.2\n{slosh}\n"
+        );
+        load_text(
+            &text,
+            Path::new("t.toml"),
+            Path::new("."),
+            &Overrides::default(),
+        )
+        .unwrap()
+    }
+
+    fn plan(s: &Scene) -> Result<SloshPlan, String> {
+        SloshPlan::new(s, s.desc.slosh.as_ref().unwrap())
+    }
+
+    fn frames() -> Vec<f64> {
+        (0..300).map(|k| k as f64 / 30.0).collect()
+    }
+
+    #[test]
+    fn a_peak_fraction_pushes_each_container_to_that_share_of_its_limit() {
+        for (container, fill) in [
+            (
+                "kind = \"pot\"\nouter_radius_m = 0.055\nheight_m = 0.13",
+                0.4,
+            ),
+            (
+                "kind = \"pot\"\nouter_radius_m = 0.11\nheight_m = 0.13",
+                0.85,
+            ),
+            (
+                "kind = \"bowl\"\nrim_radius_m = 0.08\ndepth_m = 0.055",
+                0.85,
+            ),
+        ] {
+            let s = scene(container, fill, "peak_fraction = 0.7");
+            let p = plan(&s).unwrap();
+            let peak = p.response_peak_m(&p.transient_times());
+            assert!(
+                (peak / p.peak_allowed_m() - 0.7).abs() < 1e-6,
+                "{container}: {peak} of {}",
+                p.peak_allowed_m()
+            );
+            // The frames see that peak (to within their 33 ms sampling) and pass the checks.
+            let amps = p.amplitudes(&frames()).unwrap();
+            let seen = (0..300).map(|i| wall_peak(&amps, i)).fold(0.0, f64::max);
+            assert!(
+                seen <= peak * (1.0 + 1e-6) && seen > 0.9 * peak,
+                "{seen} vs {peak}"
+            );
+            // The same push given as that distance gives the same plan.
+            let d = p.distance_m();
+            let q = plan(&scene(container, fill, &format!("distance_m = {d}"))).unwrap();
+            assert!((q.response_peak_m(&q.transient_times()) - peak).abs() < 1e-5 * peak);
+        }
+    }
+
+    #[test]
+    fn the_limit_is_a_fifth_of_a_deep_pots_radius_and_smaller_in_a_shallow_bowl() {
+        let pot = plan(&scene(
+            "kind = \"pot\"\nouter_radius_m = 0.055\nheight_m = 0.13",
+            0.85,
+            "distance_m = 0.001",
+        ))
+        .unwrap();
+        assert!((pot.wall_limit_m / pot.surface_radius_m - 0.2).abs() < 0.01);
+        let bowl = plan(&scene(
+            "kind = \"bowl\"\nrim_radius_m = 0.06\ndepth_m = 0.045",
+            0.4,
+            "distance_m = 0.001",
+        ))
+        .unwrap();
+        assert!(
+            bowl.wall_limit_m < 0.1 * bowl.surface_radius_m,
+            "{}",
+            bowl.wall_limit_m
+        );
+    }
+
+    #[test]
+    fn a_push_given_twice_or_a_fraction_out_of_range_is_refused_by_name() {
+        let pot = "kind = \"pot\"\nouter_radius_m = 0.055\nheight_m = 0.13";
+        let both = plan(&scene(pot, 0.5, "distance_m = 0.01\npeak_fraction = 0.5")).unwrap_err();
+        assert!(
+            both.contains("slosh.peak_fraction") && both.contains("not both"),
+            "{both}"
+        );
+        for f in ["0.0", "1.0", "1.5", "-0.2"] {
+            let e = plan(&scene(pot, 0.5, &format!("peak_fraction = {f}"))).unwrap_err();
+            assert!(
+                e.contains("slosh.peak_fraction") && e.contains("(0, 1)"),
+                "{f}: {e}"
+            );
+        }
+        // A distance past the limit names the limit.
+        let e = plan(&scene(pot, 0.5, "distance_m = 0.03"))
+            .unwrap()
+            .amplitudes(&frames())
+            .unwrap_err();
+        assert!(e.contains("linear model's limit"), "{e}");
     }
 }

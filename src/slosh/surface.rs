@@ -96,7 +96,7 @@ impl CylinderSlosh {
     }
 
     /// Refuses a history whose wall elevation exceeds the freeboard (the liquid would spill) or
-    /// leaves the linear regime (elevation above 10 % of the radius).
+    /// the weakly nonlinear limit of the fundamental ([`super::nonlinear`]).
     pub fn check_linear(&self, history: &SloshHistory, freeboard_m: f64) -> Result<(), String> {
         let peak = (0..history.times.len())
             .map(|i| history.amplitudes.iter().map(|a| a[i]).sum::<f64>().abs())
@@ -108,11 +108,14 @@ impl CylinderSlosh {
                 freeboard_m * 1e3
             ));
         }
-        if peak > 0.1 * self.cylinder.radius_m {
+        let c = &self.cylinder;
+        let k = self.modes[0].k;
+        let limit = super::nonlinear::amplitude_limit_m(k, (k * c.depth_m).tanh());
+        if peak > limit {
             return Err(format!(
-                "the push raises the liquid {:.1} mm at the wall, beyond the linear model's limit (10 % of the {:.0} mm radius)",
+                "the push raises the liquid {:.1} mm at the wall, beyond the linear model's limit of {:.1} mm in this cylinder",
                 peak * 1e3,
-                self.cylinder.radius_m * 1e3
+                limit * 1e3
             ));
         }
         Ok(())
