@@ -31,23 +31,24 @@ pub fn trigger_relative(sigma: &[f64], floor: f64, rho: f64) -> Result<usize> {
     if !armed {
         bail!("the trigger never fires: σ peaks at {peak:.4} mm², under θ_sigma = {floor:.4} mm²");
     }
-    // Why: a σ that still decays was cut short; one as high at the end as just after its peak
-    // sits on the sensor's noise floor (a push too weak to show over it).
+    // Why: a σ still falling at the end was cut short; one that has levelled off above the
+    // threshold sits on the sensor's noise floor (a push too weak to rise 1/ρ times over it).
     let median = |x: &[f64]| {
         let mut x = x.to_vec();
         x.sort_by(f64::total_cmp);
         x.get(x.len() / 2).copied().unwrap_or(0.0)
     };
-    let at_peak = sigma.iter().position(|&s| s == peak).unwrap_or(0);
-    let early = median(&sigma[at_peak..(at_peak + 100).min(sigma.len())]);
-    let settled = median(&sigma[sigma.len().saturating_sub(100)..]);
+    let n = sigma.len();
+    let tail = (n / 2).min(100);
+    let settled = median(&sigma[n - tail..]);
+    let before = median(&sigma[n - 2 * tail..n - tail]);
+    let theta = floor.max(rho * peak);
     bail!(
-        "the trigger never re-arms: σ stays above {:.4} mm² to the end (peak {peak:.4} mm², median of the last 100 frames {settled:.4} mm²): {}",
-        floor.max(rho * peak),
-        if settled > 0.9 * early {
-            "σ hardly rises above the sensor's noise floor (the push is too weak for this sensor and distance)"
+        "the trigger never re-arms: σ stays above {theta:.4} mm² to the end (peak {peak:.4} mm², median of the last {tail} frames {settled:.4} mm²): {}",
+        if settled > 0.95 * before {
+            "σ levels off above the threshold, on the sensor's noise floor (the push is too weak for this sensor and distance)"
         } else {
-            "the sequence is too short for the liquid to settle"
+            "σ is still falling: the sequence is too short for the liquid to settle"
         }
     )
 }
@@ -242,6 +243,14 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("too short for the liquid to settle"), "{e}");
+        // A decay that levels off on a floor above half its peak (1.7 over 1.15 mm²).
+        let weak: Vec<f64> = (0..700)
+            .map(|t| 1.15 + 0.55 * (-(t as f64) / 30.0).exp())
+            .collect();
+        let e = trigger_relative(&[&[0.0][..], &weak].concat(), 0.5, 0.5)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("noise floor"), "{e}");
     }
 
     #[test]
