@@ -45,7 +45,8 @@ pub fn trigger_relative(sigma: &[f64], floor: f64, rho: f64) -> Result<usize> {
     let theta = floor.max(rho * peak);
     bail!(
         "the trigger never re-arms: σ stays above {theta:.4} mm² to the end (peak {peak:.4} mm², median of the last {tail} frames {settled:.4} mm²): {}",
-        if settled > 0.95 * before {
+        // The tails' medians scatter by a few % on a flat floor (σ is itself noisy).
+        if settled > 0.9 * before {
             "σ levels off above the threshold, on the sensor's noise floor (the push is too weak for this sensor and distance)"
         } else {
             "σ is still falling: the sequence is too short for the liquid to settle"
@@ -236,8 +237,8 @@ mod tests {
         let e = trigger_relative(&noisy, 0.5, 0.5).unwrap_err().to_string();
         assert!(e.contains("noise floor"), "{e}");
         // A decay too slow for the sequence: σ halves only after its end.
-        let slow: Vec<f64> = (0..300)
-            .map(|t| 10.0 * (-(t as f64) / 1000.0).exp())
+        let slow: Vec<f64> = (0..200)
+            .map(|t| 10.0 * (-(t as f64) / 400.0).exp())
             .collect();
         let e = trigger_relative(&[&[0.0, 12.0][..], &slow].concat(), 0.5, 0.5)
             .unwrap_err()
