@@ -2,6 +2,8 @@
 // IR camera: one thread per IR pixel.
 
 @group(1) @binding(0) var<uniform> params: SensorParams;
+// Projector::texels, then each texel's dot (u32 bits, 0xffffffff: none), then this frame's
+// speckle factor of each dot (ir::speckle).
 @group(1) @binding(1) var<storage, read> pattern: array<f32>;
 @group(1) @binding(2) var<storage, read_write> ir_out: array<f32>;
 @group(1) @binding(3) var<storage, read_write> depth_out: array<f32>;
@@ -26,9 +28,24 @@ fn pattern_sample(x: f32, y: f32) -> f32 {
     let fx = px - f32(i);
     let fy = py - f32(j);
     let w = params.pattern_width;
-    let top = pattern[j * w + i] * (1.0 - fx) + pattern[j * w + i + 1u] * fx;
-    let bottom = pattern[(j + 1u) * w + i] * (1.0 - fx) + pattern[(j + 1u) * w + i + 1u] * fx;
+    let top = texel(j * w + i) * (1.0 - fx) + texel(j * w + i + 1u) * fx;
+    let bottom = texel((j + 1u) * w + i) * (1.0 - fx) + texel((j + 1u) * w + i + 1u) * fx;
     return top * (1.0 - fy) + bottom * fy;
+}
+
+// Texel t of the pattern, times its dot's speckle factor when the frame is noisy
+// (Pattern::sample_speckled).
+fn texel(t: u32) -> f32 {
+    let value = pattern[t];
+    if params.noise == 0u {
+        return value;
+    }
+    let texels = params.pattern_width * params.pattern_height;
+    let dot = bitcast<u32>(pattern[texels + t]);
+    if dot == 0xffffffffu {
+        return value;
+    }
+    return value * pattern[2u * texels + dot];
 }
 
 // Fermat's point X on the flat surface z = zs through which light from s (above, index 1)
@@ -276,26 +293,6 @@ fn ir_radiance(u: f32, v: f32) -> f32 {
     return value;
 }
 
-// sensor::ir::gamma (Marsaglia–Tsang), bounded: acceptance is ~98 % per try.
-fn gamma_variate(shape: f32, rng: ptr<function, SampleRng>) -> f32 {
-    let d = shape - 1.0 / 3.0;
-    let c = 1.0 / sqrt(9.0 * d);
-    for (var k = 0; k < 256; k++) {
-        let x = rng_next_gaussian(rng);
-        let w = 1.0 + c * x;
-        let v = w * w * w;
-        if v <= 0.0 {
-            continue;
-        }
-        let u = max(rng_next_f32(rng), 1e-12);
-        let x2 = x * x;
-        if u < 1.0 - 0.0331 * x2 * x2 || log(u) < 0.5 * x2 + d - d * v + d * log(v) {
-            return d * v;
-        }
-    }
-    return d;
-}
-
 @compute @workgroup_size(TRACE_GROUP_X, TRACE_GROUP_Y)
 fn ir_image(@builtin(global_invocation_id) id: vec3<u32>) {
     let w = params.ir.width;
@@ -305,19 +302,18 @@ fn ir_image(@builtin(global_invocation_id) id: vec3<u32>) {
     let pixel = id.y * w + id.x;
     var sum = 0.0;
     for (var s = 0u; s < params.spp; s++) {
-        var rng = rng_new(params.seed, params.frame, pixel, s);
-        // rgb::stratified over the nx × ny grid.
+        // ir::cell_centre over the nx × ny grid.
         let cx = s % params.grid_nx;
         let cy = (s / params.grid_nx) % params.grid_ny;
-        let du = (f32(cx) + rng_next_f32(&rng)) / f32(params.grid_nx);
-        let dv = (f32(cy) + rng_next_f32(&rng)) / f32(params.grid_ny);
+        let du = (f32(cx) + 0.5) / f32(params.grid_nx);
+        let dv = (f32(cy) + 0.5) / f32(params.grid_ny);
         sum += ir_radiance(f32(id.x) - 0.5 + du, f32(id.y) - 0.5 + dv);
     }
     let clean = sum / f32(params.spp);
     if params.noise != 0u {
         var rng = rng_new(params.seed, params.frame, pixel, STREAM_IR_NOISE);
-        let speckle = gamma_variate(4.54, &rng) * 0.196;
-        ir_out[pixel] = clamp(clean * speckle + (-0.126 + 10.4 * rng_next_gaussian(&rng)), 0.0, 1023.0);
+        // ir::add_detector_noise (the speckle is in the pattern's texels).
+        ir_out[pixel] = clamp(clean + (-0.126 + 10.4 * rng_next_gaussian(&rng)), 0.0, 1023.0);
     } else {
         ir_out[pixel] = clamp(clean, 0.0, 1023.0);
     }

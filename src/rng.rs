@@ -47,10 +47,12 @@ impl SampleRng {
 pub mod stream {
     /// Stream of the RGB sensor noise of a pixel.
     pub const RGB_NOISE: u32 = 0xFFFF_0001;
-    /// Stream of the IR speckle and detector noise of a pixel.
+    /// Stream of the IR detector noise of a pixel.
     pub const IR_NOISE: u32 = 0xFFFF_0002;
     /// Stream of the IR noise of the reference image.
     pub const IR_REFERENCE_NOISE: u32 = 0xFFFF_0003;
+    /// Stream of the speckle factor of a projector dot (the "pixel" is the dot index).
+    pub const SPECKLE: u32 = 0xFFFF_0004;
 }
 
 #[cfg(test)]

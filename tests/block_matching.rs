@@ -130,8 +130,9 @@ fn wall_depth_is_quantised_and_about_as_noisy_as_the_kinect() {
             } else {
                 assert!(valid > 0.6, "{z_wall} m: valid {valid}");
                 // Within a factor 2 of Nguyen up to 1 m; farther out the simulated disparity
-                // noise (≈ 0.15 px) exceeds the device's (≈ 0.07 px): bounded at a factor 3
-                // there, a known gap.
+                // noise (≈ 0.13–0.15 px, Landau's per-dot speckle and detector noise under a 9x9
+                // ZNCC) exceeds the device's (≈ 0.07 px): bounded at a factor 3 there, a known
+                // gap.
                 let upper = if z_wall <= 1.0 { 2.0 } else { 3.0 };
                 assert!(
                     (0.5 * nguyen..=upper * nguyen).contains(&sigma),

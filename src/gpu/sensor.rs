@@ -148,6 +148,8 @@ pub struct GpuSensor<'c> {
     uniform: wgpu::Buffer,
     world: GpuWorld,
     pattern: wgpu::Buffer,
+    /// Byte offset of the per-dot speckle factors in `pattern`, and their number.
+    speckle_at: (u64, u32),
     waves: wgpu::Buffer,
     waves_len: usize,
     frame_group: wgpu::BindGroup,
@@ -170,19 +172,12 @@ impl<'c> GpuSensor<'c> {
         let pixels = k.width as u64 * k.height as u64;
         check_dispatch(ctx, k.width, k.height)?;
         check_size(ctx, "window statistics", pixels * 8)?;
-        check_size(
-            ctx,
-            "pattern",
-            std::mem::size_of_val(sensor.pattern.texels()) as u64,
-        )?;
+        let pattern_words = pattern_words(sensor);
+        check_size(ctx, "pattern", pattern_words.len() as u64 * 4)?;
         let gpu_world = GpuWorld::upload(ctx, world)?;
         let kernels = ctx.kernels()?;
         ctx.checked(|| {
-            let pattern = storage_buffer(
-                ctx,
-                "pattern",
-                bytemuck::cast_slice(sensor.pattern.texels()),
-            );
+            let pattern = rewritable_storage(ctx, "pattern", bytemuck::cast_slice(&pattern_words));
             let reference = storage_buffer(
                 ctx,
                 "reference",
@@ -227,6 +222,10 @@ impl<'c> GpuSensor<'c> {
                 uniform,
                 world: gpu_world,
                 pattern,
+                speckle_at: (
+                    2 * sensor.pattern.texels().len() as u64 * 4,
+                    sensor.pattern.dots(),
+                ),
                 waves,
                 waves_len: table.len(),
                 frame_group,
@@ -360,9 +359,16 @@ impl<'c> GpuSensor<'c> {
         let matched = (w.div_ceil(GROUP), h.div_ceil(GROUP));
         let ctx = self.ctx;
         let bytes = self.pixels * 4;
+        // This frame's speckle (ir::speckle), drawn on the CPU: a few thousand Gamma variates.
+        let speckle = (self.params.noise != 0)
+            .then(|| crate::sensor::ir::speckle(self.speckle_at.1, self.params.seed, frame));
         ctx.checked(|| {
             ctx.queue
                 .write_buffer(&self.uniform, 0, bytemuck::bytes_of(&self.params));
+            if let Some(f) = &speckle {
+                ctx.queue
+                    .write_buffer(&self.pattern, self.speckle_at.0, bytemuck::cast_slice(f));
+            }
             let mut encoder = ctx
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -437,6 +443,28 @@ impl<'c> GpuSensor<'c> {
             labels,
         })
     }
+}
+
+/// The pattern buffer of `shaders/sensor.wgsl`: the texels, then each texel's dot (u32 bits,
+/// `projector::NO_DOT` for none), then one speckle factor per dot (1 until a frame writes them).
+fn pattern_words(sensor: &StructuredLight) -> Vec<f32> {
+    let p = &sensor.pattern;
+    let mut words = Vec::with_capacity(2 * p.texels().len() + p.dots() as usize);
+    words.extend_from_slice(p.texels());
+    words.extend(p.dot_of().iter().map(|&d| f32::from_bits(d)));
+    words.extend(std::iter::repeat_n(1.0f32, p.dots() as usize));
+    words
+}
+
+/// A storage buffer holding `bytes` that `queue.write_buffer` may update.
+fn rewritable_storage(ctx: &GpuContext, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+    use wgpu::util::DeviceExt;
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytes,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        })
 }
 
 /// The (rewritable) waves buffer holding `table`.

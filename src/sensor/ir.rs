@@ -4,11 +4,18 @@
 //! diffuse point P it sees, P is connected to the projector explicitly (through the free surface
 //! where P is under the liquid), and the pixel value is
 //! `peak · pattern(x_p, y_p) · T_projector · T_camera · albedo · cos θ_P / d²  +  ambient · albedo · T_camera`,
-//! then multiplicative speckle ~ Gamma(4.54, 0.196) and detector noise ~ N(−0.126, 10.4) in
-//! 10-bit units (Landau, Choo & Beling 2016). Values are 10-bit units (0–1023) as floats.
+//! with Landau, Choo & Beling's (2016) noise: multiplicative speckle ~ Gamma(4.54, 0.196) drawn
+//! once per projected dot per frame (their simulator scales each dot's light by one factor; a
+//! factor per camera pixel would also deform the dots), and detector noise ~ N(−0.126, 10.4)
+//! per pixel. Ambient light is incoherent and carries no speckle. The reference image has
+//! neither. Values are 10-bit units (0–1023) as floats.
+//!
+//! The sub-pixel samples sit at the centres of a `rgb::grid` of cells (a midpoint rule, not
+//! jittered): a sensor pixel integrates its light without Monte Carlo noise, and the matcher
+//! would read such noise as image noise.
 
 use super::projector::Pattern;
-use super::rgb::stratified;
+use super::rgb::grid;
 use super::rig::Rig;
 use crate::depth::ideal::trace_pixel;
 use crate::geometry::FreeSurface;
@@ -68,13 +75,37 @@ pub fn ir_albedo(world: &World, hit: &Hit) -> f32 {
     }
 }
 
-/// Noise-free value of the IR ray through continuous pixel position (u, v).
+/// Landau's speckle: Gamma shape and scale of a dot's brightness factor.
+pub const SPECKLE_SHAPE: f32 = 4.54;
+/// See [`SPECKLE_SHAPE`].
+pub const SPECKLE_SCALE: f32 = 0.196;
+/// Landau's detector noise: mean, 10-bit units.
+pub const DETECTOR_MEAN: f32 = -0.126;
+/// Landau's detector noise: standard deviation, 10-bit units.
+pub const DETECTOR_SIGMA: f32 = 10.4;
+
+/// The speckle factors of `dots` dots in frame `frame` of a render seeded `seed`: dot k's
+/// factor is Gamma(4.54, 0.196) drawn from the stream (seed, frame, k, SPECKLE).
+pub fn speckle(dots: u32, seed: u32, frame: u32) -> Vec<f32> {
+    (0..dots)
+        .into_par_iter()
+        .map(|dot| {
+            let mut rng = SampleRng::new(seed, frame, dot, stream::SPECKLE);
+            gamma(SPECKLE_SHAPE, &mut rng) * SPECKLE_SCALE
+        })
+        .collect()
+}
+
+/// Value of the IR ray through continuous pixel position (u, v) before detector noise; the
+/// dots are scaled by `speckle` (per-dot factors) when given.
+#[allow(clippy::too_many_arguments)]
 pub fn radiance(
     world: &World,
     surface: Option<&FreeSurface>,
     rig: &Rig,
     pattern: &Pattern,
     settings: &IrSettings,
+    speckle: Option<&[f32]>,
     u: f32,
     v: f32,
 ) -> f32 {
@@ -87,13 +118,25 @@ pub fn radiance(
     if let Some(light) = path.light {
         let d = rig.ir.rotation.transpose() * light.dir_from_source;
         if d.z > 0.0 {
-            let p = pattern.sample(d.x / d.z, d.y / d.z);
+            let (x, y) = (d.x / d.z, d.y / d.z);
+            let p = match speckle {
+                Some(f) => pattern.sample_speckled(x, y, f),
+                None => pattern.sample(x, y),
+            };
             let cos = path.end.hit.normal.dot(-light.dir_at_p).max(0.0);
             value += settings.peak_at_1m * p * light.transmittance * t_cam * albedo * cos
                 / (light.path_m * light.path_m);
         }
     }
     value
+}
+
+/// Centre of sample cell `s` of the `spp` cells of a pixel (the `rgb::grid` layout), as a
+/// fraction of the pixel: the midpoint rule over dots that are smooth at the pixel scale.
+pub fn cell_centre(s: u32, spp: u32) -> (f32, f32) {
+    let (nx, ny) = grid(spp);
+    let (cx, cy) = (s % nx, (s / nx) % ny);
+    ((cx as f32 + 0.5) / nx as f32, (cy as f32 + 0.5) / ny as f32)
 }
 
 /// Renders the IR image.
@@ -105,6 +148,10 @@ pub fn render(
     settings: &IrSettings,
 ) -> IrImage {
     let k = rig.ir.intrinsics;
+    let factors = settings
+        .noise
+        .then(|| speckle(pattern.dots(), settings.seed, settings.frame));
+    let factors = factors.as_deref();
     let values = (0..k.height)
         .into_par_iter()
         .flat_map_iter(|v| {
@@ -112,14 +159,14 @@ pub fn render(
                 let pixel = v * k.width + u;
                 let mut sum = 0.0;
                 for s in 0..settings.spp {
-                    let mut rng = SampleRng::new(settings.seed, settings.frame, pixel, s);
-                    let (du, dv) = stratified(s, settings.spp, &mut rng);
+                    let (du, dv) = cell_centre(s, settings.spp);
                     sum += radiance(
                         world,
                         surface,
                         rig,
                         pattern,
                         settings,
+                        factors,
                         u as f32 - 0.5 + du,
                         v as f32 - 0.5 + dv,
                     );
@@ -128,7 +175,7 @@ pub fn render(
                 if settings.noise {
                     let mut rng =
                         SampleRng::new(settings.seed, settings.frame, pixel, stream::IR_NOISE);
-                    add_noise(clean, &mut rng)
+                    add_detector_noise(clean, &mut rng)
                 } else {
                     clean.clamp(0.0, 1023.0)
                 }
@@ -142,14 +189,14 @@ pub fn render(
     }
 }
 
-/// Speckle (multiplicative, Gamma(4.54, 0.196)) and detector noise (N(−0.126, 10.4)), 10-bit.
-pub fn add_noise(value: f32, rng: &mut SampleRng) -> f32 {
-    let speckle = gamma(4.54, rng) * 0.196;
-    (value * speckle + (-0.126 + 10.4 * rng.next_gaussian())).clamp(0.0, 1023.0)
+/// Detector noise N(−0.126, 10.4) (10-bit units) on a pixel value, clipped to 10 bits.
+pub fn add_detector_noise(value: f32, rng: &mut SampleRng) -> f32 {
+    (value + (DETECTOR_MEAN + DETECTOR_SIGMA * rng.next_gaussian())).clamp(0.0, 1023.0)
 }
 
 /// A Gamma(shape, 1) variate (Marsaglia & Tsang 2000), shape ≥ 1, drawn from the counter-based
-/// stream so that CPU and GPU agree (rand_distr draws from its own generators).
+/// stream so that every draw is keyed like the rest of the noise (rand_distr draws from its own
+/// generators).
 pub fn gamma(shape: f32, rng: &mut SampleRng) -> f32 {
     let d = shape - 1.0 / 3.0;
     let c = 1.0 / (9.0 * d).sqrt();
@@ -166,5 +213,42 @@ pub fn gamma(shape: f32, rng: &mut SampleRng) -> f32 {
         if u < 1.0 - 0.0331 * x2 * x2 || u.ln() < 0.5 * x2 + d - d * v + d * v.ln() {
             return d * v;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_speckle_factors_follow_landaus_gamma_and_are_keyed_by_frame() {
+        let f = speckle(30_000, 7, 2);
+        let n = f.len() as f64;
+        let mean = f.iter().map(|&x| x as f64).sum::<f64>() / n;
+        let var = f.iter().map(|&x| (x as f64 - mean).powi(2)).sum::<f64>() / n;
+        let (k, theta) = (SPECKLE_SHAPE as f64, SPECKLE_SCALE as f64);
+        assert!((mean / (k * theta) - 1.0).abs() < 0.01, "mean {mean}");
+        assert!(
+            (var / (k * theta * theta) - 1.0).abs() < 0.04,
+            "variance {var}"
+        );
+        assert_eq!(f, speckle(30_000, 7, 2));
+        let other = speckle(30_000, 7, 3);
+        let same = f.iter().zip(&other).filter(|(a, b)| a == b).count();
+        assert!(same < 10, "{same} equal factors in another frame");
+    }
+
+    #[test]
+    fn the_samples_sit_at_the_centres_of_the_grid_cells() {
+        let cells: Vec<_> = (0..4).map(|s| cell_centre(s, 4)).collect();
+        assert_eq!(
+            cells,
+            [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)]
+        );
+        assert_eq!(cell_centre(0, 1), (0.5, 0.5));
+        let mean = (0..6)
+            .map(|s| cell_centre(s, 6))
+            .fold((0.0, 0.0), |a, c| (a.0 + c.0 / 6.0, a.1 + c.1 / 6.0));
+        assert!((mean.0 - 0.5f32).abs() < 1e-6 && (mean.1 - 0.5f32).abs() < 1e-6);
     }
 }

@@ -5,6 +5,10 @@
 //! The pattern is an image over the projector's normalised image plane (x = X/Z, y = Y/Z in the
 //! projector frame, which shares the IR camera's orientation). `sample(x, y)` returns the relative
 //! radiant intensity in [0, 1] of the ray through (x, y).
+//!
+//! Each texel also records the dot it belongs to (the one that lights it most; a PNG's texels
+//! are their own dots), so that speckle can scale a whole dot by one factor, as Landau, Choo &
+//! Beling (2016) model it (`sensor::ir::Speckle`).
 
 use crate::rng::pcg_hash;
 use std::path::Path;
@@ -36,7 +40,14 @@ pub struct Pattern {
     scale: f32,
     half_extent: [f32; 2],
     data: Vec<f32>,
+    /// Per texel, the index of the dot it belongs to (`u32::MAX`: none, unlit).
+    dot_of: Vec<u32>,
+    /// Number of dots.
+    dots: u32,
 }
+
+/// Texel index value of a texel that no dot lights.
+pub const NO_DOT: u32 = u32::MAX;
 
 /// Pattern pixels per IR pixel: dots are rasterised at twice the IR resolution.
 const OVERSAMPLE: f32 = 2.0;
@@ -48,10 +59,15 @@ impl Pattern {
         let width = (2.0 * s.half_extent[0] * scale).ceil() as usize;
         let height = (2.0 * s.half_extent[1] * scale).ceil() as usize;
         let mut data = vec![0.0f32; width * height];
+        let mut dot_of = vec![NO_DOT; width * height];
+        let mut strongest = vec![0.0f32; width * height];
+        let mut next_dot = 0u32;
         let sigma = s.dot_sigma_px * OVERSAMPLE;
         let reach = (3.0 * sigma).ceil() as i64;
         let per_tile = s.dots / 9;
         let mut splat = |x: f32, y: f32, gain: f32| {
+            let id = next_dot;
+            next_dot += 1;
             // Pincushion distortion of the normalised position.
             let r2 = x * x + y * y;
             let (x, y) = (x * (1.0 + s.pincushion * r2), y * (1.0 + s.pincushion * r2));
@@ -64,8 +80,12 @@ impl Pattern {
                     }
                     let (dx, dy) = (i as f32 + 0.5 - px, j as f32 + 0.5 - py);
                     let g = gain * (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp();
-                    let cell = &mut data[j as usize * width + i as usize];
-                    *cell = (*cell + g).min(1.0);
+                    let t = j as usize * width + i as usize;
+                    data[t] = (data[t] + g).min(1.0);
+                    if g > strongest[t] {
+                        strongest[t] = g;
+                        dot_of[t] = id;
+                    }
                 }
             }
         };
@@ -90,6 +110,8 @@ impl Pattern {
             scale,
             half_extent: s.half_extent,
             data,
+            dot_of,
+            dots: next_dot,
         }
     }
 
@@ -116,17 +138,33 @@ impl Pattern {
                 path.display()
             ));
         }
+        // A user pattern has no dot list: every texel is its own dot, as in Landau's simulator,
+        // whose binary pattern is at the IR resolution.
         Ok(Pattern {
             width: w as usize,
             height: h as usize,
             scale: w as f32 / (2.0 * half_extent[0]),
             half_extent,
             data: grey.pixels().map(|p| p.0[0] as f32 / 65535.0).collect(),
+            dot_of: (0..w * h).collect(),
+            dots: w * h,
         })
     }
 
     /// Relative intensity of the projector ray through normalised (x, y), bilinear; 0 outside.
     pub fn sample(&self, x: f32, y: f32) -> f32 {
+        self.sample_with(x, y, |_| 1.0)
+    }
+
+    /// As [`Pattern::sample`], each texel scaled by `factors[its dot]` (unlit texels by 1).
+    pub fn sample_speckled(&self, x: f32, y: f32, factors: &[f32]) -> f32 {
+        self.sample_with(x, y, |dot| {
+            factors.get(dot as usize).copied().unwrap_or(1.0)
+        })
+    }
+
+    /// Bilinear interpolation of texel value × `factor(dot of the texel)`.
+    fn sample_with(&self, x: f32, y: f32, factor: impl Fn(u32) -> f32) -> f32 {
         let px = (x + self.half_extent[0]) * self.scale - 0.5;
         let py = (y + self.half_extent[1]) * self.scale - 0.5;
         if !(px >= 0.0 && py >= 0.0) {
@@ -137,7 +175,10 @@ impl Pattern {
             return 0.0;
         }
         let (fx, fy) = (px - i as f32, py - j as f32);
-        let at = |i: usize, j: usize| self.data[j * self.width + i];
+        let at = |i: usize, j: usize| {
+            let t = j * self.width + i;
+            self.data[t] * factor(self.dot_of[t])
+        };
         let top = at(i, j) * (1.0 - fx) + at(i + 1, j) * fx;
         let bottom = at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx;
         top * (1.0 - fy) + bottom * fy
@@ -146,6 +187,16 @@ impl Pattern {
     /// The raster, row-major, relative intensities in [0, 1] (uploaded to the GPU).
     pub fn texels(&self) -> &[f32] {
         &self.data
+    }
+
+    /// Per texel, the dot it belongs to ([`NO_DOT`]: none), row-major (uploaded to the GPU).
+    pub fn dot_of(&self) -> &[u32] {
+        &self.dot_of
+    }
+
+    /// Number of dots (of texels, for a PNG pattern).
+    pub fn dots(&self) -> u32 {
+        self.dots
     }
 
     /// Raster texels per normalised image unit.
@@ -166,5 +217,58 @@ impl Pattern {
     /// Mean intensity over the raster (fill factor of the dots).
     pub fn mean(&self) -> f32 {
         self.data.iter().sum::<f32>() / self.data.len() as f32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small_pattern() -> Pattern {
+        let s = PatternSettings {
+            seed: 3,
+            dots: 900,
+            dot_sigma_px: 0.76,
+            centre_gain: 2.0,
+            pincushion: 0.0,
+            half_extent: [0.2, 0.15],
+        };
+        Pattern::generate(&s, 580.0)
+    }
+
+    #[test]
+    fn every_lit_texel_belongs_to_one_of_the_dots() {
+        let p = small_pattern();
+        // 100 random dots per tile and the 9 tile centres.
+        assert_eq!(p.dots(), 9 * 100 + 9);
+        for (v, d) in p.texels().iter().zip(p.dot_of()) {
+            if *v > 1e-3 {
+                assert!(*d < p.dots(), "lit texel ({v}) without a dot");
+            } else if *v == 0.0 {
+                assert_eq!(*d, NO_DOT);
+            }
+        }
+    }
+
+    #[test]
+    fn speckle_scales_each_dot_by_its_own_factor() {
+        let p = small_pattern();
+        let ones = vec![1.0f32; p.dots() as usize];
+        let (x, y) = (0.031, -0.017);
+        assert_eq!(p.sample_speckled(x, y, &ones), p.sample(x, y));
+        // Doubling every factor doubles every sample; the factor of the dot a texel belongs
+        // to is the one applied.
+        let twos = vec![2.0f32; p.dots() as usize];
+        for k in 0..50 {
+            let (x, y) = (-0.19 + 0.0076 * k as f32, 0.1 - 0.004 * k as f32);
+            let (a, b) = (p.sample(x, y), p.sample_speckled(x, y, &twos));
+            assert!((b - 2.0 * a).abs() <= 1e-6, "{a} {b}");
+        }
+        // The centre dot of the middle tile (index 4·101 + 100) alone at its centre.
+        let centre = 4 * 101 + 100;
+        let mut one = ones.clone();
+        one[centre] = 3.0;
+        let (a, b) = (p.sample(0.0, 0.0), p.sample_speckled(0.0, 0.0, &one));
+        assert!(a > 0.5 && (b / a - 3.0).abs() < 0.05, "{a} {b}");
     }
 }
