@@ -346,13 +346,9 @@ fn write_sequence_meta(scene: &Scene, root: &Path, opts: &pipeline::SequenceOpti
             pipeline::SequenceOutputs::All => "all",
             pipeline::SequenceOutputs::Depth => "depth",
         },
-        // The push as rendered (a `peak_fraction` resolved to its distance).
-        "push": {
-            "distance_m": rendered["push"]["distance_m"],
-            "peak_fraction": rendered["push"]["peak_fraction"],
-            "duration_s": rendered["push"]["duration_s"],
-            "direction_deg": rendered["push"]["direction_deg"],
-        },
+        // The push as rendered, `sequence.json`'s record (a `peak_fraction` resolved to its
+        // distance).
+        "push": rendered["push"].clone(),
     });
     if !valid.is_empty() && meta["depth"].is_object() {
         meta["depth"]["valid_fraction"] = json!(valid.iter().sum::<f64>() / valid.len() as f64);

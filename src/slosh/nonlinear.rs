@@ -50,9 +50,50 @@ pub fn amplitude_limit_m(k: f64, tanh_kh: f64) -> f64 {
     by_shift.min(MAX_STEEPNESS) / k
 }
 
+/// Refuses a wall elevation `peak_m` (metres) above the `freeboard_m` to the rim (the liquid
+/// would spill) or above the linear model's `limit_m` ([`amplitude_limit_m`]). `when` ends the
+/// subject of the message (e.g. " at t = 0.52 s", or "").
+pub fn check_wall_peak(
+    peak_m: f64,
+    freeboard_m: f64,
+    limit_m: f64,
+    when: &str,
+) -> Result<(), String> {
+    if peak_m > freeboard_m {
+        return Err(format!(
+            "the push raises the liquid {:.1} mm at the wall{when}, more than the {:.1} mm to the rim: it would spill (push more gently)",
+            peak_m * 1e3,
+            freeboard_m * 1e3
+        ));
+    }
+    if peak_m > limit_m {
+        return Err(format!(
+            "the push raises the liquid {:.1} mm at the wall{when}, beyond the linear model's limit of {:.1} mm here (its frequency would shift by over {:.0} % or the wave steepen past k·a = {MAX_STEEPNESS}: push more gently)",
+            peak_m * 1e3,
+            limit_m * 1e3,
+            100.0 * MAX_FREQUENCY_SHIFT,
+        ));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_wall_peak_is_refused_by_the_rim_first_then_by_the_limit() {
+        assert!(check_wall_peak(0.004, 0.01, 0.005, "").is_ok());
+        let spill = check_wall_peak(0.012, 0.01, 0.02, " at t = 0.50 s").unwrap_err();
+        assert!(spill.contains("12.0 mm at the wall at t = 0.50 s") && spill.contains("spill"));
+        let spill_first = check_wall_peak(0.03, 0.01, 0.02, "").unwrap_err();
+        assert!(spill_first.contains("spill"), "{spill_first}");
+        let beyond = check_wall_peak(0.006, 0.01, 0.005, "").unwrap_err();
+        assert!(
+            beyond.contains("linear model's limit of 5.0 mm"),
+            "{beyond}"
+        );
+    }
 
     #[test]
     fn deep_liquid_gives_rayleighs_shift_and_the_critical_depth_none() {

@@ -220,25 +220,12 @@ impl SloshPlan {
     pub fn amplitudes(&self, times: &[f64]) -> Result<Vec<Vec<f64>>, String> {
         let amps = respond(&self.driven, &self.push, times);
         for (i, &t) in times.iter().enumerate() {
-            let peak = wall_peak(&amps, i);
-            if peak > self.freeboard_m {
-                return Err(format!(
-                    "the push raises the liquid {:.1} mm at the wall at t = {:.2} s, more than the {:.1} mm to the rim: it would spill (push more gently)",
-                    peak * 1e3,
-                    t,
-                    self.freeboard_m * 1e3
-                ));
-            }
-            if peak > self.wall_limit_m {
-                return Err(format!(
-                    "the push raises the liquid {:.1} mm at the wall at t = {:.2} s, beyond the linear model's limit of {:.1} mm here (its frequency would shift by over {:.0} % or the wave steepen past k·a = {}: push more gently)",
-                    peak * 1e3,
-                    t,
-                    self.wall_limit_m * 1e3,
-                    100.0 * super::nonlinear::MAX_FREQUENCY_SHIFT,
-                    super::nonlinear::MAX_STEEPNESS,
-                ));
-            }
+            super::nonlinear::check_wall_peak(
+                wall_peak(&amps, i),
+                self.freeboard_m,
+                self.wall_limit_m,
+                &format!(" at t = {t:.2} s"),
+            )?;
         }
         Ok(amps)
     }

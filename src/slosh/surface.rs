@@ -101,24 +101,10 @@ impl CylinderSlosh {
         let peak = (0..history.times.len())
             .map(|i| history.amplitudes.iter().map(|a| a[i]).sum::<f64>().abs())
             .fold(0.0, f64::max);
-        if peak > freeboard_m {
-            return Err(format!(
-                "the push raises the liquid {:.1} mm at the wall, more than the {:.1} mm to the rim: it would spill",
-                peak * 1e3,
-                freeboard_m * 1e3
-            ));
-        }
         let c = &self.cylinder;
         let k = self.modes[0].k;
         let limit = super::nonlinear::amplitude_limit_m(k, (k * c.depth_m).tanh());
-        if peak > limit {
-            return Err(format!(
-                "the push raises the liquid {:.1} mm at the wall, beyond the linear model's limit of {:.1} mm in this cylinder",
-                peak * 1e3,
-                limit * 1e3
-            ));
-        }
-        Ok(())
+        super::nonlinear::check_wall_peak(peak, freeboard_m, limit, "")
     }
 }
 
