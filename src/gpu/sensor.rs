@@ -359,7 +359,8 @@ impl<'c> GpuSensor<'c> {
         let matched = (w.div_ceil(GROUP), h.div_ceil(GROUP));
         let ctx = self.ctx;
         let bytes = self.pixels * 4;
-        // This frame's speckle (ir::speckle), drawn on the CPU: a few thousand Gamma variates.
+        // This frame's speckle (ir::speckle), drawn on the CPU: one Gamma variate per dot (about
+        // 30 000 for the generated pattern).
         let speckle = (self.params.noise != 0)
             .then(|| crate::sensor::ir::speckle(self.speckle_at.1, self.params.seed, frame));
         ctx.checked(|| {

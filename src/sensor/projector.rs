@@ -8,7 +8,7 @@
 //!
 //! Each texel also records the dot it belongs to (the one that lights it most; a PNG's texels
 //! are their own dots), so that speckle can scale a whole dot by one factor, as Landau, Choo &
-//! Beling (2016) model it (`sensor::ir::Speckle`).
+//! Beling (2016) model it (`sensor::ir::speckle`).
 
 use crate::rng::pcg_hash;
 use std::path::Path;
@@ -46,7 +46,7 @@ pub struct Pattern {
     dots: u32,
 }
 
-/// Texel index value of a texel that no dot lights.
+/// The dot index of a texel that no dot lights.
 pub const NO_DOT: u32 = u32::MAX;
 
 /// Pattern pixels per IR pixel: dots are rasterised at twice the IR resolution.
