@@ -219,13 +219,18 @@ impl SloshPlan {
     /// weakly nonlinear limit [`SloshPlan::wall_limit_m`].
     pub fn amplitudes(&self, times: &[f64]) -> Result<Vec<Vec<f64>>, String> {
         let amps = respond(&self.driven, &self.push, times);
+        let allowed = self.peak_allowed_m();
         for (i, &t) in times.iter().enumerate() {
-            super::nonlinear::check_wall_peak(
-                wall_peak(&amps, i),
-                self.freeboard_m,
-                self.wall_limit_m,
-                &format!(" at t = {t:.2} s"),
-            )?;
+            let peak = wall_peak(&amps, i);
+            // The message (and its formatting) only for a refused frame.
+            if peak > allowed {
+                super::nonlinear::check_wall_peak(
+                    peak,
+                    self.freeboard_m,
+                    self.wall_limit_m,
+                    &format!(" at t = {t:.2} s"),
+                )?;
+            }
         }
         Ok(amps)
     }
