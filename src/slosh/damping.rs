@@ -255,7 +255,10 @@ mod tests {
     fn the_bottom_layer_factors_approach_the_thin_layer_and_the_viscous_limits() {
         // Thin layer: 1 + O(δ/h).
         let f = bottom_layer_factors(200.0).unwrap();
-        assert!((f.damping - 1.0).abs() < 0.01 && (f.shift - 1.0).abs() < 0.01, "{f:?}");
+        assert!(
+            (f.damping - 1.0).abs() < 0.01 && (f.shift - 1.0).abs() < 0.01,
+            "{f:?}"
+        );
         // h = δ: still rings, nearly critically damped (a grid search of |g| puts the root
         // near ω₀ (0.66 − 0.62 i)).
         let f = bottom_layer_factors(1.0).unwrap();
@@ -300,7 +303,10 @@ mod tests {
             * ((m.root.powi(2) + 1.0) / (m.root.powi(2) - 1.0)
                 + 2.0 * (m.root - q) / (2.0 * q).sinh())
             + 2.0 * nu * m.k * m.k;
-        assert!(gamma > thin && gamma < 1.15 * thin, "γ {gamma} vs thin {thin}");
+        assert!(
+            gamma > thin && gamma < 1.15 * thin,
+            "γ {gamma} vs thin {thin}"
+        );
         assert!(omega_d < m.omega && gamma < 0.2 * omega_d);
     }
 

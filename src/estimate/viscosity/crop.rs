@@ -11,17 +11,86 @@ pub const BLUR_SAMPLES: f64 = 10.0;
 /// The fit looks at most this many samples.
 pub const FIT_WINDOW: usize = 250;
 
-/// The recording trigger with a threshold that follows the signal: θ_t = max(`floor`,
-/// `rho` × max σ[..=t]); it fires at the first frame at which σ, having exceeded θ_t, falls under
-/// it. `rho` = 0 is the paper's fixed θ_sigma = `floor` ([`trigger`]). A fixed threshold waits
-/// for the largest pushes' σ to decay all the way down to it (hundreds of frames for milk in a
-/// pot, whose peak σ is ten times a small bowl's), so the shipped models use `rho` = ½: the crop
-/// starts where σ has halved from its peak, for every container alike.
+/// Where σ settles after the push: the sensor's noise floor under a liquid at rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Baseline {
+    /// The settled level, mm²: the minimum of σ_blurred after σ_blurred's peak; 0 where σ is
+    /// still falling at the end (the floor lies below what the recording shows).
+    pub level: f64,
+    /// σ_blurred's peak, mm².
+    pub peak_blurred: f64,
+    /// The standard deviation of σ over the last frames, mm² (the floor's own flicker).
+    pub flicker: f64,
+    /// Whether σ levelled off: the median of the last `tail` frames is at least 0.9 of the
+    /// median of the `tail` frames before them (the tails' medians scatter by a few % on a flat
+    /// floor; σ is itself noisy).
+    pub settled: bool,
+    /// Frames in each tail: min(100, half the recording).
+    pub tail: usize,
+    /// The medians of the last tail and of the one before it, mm².
+    pub medians: (f64, f64),
+}
+
+/// The baseline of `sigma` ([`Baseline`]). Offline: it reads the whole recording, which must
+/// run on until the surface settles anyway (N_raw frames after the trigger).
+pub fn baseline(sigma: &[f64]) -> Baseline {
+    let median = |x: &[f64]| {
+        let mut x = x.to_vec();
+        x.sort_by(f64::total_cmp);
+        x.get(x.len() / 2).copied().unwrap_or(0.0)
+    };
+    let n = sigma.len();
+    let tail = (n / 2).min(100);
+    let medians = (
+        median(&sigma[n - tail..]),
+        median(&sigma[n - 2 * tail..n - tail]),
+    );
+    let settled = tail > 0 && medians.0 >= 0.9 * medians.1;
+    let blurred = gaussian_blur(sigma, BLUR_SAMPLES);
+    let top = (0..n).max_by(|i, j| blurred[*i].total_cmp(&blurred[*j]));
+    let peak_blurred = top.map_or(0.0, |i| blurred[i]);
+    let level = match top {
+        Some(i) if settled => blurred[i..].iter().copied().fold(f64::INFINITY, f64::min),
+        _ => 0.0,
+    };
+    let last = &sigma[n - tail..];
+    let mean = last.iter().sum::<f64>() / tail.max(1) as f64;
+    let flicker =
+        (last.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / tail.max(1) as f64).sqrt();
+    Baseline {
+        level,
+        peak_blurred,
+        flicker,
+        settled,
+        tail,
+        medians,
+    }
+}
+
+/// The recording trigger with a threshold that follows the signal over its baseline:
+/// θ_t = max(`floor`, b + `rho` × (max σ[..=t] − b)), b the level σ settles to ([`baseline`]);
+/// it fires at the first frame at which σ, having exceeded θ_t, falls under it. `rho` = 0 with
+/// b = 0 is the paper's fixed θ_sigma = `floor` ([`trigger`]). A fixed threshold waits for the
+/// largest pushes' σ to decay all the way down to it (hundreds of frames for milk in a pot,
+/// whose peak σ is ten times a small bowl's), so the shipped models use `rho` = ½: the crop
+/// starts where σ's rise over the sensor's noise floor has halved, for every container alike.
+/// Measuring the rise from the floor, not from 0, lets pushes that lift σ less than twice over
+/// the floor (small bowls at low fill) trigger too; a rise under 3 × the floor's flicker is no
+/// push at all.
 pub fn trigger_relative(sigma: &[f64], floor: f64, rho: f64) -> Result<usize> {
+    let b = baseline(sigma);
+    if b.settled && b.peak_blurred - b.level < 3.0 * b.flicker {
+        bail!(
+            "σ never lifts clear of the sensor's noise floor: σ_blurred peaks {:.4} mm² over its settled level {:.4} mm², under 3 × the floor's flicker ({:.4} mm²)",
+            b.peak_blurred - b.level,
+            b.level,
+            b.flicker
+        );
+    }
     let (mut peak, mut armed) = (0.0f64, false);
     for (t, &s) in sigma.iter().enumerate() {
         peak = peak.max(s);
-        let theta = floor.max(rho * peak);
+        let theta = floor.max(b.level + rho * (peak - b.level));
         if s > theta {
             armed = true;
         } else if armed && s < theta {
@@ -31,23 +100,13 @@ pub fn trigger_relative(sigma: &[f64], floor: f64, rho: f64) -> Result<usize> {
     if !armed {
         bail!("the trigger never fires: σ peaks at {peak:.4} mm², under θ_sigma = {floor:.4} mm²");
     }
-    // Why: a σ still falling at the end was cut short; one that has levelled off above the
-    // threshold sits on the sensor's noise floor (a push too weak to rise 1/ρ times over it).
-    let median = |x: &[f64]| {
-        let mut x = x.to_vec();
-        x.sort_by(f64::total_cmp);
-        x.get(x.len() / 2).copied().unwrap_or(0.0)
-    };
-    let n = sigma.len();
-    let tail = (n / 2).min(100);
-    let settled = median(&sigma[n - tail..]);
-    let before = median(&sigma[n - 2 * tail..n - tail]);
-    let theta = floor.max(rho * peak);
+    let theta = floor.max(b.level + rho * (peak - b.level));
     bail!(
-        "the trigger never re-arms: σ stays above {theta:.4} mm² to the end (peak {peak:.4} mm², median of the last {tail} frames {settled:.4} mm²): {}",
-        // The tails' medians scatter by a few % on a flat floor (σ is itself noisy).
-        if settled > 0.9 * before {
-            "σ levels off above the threshold, on the sensor's noise floor (the push is too weak for this sensor and distance)"
+        "the trigger never re-arms: σ stays above {theta:.4} mm² to the end (peak {peak:.4} mm², median of the last {} frames {:.4} mm²): {}",
+        b.tail,
+        b.medians.0,
+        if b.settled {
+            "σ levels off above the threshold"
         } else {
             "σ is still falling: the sequence is too short for the liquid to settle"
         }
@@ -74,7 +133,8 @@ pub fn trigger(sigma: &[f64], theta: f64) -> Result<usize> {
 pub fn crop(sigma: &[f64], floor: f64, rho: f64, n_raw: usize) -> Result<(usize, Vec<f64>)> {
     let start = trigger_relative(sigma, floor, rho)?;
     let peak = sigma[..=start].iter().copied().fold(0.0, f64::max);
-    let theta = floor.max(rho * peak);
+    let level = baseline(sigma).level;
+    let theta = floor.max(level + rho * (peak - level));
     if start + n_raw > sigma.len() {
         bail!(
             "the sequence is too short: the trigger fires at frame {start}, and N_raw = {n_raw} more frames need {} (it has {})",
@@ -230,28 +290,44 @@ mod tests {
 
     #[test]
     fn a_trigger_that_never_re_arms_says_whether_noise_or_a_slow_decay_kept_it_up() {
-        // A push barely above a noise floor of ~4 mm² (the block-matched sensor at 0.85 m).
+        // A spike on a flickering noise floor of ~4 mm² (the block-matched sensor at 0.85 m):
+        // no push.
         let noisy: Vec<f64> = (0..700)
             .map(|t| 4.0 + 0.6 * ((t as f64) * 1.7).sin() + if t == 40 { 1.8 } else { 0.0 })
             .collect();
         let e = trigger_relative(&noisy, 0.5, 0.5).unwrap_err().to_string();
-        assert!(e.contains("noise floor"), "{e}");
+        assert!(
+            e.contains("never lifts clear of the sensor's noise floor"),
+            "{e}"
+        );
         // A decay too slow for the sequence: σ halves only after its end.
         let slow: Vec<f64> = (0..200)
             .map(|t| 10.0 * (-(t as f64) / 400.0).exp())
             .collect();
-        let e = trigger_relative(&[&[0.0, 12.0][..], &slow].concat(), 0.5, 0.5)
-            .unwrap_err()
-            .to_string();
+        let slow = [&[0.0, 12.0][..], &slow].concat();
+        assert!(!baseline(&slow).settled);
+        let e = trigger_relative(&slow, 0.5, 0.5).unwrap_err().to_string();
         assert!(e.contains("too short for the liquid to settle"), "{e}");
-        // A decay that levels off on a floor above half its peak (1.7 over 1.15 mm²).
+    }
+
+    #[test]
+    fn a_weak_push_triggers_where_its_rise_over_the_floor_has_halved() {
+        // σ rises 0.55 mm² over a floor of 1.15 and decays at 1/30 per frame: it never halves
+        // from its peak, but its rise over the floor halves at t = 30 ln 2 ≈ 21 (frame 22 here,
+        // after the leading 0).
         let weak: Vec<f64> = (0..700)
             .map(|t| 1.15 + 0.55 * (-(t as f64) / 30.0).exp())
             .collect();
-        let e = trigger_relative(&[&[0.0][..], &weak].concat(), 0.5, 0.5)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("noise floor"), "{e}");
+        let weak = [&[0.0][..], &weak].concat();
+        let b = baseline(&weak);
+        assert!(b.settled && (b.level - 1.15).abs() < 1e-3, "{b:?}");
+        assert_eq!(trigger_relative(&weak, 0.5, 0.5).unwrap(), 22);
+        // d_raw is in units of the threshold it fired at, 1.15 + ½ × 0.55.
+        let (start, d) = crop(&weak, 0.5, 0.5, 500).unwrap();
+        let theta = b.level + 0.5 * (1.7 - b.level);
+        assert_eq!(start, 22);
+        assert!((d[0] - weak[22] / theta).abs() < 1e-12 && d[0] < 1.0);
+        assert!((d[499] - 1.15 / theta).abs() < 1e-3);
     }
 
     #[test]

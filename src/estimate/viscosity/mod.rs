@@ -15,9 +15,11 @@
 //! Choices where the paper is open, in one place: the variance window n = 15 frames; σ as the
 //! mean of the variance map (the text's "selective mean"; its formula prints a max); the
 //! threshold θ_sigma, "manually tuned" in the paper, is a floor set from the training set to
-//! 0.3 × the 10th percentile of the sequences' peak σ, and the trigger also waits for σ to halve
+//! 0.3 × the 10th percentile of the sequences' peak σ, and the trigger also waits for σ's rise
+//! over the level it settles to (the sensor's noise floor, read from the recording) to halve
 //! from its running peak ([`crop::trigger_relative`]: one fixed θ cannot suit peaks that differ
-//! tenfold between containers); PCA fitted once on the whole training set (unsupervised), leave-one-out applied to
+//! tenfold between containers, and a rise measured from 0 never halves where the push lifts σ
+//! less than twice over the floor); PCA fitted once on the whole training set (unsupervised), leave-one-out applied to
 //! the classifier and the regression; regression inputs standardised (least squares is invariant
 //! to it, the conditioning is not); the weights λ = c/N with c found by Nelder–Mead at the grid's
 //! middle (started from the best points of a log grid), as the paper's search converged to
