@@ -425,7 +425,7 @@ impl ViscosityReport {
         );
         let _ = writeln!(
             s,
-            "Training set: `{}`. Classes: {}. θ_sigma floor {:.4} mm², relative trigger ρ = {}, variance window n = {}, N_raw = {}.\n",
+            "Training set: `{}`. Classes: {}. θ_sigma floor {:.4} mm², relative trigger ρ = {} (of σ's rise over the level it settles to), variance window n = {}, N_raw = {}.\n",
             self.training.dataset.display(),
             m.classes
                 .iter()

@@ -63,7 +63,7 @@ pub fn cylinder_regime(
     };
     // The wall layer's theory needs a layer thin against the radius (≤ 10 %): beyond it (yogurt,
     // honey) the liquid is outside the model.
-    if !(depth_m > 0.0) || layer > 0.1 * radius_m {
+    if depth_m.is_nan() || depth_m <= 0.0 || layer > 0.1 * radius_m {
         return Ok(overdamped);
     }
     let Some(factors) = bottom_layer_factors(depth_m / layer) else {
