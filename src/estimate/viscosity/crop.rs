@@ -78,6 +78,11 @@ pub fn baseline(sigma: &[f64]) -> Baseline {
 /// the floor (small bowls at low fill) trigger too; a rise under 3 × the floor's flicker is no
 /// push at all.
 pub fn trigger_relative(sigma: &[f64], floor: f64, rho: f64) -> Result<usize> {
+    fire(sigma, floor, rho).map(|(t, _)| t)
+}
+
+/// [`trigger_relative`]'s frame and the threshold θ_t it fired at, mm².
+fn fire(sigma: &[f64], floor: f64, rho: f64) -> Result<(usize, f64)> {
     let b = baseline(sigma);
     if b.settled && b.peak_blurred - b.level < 3.0 * b.flicker {
         bail!(
@@ -94,7 +99,7 @@ pub fn trigger_relative(sigma: &[f64], floor: f64, rho: f64) -> Result<usize> {
         if s > theta {
             armed = true;
         } else if armed && s < theta {
-            return Ok(t);
+            return Ok((t, theta));
         }
     }
     if !armed {
@@ -131,10 +136,7 @@ pub fn trigger(sigma: &[f64], theta: f64) -> Result<usize> {
 /// amplitude α is implicitly normalized by the data-recording mechanism"); with the threshold
 /// following the peak, dividing by it keeps that property (d_raw starts at 1 whatever the push).
 pub fn crop(sigma: &[f64], floor: f64, rho: f64, n_raw: usize) -> Result<(usize, Vec<f64>)> {
-    let start = trigger_relative(sigma, floor, rho)?;
-    let peak = sigma[..=start].iter().copied().fold(0.0, f64::max);
-    let level = baseline(sigma).level;
-    let theta = floor.max(level + rho * (peak - level));
+    let (start, theta) = fire(sigma, floor, rho)?;
     if start + n_raw > sigma.len() {
         bail!(
             "the sequence is too short: the trigger fires at frame {start}, and N_raw = {n_raw} more frames need {} (it has {})",
