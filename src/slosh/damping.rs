@@ -16,7 +16,7 @@
 //! bowl at low fill, where δ/h reaches 0.1–0.3 for cream and buttermilk) gets the exact long-wave
 //! solution of a viscous layer on a no-slip bottom instead ([`bottom_layer_factors`]): the
 //! liquid still rings there, more heavily damped, and stops ringing only when the layer fills it
-//! (h ≲ 0.4 δ).
+//! (h ≲ 0.85 δ).
 
 use super::modes::Mode;
 
@@ -103,8 +103,8 @@ pub struct BottomLayerFactors {
 /// dependence e^(−iωt)): the horizontal velocity is u ∝ 1 − cosh μ(h − z)/cosh μh with
 /// μ² = −iω/ν, and continuity gives ω² = ω₀² F(μh), F(z) = 1 − tanh z / z. For h ≫ δ,
 /// F ≈ 1 − δ(1 + i)/(2h): ω ≈ ω₀ − (1 + i) ω₀ δ/(4h), the thin bottom layer's damping and shift.
-/// The root is followed by Newton's method from ω₀ in units of ω₀ (so only h/δ enters:
-/// μh = (h/δ) sqrt(−2i ω/ω₀)); `None` where it reaches the imaginary axis (Re ω ≤ 0.01 ω₀) or
+/// The root is followed by Newton's method in units of ω₀ (so only h/δ enters:
+/// μh = (h/δ) sqrt(−2i ω/ω₀)), continued from h = 50 δ down to the wanted depth; `None` where it reaches the imaginary axis (Re ω ≤ 0.01 ω₀) or
 /// Newton fails to converge. Beyond the shallow limit the factors are used as a correction to
 /// the finite-kh bottom term: they differ from 1 only where δ/h is not small, which in our
 /// containers is shallow liquid (kh < 1).
@@ -203,13 +203,18 @@ mod tests {
     use super::*;
     use crate::slosh::modes::Cylinder;
 
-    fn cup() -> (Cylinder, Mode) {
-        let c = Cylinder {
-            radius_m: 0.05,
-            depth_m: 0.05,
+    /// A water-density cylinder without surface tension.
+    fn cylinder(radius_m: f64, depth_m: f64) -> Cylinder {
+        Cylinder {
+            radius_m,
+            depth_m,
             sigma_n_m: 0.0,
             rho_kg_m3: 1000.0,
-        };
+        }
+    }
+
+    fn cup() -> (Cylinder, Mode) {
+        let c = cylinder(0.05, 0.05);
         (c, c.mode(1, 1))
     }
 
@@ -234,12 +239,7 @@ mod tests {
     fn deep_fill_log_decrement_follows_the_closed_form() {
         // Deep fill: the wall layer alone gives δ = 2π γ_BL / ω = 3.50 ν^½ R^-¾ g^-¼; the bulk
         // term 2νk² (5 % here) is taken out before comparing.
-        let c = Cylinder {
-            radius_m: 0.05,
-            depth_m: 0.5,
-            sigma_n_m: 0.0,
-            rho_kg_m3: 1000.0,
-        };
+        let c = cylinder(0.05, 0.5);
         let m = c.mode(1, 1);
         let nu = 1e-6;
         let Regime::Oscillating { gamma, .. } = cylinder_regime(&m, 0.05, 0.5, nu, 1.0).unwrap()
@@ -285,12 +285,7 @@ mod tests {
         // Paper 2's cream (20 cSt) 11 mm deep on a 45 mm radius (a small bowl at 40 % fill):
         // δ = 1.8 mm, a sixth of the depth. The liquid rings (it did in the paper's trials),
         // damped within 15 % of the thin-layer formula's value.
-        let c = Cylinder {
-            radius_m: 0.045,
-            depth_m: 0.011,
-            sigma_n_m: 0.0,
-            rho_kg_m3: 1000.0,
-        };
+        let c = cylinder(0.045, 0.011);
         let m = c.mode(1, 1);
         let nu = 20e-6;
         let Regime::Oscillating { gamma, omega_d } =
