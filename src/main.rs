@@ -243,6 +243,11 @@ enum EvalWhat {
         /// Report folder (default: DATASET/eval_viscosity).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// How the regression's (N_d, N_ft) is chosen from its leave-one-out RMSE map:
+        /// `minimum` (paper 2) or `one-se` (the fewest components within one standard error
+        /// of the minimum).
+        #[arg(long, value_enum, default_value_t)]
+        regression_selection: liquidsim::estimate::viscosity::models::RegressionSelection,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -294,11 +299,18 @@ fn run(cli: Cli) -> Result<()> {
                     dataset,
                     test,
                     out,
+                    regression_selection,
                     quiet,
                 },
         } => {
             let out = out.unwrap_or_else(|| dataset.join("eval_viscosity"));
-            let report = liquidsim::eval::viscosity::evaluate(&dataset, &test, &out, quiet)?;
+            let report = liquidsim::eval::viscosity::evaluate(
+                &dataset,
+                &test,
+                &out,
+                regression_selection,
+                quiet,
+            )?;
             print!("{}", report.summary());
             println!("report -> {}", out.join("report.md").display());
             Ok(())

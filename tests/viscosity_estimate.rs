@@ -120,6 +120,60 @@ fn eval_viscosity_on_the_reduced_sweep() {
         .unwrap()
         .is_finite());
 
+    // The one-standard-error rule for the regression's (N_d, N_ft): a model no larger than the
+    // minimum's, whose E_R lies within the recorded bound (the minimum plus its standard error),
+    // and which still orders the liquids.
+    let out_se = tmp.path().join("eval_one_se");
+    ok(&liquidsim(&[
+        "eval",
+        "viscosity",
+        data.to_str().unwrap(),
+        "--out",
+        out_se.to_str().unwrap(),
+        "--regression-selection",
+        "one-se",
+        "--quiet",
+    ]));
+    let read = |p: std::path::PathBuf| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let (m_min, m_se) = (read(model.clone()), read(out_se.join("model.json")));
+    assert_eq!(m_min["search"]["regression_selection"], "minimum_error");
+    assert_eq!(m_se["search"]["regression_selection"], "one_standard_error");
+    let size = |m: &Value| {
+        m["regression_params"]["n_d"].as_u64().unwrap()
+            + m["regression_params"]["n_ft"].as_u64().unwrap()
+    };
+    assert!(size(&m_se) <= size(&m_min));
+    let best = m_se["search"]["regression"]["best_error"].as_f64().unwrap();
+    let bound = m_se["search"]["regression_bound"].as_f64().unwrap();
+    let (d, f) = (
+        m_se["regression_params"]["n_d"].as_u64().unwrap() as usize,
+        m_se["regression_params"]["n_ft"].as_u64().unwrap() as usize,
+    );
+    let chosen = m_se["search"]["regression"]["error"][d - 1][f - 1]
+        .as_f64()
+        .unwrap();
+    assert!(
+        best <= chosen && chosen <= bound && bound > best,
+        "{best} {chosen} {bound}"
+    );
+    let r_se = read(out_se.join("report.json"));
+    let seqs_se = r_se["training"]["sequences"].as_array().unwrap();
+    let mean_se = |liquid: &str| {
+        let v: Vec<f64> = seqs_se
+            .iter()
+            .filter(|s| s["truth"]["liquid"] == liquid)
+            .map(|s| s["viscosity_cst"].as_f64().unwrap())
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (m, c, b) = (mean_se("milk"), mean_se("cream"), mean_se("buttermilk"));
+    assert!(
+        m < c && c < b,
+        "one-se: milk {m:.1}, cream {c:.1}, buttermilk {b:.1} cSt"
+    );
+
     // Bad input: a folder that is no sequence, a damaged model, a sequence too short for N_raw.
     let err = |o: Output| {
         assert_eq!(o.status.code(), Some(1));

@@ -9,7 +9,8 @@
 //! Also a physics check the paper could not make: the fitted decay k against the model's 2γ.
 
 use crate::estimate::viscosity::{
-    self, models, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal, Trial, ViscosityModel,
+    self, models, models::RegressionSelection, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal,
+    Trial, ViscosityModel,
 };
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
@@ -248,12 +249,14 @@ fn signals(truths: &[SequenceTruth], quiet: bool) -> Vec<Result<Vec<f64>, String
     out
 }
 
-/// Trains on `train`, evaluates leave-one-out and on every `tests` dataset, and writes
-/// report.md, report.json, model.json and the plots into `out`.
+/// Trains on `train` (the regression's (N_d, N_ft) chosen by `selection`), evaluates
+/// leave-one-out and on every `tests` dataset, and writes report.md, report.json, model.json
+/// and the plots into `out`.
 pub fn evaluate(
     train: &Path,
     tests: &[PathBuf],
     out: &Path,
+    selection: models::RegressionSelection,
     quiet: bool,
 ) -> Result<ViscosityReport> {
     let truths = read_dataset(train)?;
@@ -289,6 +292,7 @@ pub fn evaluate(
         classes.clone(),
         DEFAULT_WINDOW,
         viscosity::crop::N_RAW,
+        selection,
     )?;
     // Leave-one-out predictions over the trials that trained the model (in its order).
     let proj: Vec<_> = model.training.iter().map(|t| t.0.clone()).collect();
@@ -371,7 +375,8 @@ pub fn evaluate(
     }
     let report = ViscosityReport {
         e_nn: model.search.nn.best_error,
-        e_r_cst: model.search.regression.best_error,
+        // The chosen regression's E_R (the map's minimum only under the paper's rule).
+        e_r_cst: (loo.iter().map(|e| e * e).sum::<f64>() / loo.len().max(1) as f64).sqrt(),
         training,
         tests: test_results,
         k_over_2gamma: k_ratio
@@ -465,6 +470,19 @@ impl ViscosityReport {
             s,
             "| regression parameters | ({}, {}, 1, 1) | ({}, {}, {}, {}) |",
             m.regression_params.n_d, m.regression_params.n_ft, pr.0, pr.1, pr.2, pr.3
+        );
+        let rule = match (m.search.regression_selection, m.search.regression_bound) {
+            (RegressionSelection::OneStandardError, Some(b)) => format!(
+                "fewest components with E_R ≤ {b:.2} cSt (the minimum {:.2} at ({}, {}) plus one standard error)",
+                m.search.regression.best_error,
+                m.search.regression.best.n_d,
+                m.search.regression.best.n_ft
+            ),
+            _ => "the lowest E_R".to_string(),
+        };
+        let _ = writeln!(
+            s,
+            "| regression (N_d, N_ft) chosen by | {rule} | the lowest E_R |"
         );
         let _ = writeln!(s, "| failed sequences | {f}/{n} | — |\n");
         let _ = writeln!(

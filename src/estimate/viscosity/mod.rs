@@ -23,7 +23,10 @@
 //! the classifier and the regression; regression inputs standardised (least squares is invariant
 //! to it, the conditioning is not); the weights λ = c/N with c found by Nelder–Mead at the grid's
 //! middle (started from the best points of a log grid), as the paper's search converged to
-//! λ_d = 5/N_d, λ_ft = 1/N_ft.
+//! λ_d = 5/N_d, λ_ft = 1/N_ft. The regression's (N_d, N_ft) is the paper's minimum of E_R by
+//! default; [`models::RegressionSelection::OneStandardError`] takes instead the fewest components
+//! within one standard error of that minimum (E_R's map is flat near its minimum, and models of
+//! equal training E_R extrapolate to unseen containers very differently).
 
 pub mod crop;
 pub mod features;
@@ -35,7 +38,7 @@ pub mod surface;
 use anyhow::{bail, Context, Result};
 use crop::DecayFit;
 use features::{power_spectrum, FeatureParams, Pca, Projections};
-use models::{PolyRegression, SearchMap};
+use models::{PolyRegression, RegressionSelection, SearchMap};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -131,6 +134,14 @@ pub struct Search {
     pub nn: SearchMap,
     /// E_R (cSt) over the grid.
     pub regression: SearchMap,
+    /// How `regression_params` was chosen from `regression` (models written before the choice
+    /// existed took the minimum).
+    #[serde(default)]
+    pub regression_selection: RegressionSelection,
+    /// The E_R bound the one-standard-error rule applied (the minimum plus its standard error),
+    /// cSt; `None` under the paper's minimum.
+    #[serde(default)]
+    pub regression_bound: Option<f64>,
 }
 
 /// One labelled training recording.
@@ -153,13 +164,14 @@ pub const MAX_COMPONENTS: usize = 20;
 
 impl ViscosityModel {
     /// Trains on `signals` (σ[t] with class labels into `classes`): θ_sigma, the crops, both PCAs,
-    /// the parameter searches and the final regression. Recordings whose trial fails are left out
-    /// (reported per recording in the returned list).
+    /// the parameter searches and the final regression, its (N_d, N_ft) chosen by `selection`.
+    /// Recordings whose trial fails are left out (reported per recording in the returned list).
     pub fn train(
         signals: &[TrainingSignal],
         classes: Vec<LiquidClass>,
         window: usize,
         n_raw: usize,
+        selection: RegressionSelection,
     ) -> Result<(ViscosityModel, TrainingTrials)> {
         let mut peaks: Vec<f64> = signals
             .iter()
@@ -263,7 +275,21 @@ impl ViscosityModel {
                 proj.len()
             );
         }
-        let regression_params = regression_map.best;
+        let (regression_params, regression_bound) = match selection {
+            RegressionSelection::MinimumError => (regression_map.best, None),
+            RegressionSelection::OneStandardError => {
+                let (_, loo) = PolyRegression::fit(
+                    &models::features_all(&proj, &regression_map.best),
+                    &targets,
+                );
+                let se = loo
+                    .as_deref()
+                    .and_then(models::rmse_standard_error)
+                    .unwrap_or(0.0);
+                let bound = regression_map.best_error + se;
+                (models::simplest_within(&regression_map, bound), Some(bound))
+            }
+        };
         let (regression, _) =
             PolyRegression::fit(&models::features_all(&proj, &regression_params), &targets);
         Ok((
@@ -283,6 +309,8 @@ impl ViscosityModel {
                     weights: (c_d, c_ft),
                     nn: nn_map,
                     regression: regression_map,
+                    regression_selection: selection,
+                    regression_bound,
                 },
             },
             trials,

@@ -241,6 +241,66 @@ pub fn grid_search(
     }
 }
 
+/// How the regression's (N_d, N_ft) is chosen from its E_R map.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum RegressionSelection {
+    /// Paper 2 (§V-C): the lowest E_R.
+    #[default]
+    #[value(name = "minimum")]
+    MinimumError,
+    /// The fewest inputs (N_d + N_ft; ties: the lower E_R) whose E_R lies within one standard
+    /// error of the lowest: Breiman et al.'s one-standard-error rule (Hastie, Tibshirani &
+    /// Friedman 2009, §7.10). Not the paper's: on a flat E_R map the minimum is decided by the
+    /// training set's noise, and models of equal E_R can extrapolate very differently.
+    #[value(name = "one-se")]
+    OneStandardError,
+}
+
+/// Standard error of a leave-one-out RMSE, from its residuals `e`: the standard error of the
+/// mean of e² (sample standard deviation over √n), carried to the root by the delta method,
+/// SE(√M) ≈ SE(M)/(2√M). `None` for fewer than two residuals or a zero RMSE.
+pub fn rmse_standard_error(e: &[f64]) -> Option<f64> {
+    let n = e.len();
+    if n < 2 {
+        return None;
+    }
+    let sq: Vec<f64> = e.iter().map(|x| x * x).collect();
+    let mse = sq.iter().sum::<f64>() / n as f64;
+    if mse <= 0.0 {
+        return None;
+    }
+    let var = sq.iter().map(|s| (s - mse).powi(2)).sum::<f64>() / (n - 1) as f64;
+    Some((var / n as f64).sqrt() / (2.0 * mse.sqrt()))
+}
+
+/// The cell of `map` with the fewest components (N_d + N_ft) whose error is at most `bound`
+/// (ties: the lower error, then the lower N_d), with `map.best`'s weights; `map.best` if none.
+pub fn simplest_within(map: &SearchMap, bound: f64) -> FeatureParams {
+    let mut pick: Option<(usize, f64, FeatureParams)> = None;
+    for (d, row) in map.error.iter().enumerate() {
+        for (f, e) in row.iter().enumerate() {
+            let Some(e) = *e else { continue };
+            if e > bound {
+                continue;
+            }
+            let size = d + f + 2;
+            let better = pick
+                .as_ref()
+                .is_none_or(|(s, pe, _)| size < *s || (size == *s && e < *pe));
+            if better {
+                let p = FeatureParams {
+                    n_d: d + 1,
+                    n_ft: f + 1,
+                    ..map.best
+                };
+                pick = Some((size, e, p));
+            }
+        }
+    }
+    pick.map_or(map.best, |(_, _, p)| p)
+}
+
 /// Features of every projection under `p`.
 pub fn features_all(proj: &[Projections], p: &FeatureParams) -> Vec<Vec<f64>> {
     proj.iter().map(|x| x.features(p)).collect()
@@ -296,6 +356,51 @@ mod tests {
         assert!(regression_loo_rmse(&x, &y2).unwrap() < 1e-9);
         // More terms than samples: no leave-one-out error.
         assert!(regression_loo_rmse(&x[..4], &y[..4]).is_none());
+    }
+
+    #[test]
+    fn standard_error_of_an_rmse_matches_the_closed_form() {
+        // e² = 0, 4, 0, 4: MSE 2, sample variance of e² 16/3, SE(MSE) = √(16/3)/2, and the
+        // RMSE's SE = SE(MSE)/(2√2).
+        let se = rmse_standard_error(&[0.0, 2.0, 0.0, -2.0]).unwrap();
+        let expect = (16.0f64 / 3.0).sqrt() / 2.0 / (2.0 * 2f64.sqrt());
+        assert!((se - expect).abs() < 1e-12, "{se} vs {expect}");
+        // Equal squared residuals: no spread, no standard error.
+        assert!(rmse_standard_error(&[1.0, -1.0, 1.0]).unwrap().abs() < 1e-15);
+        assert!(rmse_standard_error(&[1.0]).is_none());
+        assert!(rmse_standard_error(&[0.0, 0.0]).is_none());
+    }
+
+    #[test]
+    fn one_standard_error_rule_takes_the_smallest_model_within_the_bound() {
+        let best = FeatureParams {
+            n_d: 3,
+            n_ft: 3,
+            lambda_d: 1.0,
+            lambda_ft: 1.0,
+        };
+        // E_R over N_d (rows) × N_ft (columns) = 1…3; the minimum 9.0 sits at (3, 3).
+        let map = SearchMap {
+            error: vec![
+                vec![Some(12.0), Some(9.6), None],
+                vec![Some(9.4), Some(9.3), Some(9.2)],
+                vec![Some(11.0), Some(9.5), Some(9.0)],
+            ],
+            best,
+            best_error: 9.0,
+        };
+        // Within 0.5: (1, 2) at 9.6 is out, (2, 1) at 9.4 has the fewest components.
+        let p = simplest_within(&map, 9.5);
+        assert_eq!((p.n_d, p.n_ft, p.lambda_d), (2, 1, 1.0));
+        // Within 0.7: (1, 2) at 9.6 ties (2, 1) on size; the lower error wins.
+        let p = simplest_within(&map, 9.7);
+        assert_eq!((p.n_d, p.n_ft), (2, 1));
+        // A bound wide enough for (1, 1) at 12 takes it.
+        let p = simplest_within(&map, 12.0);
+        assert_eq!((p.n_d, p.n_ft), (1, 1));
+        // A zero band keeps the minimum.
+        let p = simplest_within(&map, 9.0);
+        assert_eq!((p.n_d, p.n_ft), (3, 3));
     }
 
     #[test]
