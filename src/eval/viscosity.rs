@@ -549,7 +549,8 @@ fn conditions_table(s: &mut String, d: &DatasetResults) {
         "| condition (container, fill, liquid) | NN correct | regression ν [cSt] | true ν |\n| --- | --- | --- | --- |"
     );
     for (c, (ok, n, m, sd, nu)) in d.by_condition() {
-        let _ = writeln!(s, "| {c} | {ok}/{n} | {m:.1} ± {sd:.1} | {nu} |");
+        // The truth is an f32 in the sweep's liquid table: one decimal shows it as written.
+        let _ = writeln!(s, "| {c} | {ok}/{n} | {m:.1} ± {sd:.1} | {nu:.1} |");
     }
     s.push('\n');
 }
