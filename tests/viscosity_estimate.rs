@@ -9,6 +9,20 @@ use std::process::Output;
 
 use common::{expect_ok as ok, run_cli as liquidsim};
 
+/// Mean regressed viscosity (cSt) of a report's sequences per training liquid: (milk, cream,
+/// buttermilk).
+fn liquid_means(seqs: &[Value]) -> (f64, f64, f64) {
+    let mean = |liquid: &str| {
+        let v: Vec<f64> = seqs
+            .iter()
+            .filter(|s| s["truth"]["liquid"] == liquid)
+            .map(|s| s["viscosity_cst"].as_f64().unwrap())
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    (mean("milk"), mean("cream"), mean("buttermilk"))
+}
+
 #[test]
 fn eval_viscosity_on_the_reduced_sweep() {
     let tmp = tempfile::tempdir().unwrap();
@@ -53,15 +67,7 @@ fn eval_viscosity_on_the_reduced_sweep() {
     assert!((wrong as f64) < 0.05 * 30.0, "{wrong} NN errors");
     assert!(report["e_nn"].as_f64().unwrap() < 0.05);
     // The regression orders the liquids: mean leave-one-out viscosity milk < cream < buttermilk.
-    let mean = |liquid: &str| {
-        let v: Vec<f64> = seqs
-            .iter()
-            .filter(|s| s["truth"]["liquid"] == liquid)
-            .map(|s| s["viscosity_cst"].as_f64().unwrap())
-            .collect();
-        v.iter().sum::<f64>() / v.len() as f64
-    };
-    let (m, c, b) = (mean("milk"), mean("cream"), mean("buttermilk"));
+    let (m, c, b) = liquid_means(seqs);
     assert!(
         m < c && c < b,
         "milk {m:.1}, cream {c:.1}, buttermilk {b:.1} cSt"
@@ -160,15 +166,7 @@ fn eval_viscosity_on_the_reduced_sweep() {
     );
     let r_se = read(out_se.join("report.json"));
     let seqs_se = r_se["training"]["sequences"].as_array().unwrap();
-    let mean_se = |liquid: &str| {
-        let v: Vec<f64> = seqs_se
-            .iter()
-            .filter(|s| s["truth"]["liquid"] == liquid)
-            .map(|s| s["viscosity_cst"].as_f64().unwrap())
-            .collect();
-        v.iter().sum::<f64>() / v.len() as f64
-    };
-    let (m, c, b) = (mean_se("milk"), mean_se("cream"), mean_se("buttermilk"));
+    let (m, c, b) = liquid_means(seqs_se);
     assert!(
         m < c && c < b,
         "one-se: milk {m:.1}, cream {c:.1}, buttermilk {b:.1} cSt"
