@@ -43,6 +43,14 @@ pub struct World {
     pub tri_info: Vec<GpuTriInfo>,
     /// Shading normals of each triangle, same order.
     pub tri_normals: Vec<GpuTriNormals>,
+    /// Geometric unit normal of each triangle, same order (CPU only: computed once at build
+    /// instead of a cross product and a square root per hit; the GPU computes its own).
+    pub geo_normals: Vec<Vec3A>,
+    /// Per triangle, whether light passes its surface: bit 0 in the IR band, bit 1 in the RGB
+    /// band (an interface between two media that are clear there; see
+    /// [`World::is_clear_interface`]). Derived from `tri_info`, `materials` and `media` at build,
+    /// so one load replaces three dependent ones per hit.
+    pub clear_bands: Vec<u8>,
     /// The BVH over `triangles` (its `primitive_indices` are the identity after reordering).
     pub bvh: Bvh2,
     /// Materials, indexed by `GpuTriInfo::material`.
@@ -119,15 +127,22 @@ impl World {
         };
         // Reorder the triangle arrays into leaf order so leaves index them directly (GPU-friendly).
         let order = std::mem::take(&mut bvh.primitive_indices);
-        let triangles = order.iter().map(|&i| tris[i as usize]).collect();
-        let tri_info = order.iter().map(|&i| info[i as usize]).collect();
+        let triangles: Vec<Triangle> = order.iter().map(|&i| tris[i as usize]).collect();
+        let tri_info: Vec<GpuTriInfo> = order.iter().map(|&i| info[i as usize]).collect();
         let tri_normals = order.iter().map(|&i| normals[i as usize]).collect();
+        let geo_normals = triangles.iter().map(triangle_normal).collect();
+        let clear_bands = tri_info
+            .iter()
+            .map(|info| clear_bands(info, &materials, &media))
+            .collect();
         bvh.primitive_indices = (0..order.len() as u32).collect();
         let bvh_depth = tree_depth(&bvh.nodes);
         World {
             triangles,
             tri_info,
             tri_normals,
+            geo_normals,
+            clear_bands,
             bvh,
             materials,
             media,
@@ -148,10 +163,30 @@ impl World {
     }
 
     /// Geometric unit normal of triangle `i` (counter-clockwise winding).
+    #[inline]
     pub fn geometric_normal(&self, i: usize) -> Vec3A {
-        let t = &self.triangles[i];
-        (t.v1 - t.v0).cross(t.v2 - t.v0).normalize()
+        self.geo_normals[i]
     }
+}
+
+/// Bit 0: `info`'s surface lets IR through; bit 1: it lets visible light through. A surface
+/// does in a band when it is a refracting interface and neither medium beside it is diffuse there.
+fn clear_bands(info: &GpuTriInfo, materials: &[GpuMaterial], media: &[GpuMedium]) -> u8 {
+    if materials[info.material as usize].kind != crate::gpu_types::material_kind::INTERFACE {
+        return 0;
+    }
+    let (front, back) = (
+        &media[info.front_medium as usize],
+        &media[info.back_medium as usize],
+    );
+    let ir = front.diffuse_ir == 0 && back.diffuse_ir == 0;
+    let rgb = front.diffuse_rgb == 0 && back.diffuse_rgb == 0;
+    ir as u8 | (rgb as u8) << 1
+}
+
+/// Unit normal of `t` by its counter-clockwise winding.
+fn triangle_normal(t: &Triangle) -> Vec3A {
+    (t.v1 - t.v0).cross(t.v2 - t.v0).normalize()
 }
 
 /// Depth of a Bvh2 node array (inner nodes have their two children at `first_index`, +1).

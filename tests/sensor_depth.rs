@@ -204,3 +204,31 @@ fn raw_height_follows_paper_one(mode: &str) {
         "only {checked} configurations had a visible surface"
     );
 }
+
+/// The ideal image renders a row at a time (directions, traces, depths in separate passes):
+/// it must equal the one-pixel oracle `pixel_depth` bit for bit, refracted pixels included.
+#[test]
+fn ideal_image_equals_the_per_pixel_oracle() {
+    use liquidsim::depth::ideal;
+    let s = scene("water", 0.75, 35.0, 0.7, "ideal", 0.042);
+    let rig = &s.sensor.as_ref().unwrap().rig;
+    let depth = ideal::render(&s.world, s.surface.as_ref(), rig);
+    let k = rig.ir.intrinsics;
+    let (mut refracted, mut valid) = (0, 0);
+    for v in 0..k.height {
+        for u in 0..k.width {
+            let oracle = ideal::pixel_depth(&s.world, s.surface.as_ref(), rig, u, v);
+            let got = depth.z[(v * k.width + u) as usize];
+            assert_eq!(got.to_bits(), oracle.to_bits(), "pixel ({u}, {v})");
+            valid += (got > 0.0) as u32;
+            let path = ideal::trace_pixel(&s.world, s.surface.as_ref(), rig, u as f32, v as f32);
+            refracted += path.is_some_and(|p| p.end.interfaces > 0 && got > 0.0) as u32;
+        }
+    }
+    // The comparison means something: most pixels read a depth, and many see through water.
+    assert!(valid > k.width * k.height / 2, "{valid} valid pixels");
+    assert!(
+        refracted > 1000,
+        "{refracted} refracted pixels with a depth"
+    );
+}

@@ -199,11 +199,21 @@ pub fn preflight(sweep: &Sweep, yes: bool) -> Result<()> {
         k += per_combination;
     }
     if let Some(opts) = sequence_options(sweep) {
-        // Each trial draws its own push: check that none spills before rendering any.
-        for index in 0..n {
-            let spec = sweep.sample(index);
-            let (_, scene) = sample_scene(sweep, &spec)?;
-            pipeline::plan_sequence(&scene, Path::new(&describe(sweep, &spec)), &opts)?;
+        // Each trial draws its own push: check that none spills before rendering any. Each
+        // check builds the trial's scene (its sensor's reference image included), about 0.1 s
+        // each: in parallel, and the first failing trial by index is the one reported.
+        use rayon::prelude::*;
+        let first_error = (0..n)
+            .into_par_iter()
+            .map(|index| -> Result<()> {
+                let spec = sweep.sample(index);
+                let (_, scene) = sample_scene(sweep, &spec)?;
+                pipeline::plan_sequence(&scene, Path::new(&describe(sweep, &spec)), &opts)?;
+                Ok(())
+            })
+            .find_first(|r| r.is_err());
+        if let Some(e) = first_error {
+            return e;
         }
     }
     Ok(())

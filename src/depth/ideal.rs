@@ -15,6 +15,7 @@ use crate::sensor::connection::{connect, Connection};
 use crate::sensor::rig::Rig;
 use crate::trace::{specular_chain, Band, ChainEnd};
 use crate::world::World;
+use glam::Vec3;
 use rayon::prelude::*;
 
 /// What the IR pixel (u, v) sees of the projector: the diffuse point and its connection.
@@ -34,7 +35,17 @@ pub fn trace_pixel(
     u: f32,
     v: f32,
 ) -> Option<PixelPath> {
-    let dir = rig.ir.ray_direction(u, v);
+    trace_ray(world, surface, rig, rig.ir.ray_direction(u, v))
+}
+
+/// [`trace_pixel`] for the IR camera's unit ray direction `dir` (callers that trace a whole row
+/// compute the row's directions first, in one vectorisable pass).
+pub fn trace_ray(
+    world: &World,
+    surface: Option<&FreeSurface>,
+    rig: &Rig,
+    dir: Vec3,
+) -> Option<PixelPath> {
     let end = specular_chain(world, rig.ir.position, dir, Band::Ir, 8)?;
     let in_liquid = end.hit.incoming_medium(world) == MEDIUM_LIQUID;
     let light = connect(
@@ -52,14 +63,18 @@ pub fn trace_pixel(
 
 /// The sensor's depth at pixel (u, v) from the traced projector coordinates, 0 if none.
 pub fn pixel_depth(world: &World, surface: Option<&FreeSurface>, rig: &Rig, u: u32, v: u32) -> f32 {
-    let Some(PixelPath {
-        light: Some(light), ..
-    }) = trace_pixel(world, surface, rig, u as f32, v as f32)
-    else {
+    let light = trace_pixel(world, surface, rig, u as f32, v as f32).and_then(|p| p.light);
+    light_depth(rig, u, v, light.map(|l| l.dir_from_source))
+}
+
+/// The depth pixel (u, v) reads when the projector's ray leaving along `dir_from_source` lights
+/// what it sees (0 for `None`, a row mismatch or a depth out of range).
+pub fn light_depth(rig: &Rig, u: u32, v: u32, dir_from_source: Option<Vec3>) -> f32 {
+    let Some(dir_from_source) = dir_from_source else {
         return 0.0;
     };
     let k = rig.ir.intrinsics;
-    let d = rig.ir.rotation.transpose() * light.dir_from_source;
+    let d = rig.ir.rotation.transpose() * dir_from_source;
     if d.z <= 0.0 {
         return 0.0;
     }
@@ -77,13 +92,30 @@ pub fn pixel_depth(world: &World, surface: Option<&FreeSurface>, rig: &Rig, u: u
     }
 }
 
-/// The whole `ideal` depth image.
+/// The whole `ideal` depth image: [`pixel_depth`] of every pixel, a row at a time in three
+/// passes (ray directions, traces, depths) so that the short arithmetic chains before and after
+/// each trace run back to back instead of stalling it.
 pub fn render(world: &World, surface: Option<&FreeSurface>, rig: &Rig) -> DepthImage {
     let k = rig.ir.intrinsics;
-    let z = (0..k.height)
-        .into_par_iter()
-        .flat_map_iter(|v| (0..k.width).map(move |u| pixel_depth(world, surface, rig, u, v)))
-        .collect();
+    let width = k.width as usize;
+    let mut z = vec![0.0f32; width * k.height as usize];
+    z.par_chunks_mut(width.max(1)).enumerate().for_each_init(
+        || (Vec::with_capacity(width), Vec::with_capacity(width)),
+        |(dirs, lights), (v, row)| {
+            let v = v as u32;
+            dirs.clear();
+            dirs.extend((0..k.width).map(|u| rig.ir.ray_direction(u as f32, v as f32)));
+            lights.clear();
+            lights.extend(dirs.iter().map(|&dir| {
+                trace_ray(world, surface, rig, dir)
+                    .and_then(|p| p.light)
+                    .map(|l| l.dir_from_source)
+            }));
+            for (u, (out, light)) in row.iter_mut().zip(lights.iter()).enumerate() {
+                *out = light_depth(rig, u as u32, v, *light);
+            }
+        },
+    );
     DepthImage {
         width: k.width,
         height: k.height,

@@ -10,10 +10,10 @@
 
 use crate::geometry::{FreeSurface, Label};
 use crate::optics::fresnel_dielectric;
+use crate::trace::bvh;
 use crate::trace::cpu::{Band, RAY_EPSILON_M};
 use crate::world::World;
 use glam::{DVec2, DVec3, Vec3};
-use obvhs::ray::Ray;
 
 /// Light arriving at P from a point source.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -98,7 +98,7 @@ pub fn connect(
     if !in_liquid {
         let d = source - start;
         let len = d.length();
-        let ray = Ray::new(start.into(), (d / len).into(), 0.0, len);
+        let ray = bvh::ray(start.into(), (d / len).into(), 0.0, len);
         if world.any_hit(ray).is_some() {
             return None;
         }
@@ -125,7 +125,7 @@ pub fn connect(
     let inside = x - Vec3::Z * RAY_EPSILON_M;
     let to_p = start - inside;
     let len_liquid = to_p.length();
-    let ray = Ray::new(inside.into(), (to_p / len_liquid).into(), 0.0, len_liquid);
+    let ray = bvh::ray(inside.into(), (to_p / len_liquid).into(), 0.0, len_liquid);
     if world.any_hit(ray).is_some() {
         return None;
     }

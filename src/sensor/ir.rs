@@ -36,12 +36,13 @@
 use super::projector::Pattern;
 use super::rgb::grid;
 use super::rig::Rig;
-use crate::depth::ideal::trace_pixel;
+use crate::depth::ideal::trace_ray;
 use crate::geometry::FreeSurface;
 use crate::gpu_types::material_kind;
 use crate::rng::{stream, SampleRng};
 use crate::trace::Hit;
 use crate::world::World;
+use glam::Vec3;
 use rayon::prelude::*;
 
 /// Radiometry and noise of the IR camera.
@@ -172,7 +173,22 @@ pub fn radiance(
     u: f32,
     v: f32,
 ) -> f32 {
-    let Some(path) = trace_pixel(world, surface, rig, u, v) else {
+    let dir = rig.ir.ray_direction(u, v);
+    radiance_along(world, surface, rig, pattern, settings, speckle, dir)
+}
+
+/// [`radiance`] of the IR camera's ray along unit `dir`.
+#[allow(clippy::too_many_arguments)]
+pub fn radiance_along(
+    world: &World,
+    surface: Option<&FreeSurface>,
+    rig: &Rig,
+    pattern: &Pattern,
+    settings: &IrSettings,
+    speckle: Option<&[f32]>,
+    dir: Vec3,
+) -> f32 {
+    let Some(path) = trace_ray(world, surface, rig, dir) else {
         return 0.0;
     };
     let albedo = ir_albedo(world, &path.end.hit);
@@ -258,36 +274,45 @@ fn render_with(
     detector: bool,
 ) -> IrImage {
     let k = rig.ir.intrinsics;
-    let values = (0..k.height)
-        .into_par_iter()
-        .flat_map_iter(|v| {
-            (0..k.width).map(move |u| {
-                let pixel = v * k.width + u;
-                let mut sum = 0.0;
-                for s in 0..settings.spp {
-                    let (du, dv) = cell_centre(s, settings.spp);
-                    sum += radiance(
-                        world,
-                        surface,
-                        rig,
-                        pattern,
-                        settings,
-                        factors,
-                        u as f32 - 0.5 + du,
-                        v as f32 - 0.5 + dv,
-                    );
-                }
-                let clean = sum / settings.spp as f32;
-                if detector {
-                    let mut rng =
-                        SampleRng::new(settings.seed, settings.frame, pixel, stream::IR_NOISE);
-                    add_detector_noise(clean, &mut rng)
-                } else {
-                    clean.clamp(0.0, 1023.0)
-                }
-            })
-        })
+    let (width, spp) = (k.width as usize, settings.spp as usize);
+    let cells: Vec<(f32, f32)> = (0..settings.spp)
+        .map(|s| cell_centre(s, settings.spp))
         .collect();
+    let mut values = vec![0.0f32; width * k.height as usize];
+    // A row at a time: first every sample's ray direction (one vectorisable pass), then the
+    // traces, so that the arithmetic before each trace does not stall it. The sum over a pixel's
+    // samples runs in the same order as [`radiance`] pixel by pixel: the result is the same.
+    values
+        .par_chunks_mut(width.max(1))
+        .enumerate()
+        .for_each_init(
+            || Vec::with_capacity(width * spp),
+            |dirs, (v, row)| {
+                let v = v as u32;
+                dirs.clear();
+                dirs.extend((0..k.width).flat_map(|u| {
+                    cells.iter().map(move |&(du, dv)| {
+                        rig.ir
+                            .ray_direction(u as f32 - 0.5 + du, v as f32 - 0.5 + dv)
+                    })
+                }));
+                for (u, (out, pixel_dirs)) in row.iter_mut().zip(dirs.chunks(spp)).enumerate() {
+                    let pixel = v * k.width + u as u32;
+                    let mut sum = 0.0;
+                    for &dir in pixel_dirs {
+                        sum += radiance_along(world, surface, rig, pattern, settings, factors, dir);
+                    }
+                    let clean = sum / settings.spp as f32;
+                    *out = if detector {
+                        let mut rng =
+                            SampleRng::new(settings.seed, settings.frame, pixel, stream::IR_NOISE);
+                        add_detector_noise(clean, &mut rng)
+                    } else {
+                        clean.clamp(0.0, 1023.0)
+                    };
+                }
+            },
+        );
     IrImage {
         width: k.width,
         height: k.height,

@@ -26,6 +26,20 @@ pub fn robust_inverse(d: glam::Vec3A) -> glam::Vec3A {
     glam::Vec3A::new(fix(d.x), fix(d.y), fix(d.z))
 }
 
+/// A ray from `origin` along unit `direction` over `t ∈ (tmin, tmax)` for [`traverse`], which
+/// sets its own robust 1/d: obvhs' `Ray::new` would compute a second one (three divisions per
+/// ray, on the critical path of every primary and shadow ray).
+#[inline(always)]
+pub fn ray(origin: glam::Vec3A, direction: glam::Vec3A, tmin: f32, tmax: f32) -> Ray {
+    Ray {
+        origin,
+        direction,
+        inv_direction: glam::Vec3A::ZERO,
+        tmin,
+        tmax,
+    }
+}
+
 /// Entry distance of `ray` into `node`'s box, or +∞ if it misses (slab test).
 #[inline(always)]
 fn enter(node: &Bvh2Node, ray: &Ray) -> f32 {

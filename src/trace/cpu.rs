@@ -78,7 +78,7 @@ impl Hit {
 impl World {
     /// Closest hit along `origin + t·dir`, `t ∈ (0, t_max)`; `dir` must be a unit vector.
     pub fn intersect(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Hit> {
-        let ray = Ray::new(origin.into(), dir.into(), 0.0, t_max);
+        let ray = bvh::ray(origin.into(), dir.into(), 0.0, t_max);
         let (t, prim) = self.closest_hit(ray)?;
         let ng: Vec3 = self.geometric_normal(prim).into();
         let front = ng.dot(dir) < 0.0;
@@ -114,6 +114,7 @@ impl World {
     #[inline(always)]
     fn closest_hit_portable(&self, mut ray: Ray) -> Option<(f32, usize)> {
         if self.bvh_depth >= bvh::MAX_STACK {
+            ray.inv_direction = bvh::robust_inverse(ray.direction); // `bvh::ray` leaves it unset
             let mut hit = RayHit::none();
             return self
                 .bvh
@@ -131,6 +132,7 @@ impl World {
     #[inline(always)]
     fn any_hit_portable(&self, mut ray: Ray) -> Option<usize> {
         if self.bvh_depth >= bvh::MAX_STACK {
+            ray.inv_direction = bvh::robust_inverse(ray.direction); // `bvh::ray` leaves it unset
             let mut blocker = None;
             self.bvh.ray_traverse_miss(ray, |ray, id| {
                 let t = bvh::intersect_triangle(&self.triangles[id], ray);
@@ -182,20 +184,14 @@ impl World {
     }
 
     /// Whether the surface of `hit` lets light through in `band`: a refracting interface whose
-    /// two media are clear there.
+    /// two media are clear there (precomputed per triangle in `clear_bands`).
+    #[inline]
     pub fn is_clear_interface(&self, hit: &Hit, band: Band) -> bool {
-        let info = self.tri_info[hit.prim];
-        if self.materials[info.material as usize].kind != material_kind::INTERFACE {
-            return false;
-        }
-        let diffuse = |m: u32| {
-            let m = &self.media[m as usize];
-            match band {
-                Band::Rgb => m.diffuse_rgb != 0,
-                Band::Ir => m.diffuse_ir != 0,
-            }
+        let bit = match band {
+            Band::Ir => 1,
+            Band::Rgb => 2,
         };
-        !diffuse(info.front_medium) && !diffuse(info.back_medium)
+        self.clear_bands[hit.prim] & bit != 0
     }
 
     /// Fraction of light that travels from `from` to `to` along the straight segment: 0 behind
@@ -207,7 +203,7 @@ impl World {
         let dir = delta / remaining;
         // Most shadow rays meet nothing or something opaque: an any-hit query settles those
         // without the ordered walk through interfaces below.
-        let ray = Ray::new(from.into(), dir.into(), 0.0, remaining);
+        let ray = bvh::ray(from.into(), dir.into(), 0.0, remaining);
         let Some(blocker) = self.any_hit(ray) else {
             return Vec3::ONE;
         };
