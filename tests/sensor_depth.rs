@@ -232,3 +232,50 @@ fn ideal_image_equals_the_per_pixel_oracle() {
         "{refracted} refracted pixels with a depth"
     );
 }
+
+/// The IR image also renders a row at a time (all sample directions, then the traces): it must
+/// equal the mean of the one-ray oracle `ir::radiance` over each pixel's sample cells, bit for bit.
+#[test]
+fn ir_image_equals_the_per_pixel_oracle() {
+    use liquidsim::sensor::ir;
+    let s = scene("water", 0.75, 35.0, 0.7, "ideal", 0.042);
+    let sl = s.sensor.as_ref().unwrap();
+    let settings = ir::IrSettings {
+        spp: 4,
+        noise: false,
+        ..sl.ir
+    };
+    let image = ir::render(
+        &s.world,
+        s.surface.as_ref(),
+        &sl.rig,
+        &sl.pattern,
+        &settings,
+    );
+    let k = sl.rig.ir.intrinsics;
+    let mut lit = 0;
+    for v in 0..k.height {
+        for u in 0..k.width {
+            let mut sum = 0.0;
+            for c in 0..settings.spp {
+                let (du, dv) = ir::cell_centre(c, settings.spp);
+                let (x, y) = (u as f32 - 0.5 + du, v as f32 - 0.5 + dv);
+                sum += ir::radiance(
+                    &s.world,
+                    s.surface.as_ref(),
+                    &sl.rig,
+                    &sl.pattern,
+                    &settings,
+                    None,
+                    x,
+                    y,
+                );
+            }
+            let oracle = (sum / settings.spp as f32).clamp(0.0, 1023.0);
+            let got = image.values[(v * k.width + u) as usize];
+            assert_eq!(got.to_bits(), oracle.to_bits(), "pixel ({u}, {v})");
+            lit += (got > 50.0) as u32;
+        }
+    }
+    assert!(lit > 1000, "{lit} pixels brighter than 50 units");
+}
