@@ -248,6 +248,14 @@ enum EvalWhat {
         /// of the minimum).
         #[arg(long, value_enum, default_value_t)]
         regression_selection: liquidsim::estimate::viscosity::models::RegressionSelection,
+        /// Variance window n of σ[t], frames (paper 2 leaves it open; at least 2).
+        #[arg(long, default_value_t = liquidsim::estimate::viscosity::signal::DEFAULT_WINDOW)]
+        window: usize,
+        /// The trigger's relative threshold ρ in [0, 1): the crop starts once σ's rise over the
+        /// level it settles to has fallen under ρ × its peak (paper 2's θ_sigma, "manually
+        /// tuned"; 0 is its fixed threshold).
+        #[arg(long, default_value_t = liquidsim::estimate::viscosity::TRIGGER_RHO)]
+        trigger_rho: f64,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -300,6 +308,8 @@ fn run(cli: Cli) -> Result<()> {
                     test,
                     out,
                     regression_selection,
+                    window,
+                    trigger_rho,
                     quiet,
                 },
         } => {
@@ -308,6 +318,10 @@ fn run(cli: Cli) -> Result<()> {
                 &dataset,
                 &test,
                 &out,
+                liquidsim::eval::viscosity::SignalSettings {
+                    window,
+                    trigger_rho,
+                },
                 regression_selection,
                 quiet,
             )?;

@@ -240,5 +240,20 @@ fn eval_viscosity_on_the_reduced_sweep() {
         "--quiet",
     ]));
     assert!(e.contains("no manifest.jsonl"), "{e}");
+    // Signal settings out of range are refused before anything is read or written.
+    for (setting, says) in [
+        ("--window=1", "variance window n must be at least 2"),
+        ("--trigger-rho=1.0", "must lie in [0, 1)"),
+        ("--trigger-rho=-0.1", "must lie in [0, 1)"),
+    ] {
+        let e = err(liquidsim(&[
+            "eval",
+            "viscosity",
+            still.to_str().unwrap(),
+            setting,
+            "--quiet",
+        ]));
+        assert!(e.contains(says), "{setting}: {e}");
+    }
     assert!(!still.join("eval_viscosity").exists() && !short.join("eval_viscosity").exists());
 }

@@ -10,7 +10,7 @@
 
 use crate::estimate::viscosity::{
     self, models, models::RegressionSelection, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal,
-    Trial, ViscosityModel,
+    Trial, ViscosityModel, TRIGGER_RHO,
 };
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
@@ -223,8 +223,27 @@ pub struct ViscosityReport {
     pub examples: Vec<(String, Trial)>,
 }
 
-/// σ[t] of every sequence, in parallel over sequences (errors kept per sequence).
-fn signals(truths: &[SequenceTruth], quiet: bool) -> Vec<Result<Vec<f64>, String>> {
+/// The signal and trigger settings paper 2 leaves to the user (§IV's n, §V-A's "manually tuned"
+/// θ_sigma).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SignalSettings {
+    /// Variance window n, frames (≥ 2).
+    pub window: usize,
+    /// The trigger's relative threshold ρ in [0, 1) ([`viscosity::crop::trigger_relative`]).
+    pub trigger_rho: f64,
+}
+
+impl Default for SignalSettings {
+    fn default() -> Self {
+        SignalSettings {
+            window: DEFAULT_WINDOW,
+            trigger_rho: TRIGGER_RHO,
+        }
+    }
+}
+
+/// σ[t] of every sequence with variance window `window` (errors kept per sequence).
+fn signals(truths: &[SequenceTruth], window: usize, quiet: bool) -> Vec<Result<Vec<f64>, String>> {
     let bar = if quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -238,7 +257,7 @@ fn signals(truths: &[SequenceTruth], quiet: bool) -> Vec<Result<Vec<f64>, String
     let out = truths
         .iter()
         .map(|t| {
-            let r = viscosity::surface_motion(&t.dir, DEFAULT_WINDOW)
+            let r = viscosity::surface_motion(&t.dir, window)
                 .map(|m| m.sigma)
                 .map_err(|e| format!("{e:#}"));
             bar.inc(1);
@@ -249,18 +268,31 @@ fn signals(truths: &[SequenceTruth], quiet: bool) -> Vec<Result<Vec<f64>, String
     out
 }
 
-/// Trains on `train` (the regression's (N_d, N_ft) chosen by `selection`), evaluates
-/// leave-one-out and on every `tests` dataset, and writes report.md, report.json, model.json
-/// and the plots into `out`.
+/// Trains on `train` (σ[t] and the trigger as `settings` say, the regression's (N_d, N_ft)
+/// chosen by `selection`), evaluates leave-one-out and on every `tests` dataset, and writes
+/// report.md, report.json, model.json and the plots into `out`.
 pub fn evaluate(
     train: &Path,
     tests: &[PathBuf],
     out: &Path,
+    settings: SignalSettings,
     selection: models::RegressionSelection,
     quiet: bool,
 ) -> Result<ViscosityReport> {
+    if settings.window < 2 {
+        bail!(
+            "the variance window n must be at least 2 frames (got {})",
+            settings.window
+        );
+    }
+    if !(0.0..1.0).contains(&settings.trigger_rho) {
+        bail!(
+            "the trigger's relative threshold ρ must lie in [0, 1) (got {})",
+            settings.trigger_rho
+        );
+    }
     let truths = read_dataset(train)?;
-    let sig = signals(&truths, quiet);
+    let sig = signals(&truths, settings.window, quiet);
     // Classes: the training liquids, by viscosity.
     let mut classes: Vec<LiquidClass> = Vec::new();
     for t in &truths {
@@ -290,8 +322,9 @@ pub fn evaluate(
     let (model, trials) = ViscosityModel::train(
         &training_signals,
         classes.clone(),
-        DEFAULT_WINDOW,
+        settings.window,
         viscosity::crop::N_RAW,
+        settings.trigger_rho,
         selection,
     )?;
     // Leave-one-out predictions over the trials that trained the model (in its order).
@@ -349,7 +382,7 @@ pub fn evaluate(
     let mut test_results = Vec::new();
     for dir in tests {
         let truths = read_dataset(dir)?;
-        let sig = signals(&truths, quiet);
+        let sig = signals(&truths, model.window, quiet);
         let sequences = truths
             .iter()
             .zip(sig)

@@ -72,8 +72,9 @@ pub fn baseline(sigma: &[f64]) -> Baseline {
 /// it fires at the first frame at which σ, having exceeded θ_t, falls under it. `rho` = 0 with
 /// b = 0 is the paper's fixed θ_sigma = `floor` ([`trigger`]). A fixed threshold waits for the
 /// largest pushes' σ to decay all the way down to it (hundreds of frames for milk in a pot,
-/// whose peak σ is ten times a small bowl's), so the shipped models use `rho` = ½: the crop
-/// starts where σ's rise over the sensor's noise floor has halved, for every container alike.
+/// whose peak σ is ten times a small bowl's), so trained models use a relative `rho`
+/// (default [`super::TRIGGER_RHO`] = 0.8): the crop starts where σ's rise over the sensor's noise
+/// floor has fallen to that fraction of its peak, for every container alike.
 /// Measuring the rise from the floor, not from 0, lets pushes that lift σ less than twice over
 /// the floor (small bowls at low fill) trigger too; a rise under 3 × the floor's flicker is no
 /// push at all.

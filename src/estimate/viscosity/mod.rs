@@ -12,12 +12,12 @@
 //!   ─▶ PCA ─▶ f = [λ_d f_d, λ_ft f_ft, k] ─▶ 1-NN class; polynomial regression ν (cSt)
 //! ```
 //!
-//! Choices where the paper is open, in one place: the variance window n = 15 frames; σ as the
+//! Choices where the paper is open, in one place: the variance window n = 10 frames; σ as the
 //! mean of the variance map (the text's "selective mean"; its formula prints a max); the
 //! threshold θ_sigma, "manually tuned" in the paper, is a floor set from the training set to
 //! 0.3 × the 10th percentile of the sequences' peak σ, and the trigger also waits for σ's rise
-//! over the level it settles to (the sensor's noise floor, read from the recording) to halve
-//! from its running peak ([`crop::trigger_relative`]: one fixed θ cannot suit peaks that differ
+//! over the level it settles to (the sensor's noise floor, read from the recording) to fall to
+//! ρ = 0.8 of its running peak ([`crop::trigger_relative`], [`TRIGGER_RHO`]: one fixed θ cannot suit peaks that differ
 //! tenfold between containers, and a rise measured from 0 never halves where the push lifts σ
 //! less than twice over the floor); PCA fitted once on the whole training set (unsupervised), leave-one-out applied to
 //! the classifier and the regression; regression inputs standardised (least squares is invariant
@@ -156,23 +156,33 @@ pub struct TrainingSignal {
 /// What training did with each recording: its trial, or why it has none.
 pub type TrainingTrials = Vec<Result<Trial, String>>;
 
-/// The trigger's relative threshold of trained models.
-pub const TRIGGER_RHO: f64 = 0.5;
+/// The trigger's default relative threshold (`eval viscosity --trigger-rho`): the crop starts
+/// once σ's rise over its settled level has fallen to 0.8 of its peak. Chosen on the full training
+/// sweep's leave-one-out errors with n = 10: ρ = 0.8–0.9 form a plateau (NN 7–8, regression-based
+/// 4–11 errors of 357; ρ = 0.5: 13 and 16), and 0.8 is its lowest ρ, the one that leaves the most
+/// of the push itself out of the crop (paper 2's reason for a θ_sigma under the peak).
+pub const TRIGGER_RHO: f64 = 0.8;
 
 /// Most components searched per PCA.
 pub const MAX_COMPONENTS: usize = 20;
 
 impl ViscosityModel {
-    /// Trains on `signals` (σ[t] with class labels into `classes`): θ_sigma, the crops, both PCAs,
-    /// the parameter searches and the final regression, its (N_d, N_ft) chosen by `selection`.
-    /// Recordings whose trial fails are left out (reported per recording in the returned list).
+    /// Trains on `signals` (σ[t] with class labels into `classes`, read with variance window
+    /// `window`): θ_sigma, the crops with the trigger's relative threshold `trigger_rho`
+    /// ([`crop::trigger_relative`]), both PCAs, the parameter searches and the final regression,
+    /// its (N_d, N_ft) chosen by `selection`. Recordings whose trial fails are left out (reported
+    /// per recording in the returned list).
     pub fn train(
         signals: &[TrainingSignal],
         classes: Vec<LiquidClass>,
         window: usize,
         n_raw: usize,
+        trigger_rho: f64,
         selection: RegressionSelection,
     ) -> Result<(ViscosityModel, TrainingTrials)> {
+        if !(0.0..1.0).contains(&trigger_rho) {
+            bail!("the trigger's relative threshold ρ must lie in [0, 1) (got {trigger_rho})");
+        }
         let mut peaks: Vec<f64> = signals
             .iter()
             .map(|s| s.sigma.iter().copied().fold(0.0, f64::max))
@@ -184,7 +194,7 @@ impl ViscosityModel {
         let theta_sigma = 0.3 * p10;
         let trials: TrainingTrials = signals
             .iter()
-            .map(|s| trial(&s.sigma, theta_sigma, TRIGGER_RHO, n_raw).map_err(|e| e.to_string()))
+            .map(|s| trial(&s.sigma, theta_sigma, trigger_rho, n_raw).map_err(|e| e.to_string()))
             .collect();
         let good: Vec<(&Trial, usize)> = trials
             .iter()
@@ -297,7 +307,7 @@ impl ViscosityModel {
                 window,
                 n_raw,
                 theta_sigma,
-                trigger_rho: TRIGGER_RHO,
+                trigger_rho,
                 pca_raw,
                 pca_spectrum,
                 classes,

@@ -14,8 +14,13 @@ use super::recording::DepthSequence;
 use super::surface::SurfaceRegion;
 use rayon::prelude::*;
 
-/// Default variance window n, frames.
-pub const DEFAULT_WINDOW: usize = 15;
+/// Default variance window n, frames (1/3 s). Paper 2 leaves n open. On the full training sweep
+/// (`eval viscosity --window`, leave-one-out, trigger ρ = 0.5–0.9) n = 10 gave the fewest
+/// errors: n = 8 came close, n = 15 made 16–19 NN and 14–27 regression-based errors of 357
+/// where n = 10 made 7–13 and 4–16 (a shallow bowl's σ decays
+/// within 10–20 frames, and a longer window smears that decay), and 5 left σ too noisy to
+/// trigger on (27 of 360 sequences failed).
+pub const DEFAULT_WINDOW: usize = 10;
 
 /// The elevation map of one depth frame over C, millimetres (0 outside C or without depth).
 pub fn elevation_map(depth: &[f32], seq: &DepthSequence, region: &SurfaceRegion) -> Vec<f32> {
