@@ -1,6 +1,6 @@
 //! `liquidsim eval viscosity`: paper 2's protocol on simulated sequences, against the truth.
 //!
-//! Training (§V-B/C): σ[t] of every sequence of the training dataset, the model with its
+//! Training (§V-B/C): σ\[t\] of every sequence of the training dataset, the model with its
 //! parameter search, and the leave-one-out errors E_NN and E_R with the regression-based
 //! classification, per condition (liquid, container, fill) as in Fig. 5. Tests (§VI–VII): every
 //! `--test` dataset classified and regressed by the trained model, per condition as in Fig. 6
@@ -242,7 +242,7 @@ impl Default for SignalSettings {
     }
 }
 
-/// σ[t] of every sequence with variance window `window` (errors kept per sequence).
+/// σ\[t\] of every sequence with variance window `window` (errors kept per sequence).
 fn signals(truths: &[SequenceTruth], window: usize, quiet: bool) -> Vec<Result<Vec<f64>, String>> {
     let bar = if quiet {
         indicatif::ProgressBar::hidden()
@@ -268,7 +268,7 @@ fn signals(truths: &[SequenceTruth], window: usize, quiet: bool) -> Vec<Result<V
     out
 }
 
-/// Trains on `train` (σ[t] and the trigger as `settings` say, the regression's (N_d, N_ft)
+/// Trains on `train` (σ\[t\] and the trigger as `settings` say, the regression's (N_d, N_ft)
 /// chosen by `selection`), evaluates leave-one-out and on every `tests` dataset, and writes
 /// report.md, report.json, model.json and the plots into `out`.
 pub fn evaluate(

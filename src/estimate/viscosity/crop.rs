@@ -1,4 +1,4 @@
-//! Paper 2 §V-A: the trigger that crops d_raw out of σ[t], the cut-off heuristic and the
+//! Paper 2 §V-A: the trigger that crops d_raw out of σ\[t\], the cut-off heuristic and the
 //! exponential fit α e^(−k t) by log-linear regression with an SVD pseudo-inverse.
 
 use anyhow::{bail, Result};
@@ -190,7 +190,7 @@ pub struct DecayFit {
     pub t_cutoff: usize,
 }
 
-/// The paper's fit: σ_blurred, t_min, t_cutoff = 0.75 t_min, then log σ[t] = log α − k t over
+/// The paper's fit: σ_blurred, t_min, t_cutoff = 0.75 t_min, then log σ\[t\] = log α − k t over
 /// t = 1 … t_cutoff by the SVD pseudo-inverse of M = [1, t]. Samples with σ ≤ 0 (no log) are
 /// left out.
 pub fn fit_decay(d_raw: &[f64]) -> Result<DecayFit> {

@@ -1,5 +1,5 @@
 //! Paper 2's viscosity estimators on depth sequences ("Discriminating Liquids Using a Robotic
-//! Kitchen Assistant"): the surface-motion signal σ[t] ([`signal`]) over a
+//! Kitchen Assistant"): the surface-motion signal σ\[t\] ([`signal`]) over a
 //! circular region C of the liquid surface found in the depth ([`surface`]), the trigger and the
 //! exponential decay fit ([`crop`]), PCA features of the raw signal and of its power spectrum
 //! ([`features`]), and nearest-neighbour classification and polynomial regression of the
@@ -17,9 +17,9 @@
 //! threshold θ_sigma, "manually tuned" in the paper, is a floor set from the training set to
 //! 0.3 × the 10th percentile of the sequences' peak σ, and the trigger also waits for σ's rise
 //! over the level it settles to (the sensor's noise floor, read from the recording) to fall to
-//! ρ = 0.8 of its running peak ([`crop::trigger_relative`], [`TRIGGER_RHO`]: one fixed θ cannot suit peaks that differ
-//! tenfold between containers, and a rise measured from 0 never halves where the push lifts σ
-//! less than twice over the floor); PCA fitted once on the whole training set (unsupervised), leave-one-out applied to
+//! ρ = 0.8 of its running peak ([`crop::trigger_relative`], [`TRIGGER_RHO`]: one fixed θ cannot
+//! suit peaks that differ tenfold between containers, and a rise measured from 0 never falls
+//! under ρ × its peak where the push lifts σ only a little over the floor); PCA fitted once on the whole training set (unsupervised), leave-one-out applied to
 //! the classifier and the regression; regression inputs standardised (least squares is invariant
 //! to it, the conditioning is not); the weights λ = c/N with c found by Nelder–Mead at the grid's
 //! middle (started from the best points of a log grid), as the paper's search converged to
@@ -42,16 +42,16 @@ use models::{PolyRegression, RegressionSelection, SearchMap};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// σ[t] of one recording, with the region it was read from.
+/// σ\[t\] of one recording, with the region it was read from.
 #[derive(Clone, Debug)]
 pub struct SurfaceMotion {
-    /// σ[t], mm², one per frame.
+    /// σ\[t\], mm², one per frame.
     pub sigma: Vec<f64>,
     /// Where the elevations were read.
     pub region: surface::SurfaceRegion,
 }
 
-/// Reads the sequence at `dir` and computes its σ[t] with variance window `window` frames.
+/// Reads the sequence at `dir` and computes its σ\[t\] with variance window `window` frames.
 pub fn surface_motion(dir: &Path, window: usize) -> Result<SurfaceMotion> {
     let seq = recording::read_sequence(dir)?;
     let region = surface::find_region(&seq.frames[0], &seq.camera)
@@ -147,7 +147,7 @@ pub struct Search {
 /// One labelled training recording.
 #[derive(Clone, Debug)]
 pub struct TrainingSignal {
-    /// σ[t].
+    /// σ\[t\].
     pub sigma: Vec<f64>,
     /// Index into the classes.
     pub label: usize,
@@ -167,7 +167,7 @@ pub const TRIGGER_RHO: f64 = 0.8;
 pub const MAX_COMPONENTS: usize = 20;
 
 impl ViscosityModel {
-    /// Trains on `signals` (σ[t] with class labels into `classes`, read with variance window
+    /// Trains on `signals` (σ\[t\] with class labels into `classes`, read with variance window
     /// `window`): θ_sigma, the crops with the trigger's relative threshold `trigger_rho`
     /// ([`crop::trigger_relative`]), both PCAs, the parameter searches and the final regression,
     /// its (N_d, N_ft) chosen by `selection`. Recordings whose trial fails are left out (reported
@@ -337,7 +337,7 @@ impl ViscosityModel {
         }
     }
 
-    /// Classifies and regresses the recording with σ[t] `sigma`.
+    /// Classifies and regresses the recording with σ\[t\] `sigma`.
     pub fn estimate(&self, sigma: &[f64]) -> Result<ViscosityEstimate> {
         let t = trial(sigma, self.theta_sigma, self.trigger_rho, self.n_raw)?;
         Ok(self.estimate_trial(&t))

@@ -1,14 +1,15 @@
 //! Paper 2 §IV: the elevation maps e_t over C, the variance map v_t over the last n frames and
-//! the scalar surface-motion signal σ[t].
+//! the scalar surface-motion signal σ\[t\].
 //!
-//! e_t[x] is the height above the table (mm) of pixel x's point when its horizontal projection
-//! lies in C, and 0 otherwise (missing depth included). v_t[x] is the variance of e_t'[x] over
+//! e_t\[x\] is the height above the table (mm) of pixel x's point when its horizontal projection
+//! lies in C, and 0 otherwise (missing depth included). v_t\[x\] is the variance of e_t'\[x\] over
 //! the window W = {t − n + 1, …, t} when none of them is 0, and −1 otherwise (so flickering points
-//! never contribute extreme variances). σ[t] is the mean of the v_t[x] ≥ 0: the paper's text calls
+//! never contribute extreme variances). σ\[t\] is the mean of the v_t\[x\] ≥ 0: the paper's text calls
 //! it the "selective mean" while its formula prints a max; the mean is taken (a max over a few
-//! thousand pixels would follow the noisiest one). The paper leaves n open: n = 15 frames (0.5 s
-//! at 30 Hz) spans at least one period of the fundamentals of its containers (≥ 2 Hz), so the
-//! variance measures the sloshing amplitude rather than the phase.
+//! thousand pixels would follow the noisiest one). The paper leaves n open: n = 10 frames (1/3 s
+//! at 30 Hz, [`DEFAULT_WINDOW`]) is shorter than a period of the slowest fundamentals (≈ 2 Hz), so
+//! σ keeps a ripple at twice the sloshing frequency (which the spectrum features see), but it
+//! follows the decay of a shallow bowl, over within 10–20 frames, that 15 frames smeared out.
 
 use super::recording::DepthSequence;
 use super::surface::SurfaceRegion;
@@ -44,7 +45,7 @@ pub fn elevation_map(depth: &[f32], seq: &DepthSequence, region: &SurfaceRegion)
         .collect()
 }
 
-/// σ[t] for every frame t of `seq` (mm²); frames before the first full window read 0.
+/// σ\[t\] for every frame t of `seq` (mm²); frames before the first full window read 0.
 pub fn surface_signal(seq: &DepthSequence, region: &SurfaceRegion, window: usize) -> Vec<f64> {
     let maps: Vec<Vec<f32>> = seq
         .frames
@@ -54,7 +55,7 @@ pub fn surface_signal(seq: &DepthSequence, region: &SurfaceRegion, window: usize
     sigma_from_maps(&maps, window)
 }
 
-/// σ[t] from the elevation maps (see the module docs).
+/// σ\[t\] from the elevation maps (see the module docs).
 pub fn sigma_from_maps(maps: &[Vec<f32>], window: usize) -> Vec<f64> {
     let n = window.max(2);
     (0..maps.len())
