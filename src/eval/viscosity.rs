@@ -285,12 +285,8 @@ pub fn evaluate(
             settings.window
         );
     }
-    if !(0.0..1.0).contains(&settings.trigger_rho) {
-        bail!(
-            "the trigger's relative threshold ρ must lie in [0, 1) (got {})",
-            settings.trigger_rho
-        );
-    }
+    // Before any sequence is read (training checks it again for library callers).
+    viscosity::check_trigger_rho(settings.trigger_rho)?;
     let truths = read_dataset(train)?;
     let sig = signals(&truths, settings.window, quiet);
     // Classes: the training liquids, by viscosity.

@@ -163,6 +163,14 @@ pub type TrainingTrials = Vec<Result<Trial, String>>;
 /// of the push itself out of the crop (paper 2's reason for a θ_sigma under the peak).
 pub const TRIGGER_RHO: f64 = 0.8;
 
+/// Refuses a trigger threshold ρ outside [0, 1) ([`crop::trigger_relative`]).
+pub fn check_trigger_rho(trigger_rho: f64) -> Result<()> {
+    if !(0.0..1.0).contains(&trigger_rho) {
+        bail!("the trigger's relative threshold ρ must lie in [0, 1) (got {trigger_rho})");
+    }
+    Ok(())
+}
+
 /// Most components searched per PCA.
 pub const MAX_COMPONENTS: usize = 20;
 
@@ -180,9 +188,7 @@ impl ViscosityModel {
         trigger_rho: f64,
         selection: RegressionSelection,
     ) -> Result<(ViscosityModel, TrainingTrials)> {
-        if !(0.0..1.0).contains(&trigger_rho) {
-            bail!("the trigger's relative threshold ρ must lie in [0, 1) (got {trigger_rho})");
-        }
+        check_trigger_rho(trigger_rho)?;
         let mut peaks: Vec<f64> = signals
             .iter()
             .map(|s| s.sigma.iter().copied().fold(0.0, f64::max))
