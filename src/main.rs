@@ -6,7 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use liquidsim::dataset::generate::{self, GenerateOptions};
 use liquidsim::dataset::shard::Shard;
 use liquidsim::dataset::sweep::Sweep;
-use liquidsim::dataset::writer::SampleDir;
+use liquidsim::dataset::writer::{OutputDir, OutputKind};
 use liquidsim::dataset::{inspect, preview};
 use liquidsim::gpu::{self, Backend};
 use liquidsim::pipeline::BackendRecord;
@@ -32,7 +32,8 @@ enum Command {
     Render {
         /// Scene file (TOML).
         scene: PathBuf,
-        /// Output folder (created; files of the same name are replaced).
+        /// Output folder: created, or an empty folder, or an earlier sample liquidsim wrote there
+        /// (replaced whole). A folder holding anything else is refused and left untouched.
         #[arg(long)]
         out: PathBuf,
         /// Image width in pixels (intrinsics scale with it).
@@ -47,7 +48,7 @@ enum Command {
         /// Seed of all random numbers.
         #[arg(long)]
         seed: Option<u32>,
-        /// No progress bar.
+        /// No progress bar and no summary lines (errors and warnings still go to stderr).
         #[arg(long, short)]
         quiet: bool,
         /// Also write the sensor depth as a point cloud (`cloud.ply`).
@@ -132,7 +133,8 @@ enum Command {
     Sequence {
         /// Scene file with a `[slosh]` table.
         scene: PathBuf,
-        /// Output folder.
+        /// Output folder (the same rules as `render --out`: an earlier sequence is replaced
+        /// whole, anything else is refused and left untouched).
         #[arg(long)]
         out: PathBuf,
         /// Frames.
@@ -148,7 +150,7 @@ enum Command {
         /// Where to render (see `render --backend`); the surfaces are built on the CPU.
         #[arg(long, value_enum, default_value_t = Backend::Auto)]
         backend: Backend,
-        /// No progress bar.
+        /// No progress bar and no summary line.
         #[arg(long, short)]
         quiet: bool,
     },
@@ -177,7 +179,8 @@ enum Command {
     },
     /// Write the procedural containers as glTF binaries into a folder (default assets/containers).
     Assets {
-        /// Output folder.
+        /// Output folder (the same rules as `render --out`; the shipped folder is marked as
+        /// liquidsim's).
         #[arg(long, default_value = "assets/containers")]
         out: PathBuf,
     },
@@ -276,11 +279,39 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_chain(&e));
             ExitCode::FAILURE
         }
     }
 }
+
+/// The error and its causes joined by ": ", each message once: a cause whose text its parent
+/// already ends with (an image or EXR error that wraps an I/O error and prints it too) is left out.
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let msg = cause.to_string();
+        if msg.is_empty() || out.ends_with(&msg) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&msg);
+    }
+    out
+}
+
+/// A fraction as a percentage to one decimal that never reads 100 % or 0 % when it is not.
+fn percent(f: f64) -> String {
+    let p = 100.0 * f;
+    match format!("{p:.1}").as_str() {
+        "100.0" if p < 100.0 => "> 99.9 %".to_string(),
+        "0.0" if p > 0.0 => "< 0.1 %".to_string(),
+        s => format!("{s} %"),
+    }
+}
+
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
@@ -364,7 +395,7 @@ fn run(cli: Cli) -> Result<()> {
             let scene = scene::load(&path, &ov)?;
             let gpu = gpu::select(backend)?;
             // Claim the output folder first: an unusable one fails before a long render.
-            let sample_dir = SampleDir::create(&out)?;
+            let sample_dir = OutputDir::create(&out, OutputKind::Sample)?;
             let rows = scene.camera.intrinsics.height as u64;
             let bar = if quiet {
                 ProgressBar::hidden()
@@ -396,11 +427,14 @@ fn run(cli: Cli) -> Result<()> {
                 cloud,
                 &record,
             )?;
+            if quiet {
+                return Ok(());
+            }
             if let Some(s) = &sensor {
                 println!(
-                    "depth sensor frame in {:.2} s ({:.0} % valid depth)",
+                    "depth sensor frame in {:.2} s ({} valid depth)",
                     s.seconds,
-                    100.0 * s.frame.depth.valid_fraction()
+                    percent(s.frame.depth.valid_fraction() as f64)
                 );
             }
             let rate = if stats.rays > 0 {
@@ -538,7 +572,9 @@ fn run(cli: Cli) -> Result<()> {
                     bar.inc(1)
                 })?;
             bar.finish_and_clear();
-            println!("{t} -> {}", out.display());
+            if !quiet {
+                println!("{t} -> {}", out.display());
+            }
             Ok(())
         }
         Command::Inspect { dir } => {
@@ -546,10 +582,12 @@ fn run(cli: Cli) -> Result<()> {
             print!("{report}");
             if !report.is_sound() {
                 anyhow::bail!(
-                    "{}: {} samples missing, {} damaged",
+                    "{}: {} samples missing, {} damaged, {} bad manifest lines, {} stray entries",
                     dir.display(),
                     report.missing.len(),
-                    report.damaged.len()
+                    report.damaged.len(),
+                    report.bad_manifest_lines.len(),
+                    report.stray.len()
                 );
             }
             Ok(())
@@ -561,10 +599,13 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Assets { out } => {
-            let written = liquidsim::geometry::assets::write_all(&out)
+            let dir = OutputDir::create(&out, OutputKind::Assets)?;
+            let written = liquidsim::geometry::assets::write_all(&dir.file(""))
                 .with_context(|| format!("writing containers to {}", out.display()))?;
+            dir.commit()?;
             for p in written {
-                println!("wrote {}", p.display());
+                let name = p.file_name().map(PathBuf::from).unwrap_or_default();
+                println!("wrote {}", out.join(name).display());
             }
             Ok(())
         }
@@ -624,4 +665,30 @@ fn estimate_fill(
     }
     println!("{}", est.describe());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentages_never_round_to_a_whole_they_are_not() {
+        assert_eq!(percent(0.9968), "99.7 %");
+        assert_eq!(percent(0.99996), "> 99.9 %");
+        assert_eq!(percent(1.0), "100.0 %");
+        assert_eq!(percent(0.0004), "< 0.1 %");
+        assert_eq!(percent(0.0), "0.0 %");
+    }
+
+    #[test]
+    fn a_cause_that_repeats_its_parent_is_printed_once() {
+        // An image error wraps the I/O error and prints it too (the disk-full case).
+        let io = std::io::Error::from_raw_os_error(28);
+        let os = io.to_string();
+        let wrapped = image::ImageError::IoError(io);
+        let e = anyhow::Error::new(wrapped).context("writing out/rgb.png");
+        let text = error_chain(&e);
+        assert_eq!(text.matches(&os).count(), 1, "{text}");
+        assert!(text.starts_with("writing out/rgb.png: "), "{text}");
+    }
 }

@@ -1,6 +1,7 @@
 //! One sample end to end: render a compiled [`Scene`] and write its files atomically.
 
-use crate::dataset::{formats, writer::SampleDir};
+use crate::dataset::formats;
+use crate::dataset::writer::{OutputDir, OutputKind};
 use crate::geometry::Label;
 use crate::gpu::rgb::GpuRgb;
 use crate::gpu::sensor::GpuSensor;
@@ -136,7 +137,7 @@ pub fn render_sensor(
     }))
 }
 
-/// Writes a sample into `dir` (made with [`SampleDir::create`] before rendering, so that an
+/// Writes a sample into `dir` (made with [`OutputDir::create`] before rendering, so that an
 /// unusable output folder is reported at once) and commits it, all or nothing: `rgb.png`, `meta.json` and the ground truth;
 /// with a sensor also `ir.png`, `depth.exr`, `depth_mm.png` (and `cloud.ply` if `cloud`), the
 /// IR camera's truth as `depth_gt.exr`/`labels.png` and the RGB camera's as
@@ -146,7 +147,7 @@ pub fn write_sample(
     scene_path: &Path,
     frame: &Frame,
     sensor: Option<&SensorOutputs>,
-    dir: SampleDir,
+    dir: OutputDir,
     cloud: bool,
     backend: &BackendRecord,
 ) -> Result<PathBuf> {
@@ -446,7 +447,7 @@ pub fn render_sequence(
     gpu: Option<&GpuContext>,
     on_frame: &dyn Fn(),
 ) -> Result<SequenceTimings> {
-    let dir = SampleDir::create(out)?;
+    let dir = OutputDir::create(out, OutputKind::Sequence)?;
     let timings = render_sequence_into(scene, scene_path, &dir.file(""), opts, gpu, on_frame)?;
     dir.commit()?;
     Ok(timings)

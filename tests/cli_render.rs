@@ -40,7 +40,15 @@ fn render_writes_the_sample_files_with_consistent_metadata() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = common::root().join("scenes/mug_water.toml");
     let out = tmp.path().join("sample");
-    let o = render(&scene, &out, &[]);
+    // Without --quiet (which prints nothing), for the summary line.
+    let o = liquidsim()
+        .arg("render")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .args(["--width", "96", "--height", "72", "--spp", "2"])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary = String::from_utf8_lossy(&o.stdout);
     assert!(summary.contains("Mrays/s"), "{summary}");

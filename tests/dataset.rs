@@ -313,7 +313,8 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
     std::fs::write(busy.join("notes.txt"), "mine").unwrap();
     let o = dataset(&sweep, &busy, &[]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("is not empty and holds no dataset.json"));
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("is not empty and is not a liquidsim dataset (no dataset.json)"));
 }
 
 #[test]
@@ -566,5 +567,58 @@ fn bad_sequence_sweeps_are_refused_with_the_field_named() {
         &SEQUENCES.replace("distance_m = [0.002, 0.004]", "distance_m = [0.002, 0.05]"),
         &[],
         &["sample", "run", "linear model"],
+    );
+}
+
+#[test]
+fn inspect_finds_truncated_files_junk_manifest_lines_and_stray_entries() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = common::root().join("scenes/sweeps/quick.toml");
+    let out = tmp.path().join("ds");
+    ok(&dataset(&sweep, &out, &["--limit", "2"]));
+    let inspect = || liquidsim().arg("inspect").arg(&out).output().unwrap();
+    // Two of eight rendered: only "missing" is wrong so far.
+    let o = inspect();
+    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(report.contains("2 of 8 complete"), "{report}");
+    assert!(
+        !report.contains("stray") && !report.contains("bad manifest"),
+        "{report}"
+    );
+    // A truncated rgb.png: its header still names the right size, its pixels are gone.
+    let rgb = out.join("samples/000001/rgb.png");
+    let bytes = std::fs::read(&rgb).unwrap();
+    std::fs::write(&rgb, &bytes[..bytes.len() / 2]).unwrap();
+    // Junk in the manifest, and entries that are not the dataset's.
+    let manifest = out.join("manifest.jsonl");
+    let mut text = std::fs::read_to_string(&manifest).unwrap();
+    let first = text.lines().next().unwrap().to_string();
+    text += "this is not json\n{\"index\": 99, \"path\": \"samples/000099\"}\n";
+    text += &(first + "\n");
+    std::fs::write(&manifest, text).unwrap();
+    std::fs::create_dir_all(out.join("holiday-photos")).unwrap();
+    std::fs::create_dir_all(out.join("samples/000123")).unwrap();
+    std::fs::write(out.join("samples/readme.txt"), "x").unwrap();
+    let o = inspect();
+    assert_eq!(o.status.code(), Some(1));
+    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        report.contains("000001: rgb.png does not decode"),
+        "{report}"
+    );
+    for needle in [
+        "manifest.jsonl:3: not JSON",
+        "manifest.jsonl:4: index 99 is not one of the sweep's 8 samples",
+        "manifest.jsonl:5: sample 0 is listed twice",
+        "holiday-photos: not part of a liquidsim dataset",
+        "000123: sample 123 is not one of the sweep's 8 samples",
+        "readme.txt: not a sample folder",
+    ] {
+        assert!(report.contains(needle), "{needle:?} not in {report}");
+    }
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("3 bad manifest lines, 3 stray entries"),
+        "{err}"
     );
 }

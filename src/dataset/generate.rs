@@ -8,12 +8,12 @@
 //! ```
 //!
 //! Every sample is written to a hidden temporary folder and renamed into place when complete
-//! ([`SampleDir`]), so a re-run skips complete samples, redoes interrupted ones, and a failure
+//! ([`OutputDir`]), so a re-run skips complete samples, redoes interrupted ones, and a failure
 //! (full disk, unwritable folder) stops with an error leaving every finished sample intact.
 
 use super::shard::Shard;
 use super::sweep::{SampleSpec, Sweep};
-use super::writer::SampleDir;
+use super::writer::{OutputDir, OutputKind};
 use crate::gpu::GpuContext;
 use crate::pipeline::{self, BackendRecord};
 use crate::scene::{self, Overrides, Scene};
@@ -82,6 +82,7 @@ fn identity(sweep: &Sweep) -> Value {
 /// Claims `out` for `sweep`: creates it with `dataset.json`, or checks that the one there
 /// belongs to the same sweep.
 fn claim(out: &Path, sweep: &Sweep) -> Result<()> {
+    super::writer::check_destination(out)?;
     fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let id_path = out.join("dataset.json");
     let ours = identity(sweep);
@@ -106,7 +107,7 @@ fn claim(out: &Path, sweep: &Sweep) -> Result<()> {
             let nonempty = fs::read_dir(out)?.next().is_some();
             if nonempty {
                 bail!(
-                    "{} is not empty and holds no dataset.json: choose an empty or new folder",
+                    "{} is not empty and is not a liquidsim dataset (no dataset.json): choose an empty or new folder; nothing was changed",
                     out.display()
                 );
             }
@@ -295,7 +296,11 @@ fn render_sample(
 ) -> Result<()> {
     let spec = sweep.sample(k);
     let (text, scene) = sample_scene(sweep, &spec)?;
-    let dir = SampleDir::create(&out.join(sample_path(k)))?;
+    let kind = match sequence_options(sweep) {
+        Some(_) => OutputKind::Sequence,
+        None => OutputKind::Sample,
+    };
+    let dir = OutputDir::create(&out.join(sample_path(k)), kind)?;
     fs::write(dir.file("scene.toml"), &text)
         .with_context(|| format!("cannot write the scene of sample {k}"))?;
     if let Some(opts) = sequence_options(sweep) {

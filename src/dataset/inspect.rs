@@ -1,6 +1,8 @@
 //! `liquidsim inspect DIR`: what a dataset folder holds, and what is missing or damaged.
 
 use super::generate::{is_complete, sample_path};
+use super::shard::Shard;
+use super::writer;
 use anyhow::{Context, Result};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -31,12 +33,24 @@ pub struct Inspection {
     pub missing: Vec<u64>,
     /// (sample folder, what is wrong).
     pub damaged: Vec<(PathBuf, String)>,
+    /// Manifest lines that are not a record of one of the sweep's samples: `file:line: why`.
+    pub bad_manifest_lines: Vec<String>,
+    /// Entries a dataset folder should not hold (not liquidsim's, or left by an interrupted
+    /// render), with what they are.
+    pub stray: Vec<(PathBuf, String)>,
 }
 
+/// Manifest problems and stray entries named in the report (the rest are counted).
+const LISTED: usize = 20;
+
 impl Inspection {
-    /// Whether every expected sample is present and sound.
+    /// Whether every expected sample is present and sound, every manifest line is a sample's
+    /// record, and the folder holds nothing else.
     pub fn is_sound(&self) -> bool {
-        self.missing.is_empty() && self.damaged.is_empty()
+        self.missing.is_empty()
+            && self.damaged.is_empty()
+            && self.bad_manifest_lines.is_empty()
+            && self.stray.is_empty()
     }
 }
 
@@ -93,12 +107,104 @@ pub fn inspect(dir: &Path) -> Result<Inspection> {
             Err(e) => out.damaged.push((sample, format!("{e:#}"))),
         }
     }
+    out.bad_manifest_lines = check_manifests(dir, out.expected)?;
+    out.stray = stray_entries(dir, out.expected)?;
     if !valid.is_empty() {
         let mean = valid.iter().sum::<f64>() / valid.len() as f64;
         let min = valid.iter().copied().fold(f64::INFINITY, f64::min);
         out.valid_depth = Some((mean, min));
     }
     Ok(out)
+}
+
+/// Checks every manifest of `dir` (`manifest.jsonl` and the shard manifests) line by line: each must
+/// be a JSON object whose `index` is one of the sweep's `expected` samples, given once, with the
+/// matching `path`.
+fn check_manifests(dir: &Path, expected: u64) -> Result<Vec<String>> {
+    let mut bad = Vec::new();
+    for entry in fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))? {
+        let entry = entry?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name != "manifest.jsonl" && Shard::from_manifest_name(&name).is_none() {
+            continue;
+        }
+        let text = match fs::read(entry.path()) {
+            Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
+            Err(e) => {
+                bad.push(format!("{name}: cannot read: {e}"));
+                continue;
+            }
+        };
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, line) in text.lines().enumerate() {
+            let at = format!("{name}:{}", i + 1);
+            let why = match serde_json::from_str::<Value>(line) {
+                Err(e) => Some(format!("not JSON ({e})")),
+                Ok(v) => match v["index"].as_u64() {
+                    None => Some("no sample index".to_string()),
+                    Some(k) if k >= expected => Some(format!(
+                        "index {k} is not one of the sweep's {expected} samples"
+                    )),
+                    Some(k) if !seen.insert(k) => Some(format!("sample {k} is listed twice")),
+                    Some(k) => {
+                        let want = sample_path(k).to_string_lossy().replace('\\', "/");
+                        (v["path"].as_str() != Some(want.as_str()))
+                            .then(|| format!("sample {k}'s path is not {want}"))
+                    }
+                },
+            };
+            if let Some(why) = why {
+                bad.push(format!("{at}: {why}"));
+            }
+        }
+    }
+    bad.sort();
+    Ok(bad)
+}
+
+/// What a dataset folder holds besides its record, manifests, sample folders and liquidsim's own
+/// outputs (such as `eval_fill/`): anything else at the top level, and in `samples/` anything but
+/// the sweep's sample folders.
+fn stray_entries(dir: &Path, expected: u64) -> Result<Vec<(PathBuf, String)>> {
+    let mut stray = Vec::new();
+    let read = |d: &Path| fs::read_dir(d).with_context(|| format!("cannot read {}", d.display()));
+    for entry in read(dir)? {
+        let entry = entry?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let is_dir = entry.file_type()?.is_dir();
+        let known = match name.as_str() {
+            "dataset.json" | "manifest.jsonl" => !is_dir,
+            "samples" => is_dir,
+            _ if Shard::from_manifest_name(&name).is_some() => !is_dir,
+            _ => is_dir && matches!(writer::read_marker(&entry.path()), Ok(Some(_))),
+        };
+        if !known {
+            stray.push((entry.path(), "not part of a liquidsim dataset".to_string()));
+        }
+    }
+    let samples = dir.join("samples");
+    if samples.is_dir() {
+        for entry in read(&samples)? {
+            let entry = entry?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let index = (name.len() == 6)
+                .then(|| name.parse::<u64>().ok())
+                .flatten();
+            let why = match index {
+                Some(k) if k < expected && entry.file_type()?.is_dir() => continue,
+                Some(k) if k >= expected => {
+                    format!("sample {k} is not one of the sweep's {expected} samples")
+                }
+                _ if name.starts_with('.') && name.contains(".partial-") => {
+                    "left by an interrupted render (the next run removes it)".to_string()
+                }
+                _ => "not a sample folder".to_string(),
+            };
+            stray.push((entry.path(), why));
+        }
+    }
+    stray.sort();
+    Ok(stray)
 }
 
 /// Reads a sample's `meta.json` and checks every file it lists: present, non-empty, and (PNG,
@@ -125,9 +231,12 @@ fn check_sample(dir: &Path) -> Result<(Value, u64)> {
             meta["cameras"][cam]["height"].as_u64(),
         );
         let got = if name.ends_with(".png") {
-            let (w, h) = image::image_dimensions(&path)
+            // Decoded whole: the header alone would pass a truncated file.
+            let img = image::ImageReader::open(&path)
+                .map_err(anyhow::Error::from)
+                .and_then(|r| Ok(r.with_guessed_format()?.decode()?))
                 .with_context(|| format!("{name} does not decode"))?;
-            Some((w as u64, h as u64))
+            Some((img.width() as u64, img.height() as u64))
         } else if name.ends_with(".exr") {
             let (w, h, _) = super::formats::read_depth_exr(&path)
                 .with_context(|| format!("{name} does not decode"))?;
@@ -195,6 +304,20 @@ impl fmt::Display for Inspection {
         }
         for (dir, why) in &self.damaged {
             writeln!(f, "damaged: {}: {why}", dir.display())?;
+        }
+        for line in self.bad_manifest_lines.iter().take(LISTED) {
+            writeln!(f, "bad manifest line: {line}")?;
+        }
+        for (path, why) in self.stray.iter().take(LISTED) {
+            writeln!(f, "stray: {}: {why}", path.display())?;
+        }
+        let hidden = self.bad_manifest_lines.len().saturating_sub(LISTED)
+            + self.stray.len().saturating_sub(LISTED);
+        if hidden > 0 {
+            writeln!(
+                f,
+                "... and {hidden} more bad manifest lines or stray entries"
+            )?;
         }
         Ok(())
     }

@@ -4,14 +4,22 @@
 //! percentile (near = red, far = blue, no reading = black); IR is stretched to its 99th percentile.
 
 use super::formats::read_depth_exr;
+use super::writer;
 use anyhow::{Context, Result};
 use image::{imageops, Rgb, RgbImage};
 use std::path::Path;
 
 const TILE: (u32, u32) = (320, 240);
 
-/// Writes the contact sheet of the sample at `dir` to `out`.
+/// The PNG text chunk that marks a contact sheet as liquidsim's, so that a later `preview` may
+/// replace it and nothing else.
+const SOFTWARE: (&str, &str) = ("Software", "liquidsim preview");
+
+/// Writes the contact sheet of the sample at `dir` to `out` (a `.png`). An existing `out` is
+/// replaced only when it is an earlier contact sheet; the new one is written beside it and renamed
+/// into place, so a failure leaves no partial or empty file.
 pub fn preview(dir: &Path, out: &Path) -> Result<()> {
+    check_destination(out)?;
     if !dir.join("meta.json").is_file() {
         anyhow::bail!("{}: not a sample folder (no meta.json)", dir.display());
     }
@@ -72,9 +80,72 @@ pub fn preview(dir: &Path, out: &Path) -> Result<()> {
         let (x, y) = ((i % columns) as u32 * TILE.0, (i / columns) as u32 * TILE.1);
         imageops::replace(&mut sheet, &scaled, x as i64, y as i64);
     }
-    sheet
-        .save(out)
-        .with_context(|| format!("cannot write {}", out.display()))
+    let folder = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned());
+    let name = name.unwrap_or_default();
+    let tmp = folder.join(format!(".{name}.partial-{}", std::process::id()));
+    let written = write_marked_png(&tmp, &sheet).and_then(|()| {
+        std::fs::rename(&tmp, out).with_context(|| format!("cannot write {}", out.display()))
+    });
+    if written.is_err() {
+        std::fs::remove_file(&tmp).ok();
+    }
+    written?;
+    writer::adopt_file(folder, &name)
+}
+
+/// Refuses an `out` that is not a `.png` name or that exists and is not a liquidsim contact sheet.
+fn check_destination(out: &Path) -> Result<()> {
+    let is_png = out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if !is_png {
+        anyhow::bail!(
+            "{}: the contact sheet is a PNG: give a file name ending in .png",
+            out.display()
+        );
+    }
+    match std::fs::symlink_metadata(out) {
+        Err(_) => Ok(()),
+        Ok(m) if m.is_file() && is_contact_sheet(out) => Ok(()),
+        Ok(_) => anyhow::bail!(
+            "{} exists and is not a liquidsim contact sheet: choose another --out; nothing was changed",
+            out.display()
+        ),
+    }
+}
+
+/// Whether `path` is a PNG carrying liquidsim's [`SOFTWARE`] text chunk.
+fn is_contact_sheet(path: &Path) -> bool {
+    let Ok(file) = std::fs::File::open(path) else {
+        return false;
+    };
+    let Ok(reader) = png::Decoder::new(std::io::BufReader::new(file)).read_info() else {
+        return false;
+    };
+    reader
+        .info()
+        .uncompressed_latin1_text
+        .iter()
+        .any(|t| t.keyword == SOFTWARE.0 && t.text == SOFTWARE.1)
+}
+
+/// Writes an 8-bit RGB PNG with liquidsim's text chunk.
+fn write_marked_png(path: &Path, img: &RgbImage) -> Result<()> {
+    let file =
+        std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), img.width(), img.height());
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let fail = |e: png::EncodingError| anyhow::anyhow!("cannot write {}: {e}", path.display());
+    enc.add_text_chunk(SOFTWARE.0.into(), SOFTWARE.1.into())
+        .map_err(fail)?;
+    let mut writer = enc.write_header().map_err(fail)?;
+    writer.write_image_data(img.as_raw()).map_err(fail)?;
+    writer.finish().map_err(fail)
 }
 
 /// Depth colour: red (near) through green to blue (far); black for no reading.

@@ -6,6 +6,7 @@
 //! when every combination has one run): each fold is estimated by the model trained on the other.
 //! One model serves every container of a training set (the shipped paper sweeps use one mug).
 
+use crate::dataset::writer::{OutputDir, OutputKind};
 use crate::estimate::fill::depth_model::DepthObservation;
 use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
 use anyhow::{bail, Context, Result};
@@ -304,6 +305,8 @@ pub fn evaluate(
     out: &Path,
     quiet: bool,
 ) -> Result<FillReport> {
+    // Claimed first: an unusable folder fails before the long evaluation.
+    let dir = OutputDir::create(out, OutputKind::EvalFill)?;
     let (sweep, runs) = read_runs(dataset)?;
     let feats = features_of(&runs, quiet, "test");
     // Folds: (model, indices of the runs it estimates).
@@ -396,7 +399,8 @@ pub fn evaluate(
         runs,
     };
     tables(&mut report, &folds);
-    write(&report, out)?;
+    write(&report, &dir.file(""))?;
+    dir.commit()?;
     Ok(report)
 }
 

@@ -8,6 +8,7 @@
 //! surface found, a trigger that never fires, too short for N_raw) are counted and listed.
 //! Also a physics check the paper could not make: the fitted decay k against the model's 2γ.
 
+use crate::dataset::writer::{OutputDir, OutputKind};
 use crate::estimate::viscosity::{
     self, models, models::RegressionSelection, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal,
     Trial, ViscosityModel, TRIGGER_RHO,
@@ -287,6 +288,7 @@ pub fn evaluate(
     }
     // Before any sequence is read (training checks it again for library callers).
     viscosity::check_trigger_rho(settings.trigger_rho)?;
+    let dir = OutputDir::create(out, OutputKind::EvalViscosity)?;
     let truths = read_dataset(train)?;
     let sig = signals(&truths, settings.window, quiet);
     // Classes: the training liquids, by viscosity.
@@ -415,7 +417,8 @@ pub fn evaluate(
         model,
         examples,
     };
-    write(&report, out)?;
+    write(&report, &dir.file(""))?;
+    dir.commit()?;
     Ok(report)
 }
 

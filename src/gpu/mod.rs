@@ -80,8 +80,13 @@ impl GpuContext {
     }
 
     async fn open_async(hardware_only: bool) -> Result<GpuContext, GpuError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        if hardware_only && std::env::var_os("WGPU_BACKEND").is_none() {
+            // Hardware compute runs on Vulkan, Metal or DX12; probing GL as well costs an EGL
+            // start-up (and its complaints about a missing display) for nothing.
+            desc.backends = wgpu::Backends::PRIMARY;
+        }
+        let instance = wgpu::Instance::new(desc);
         let mut adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
         let wanted = std::env::var("WGPU_ADAPTER_NAME")
             .ok()
@@ -178,18 +183,48 @@ impl GpuContext {
     }
 }
 
-/// Resolves `--backend`: `Ok(None)` means the CPU. `auto` without a hardware adapter prints one
-/// notice and falls back to the CPU; `gpu` without any adapter is an error.
+/// Resolves `--backend`: `Ok(None)` means the CPU. `auto` probes once and says in one notice what
+/// it chose (a hardware adapter, or the CPU and why); `gpu` without any adapter is an error.
 pub fn select(backend: Backend) -> Result<Option<GpuContext>, GpuError> {
     match backend {
         Backend::Cpu => Ok(None),
         Backend::Gpu => GpuContext::open(false).map(Some),
-        Backend::Auto => match GpuContext::open(true) {
-            Ok(ctx) => Ok(Some(ctx)),
-            Err(e) => {
-                eprintln!("liquidsim: {e}; rendering on the CPU");
-                Ok(None)
+        Backend::Auto => {
+            if let Some(why) = no_gpu_device() {
+                eprintln!("liquidsim: {why}; rendering on the CPU");
+                return Ok(None);
             }
-        },
+            match GpuContext::open(true) {
+                Ok(ctx) => {
+                    eprintln!("liquidsim: rendering on {}", ctx.describe());
+                    Ok(Some(ctx))
+                }
+                Err(e) => {
+                    eprintln!("liquidsim: {e}; rendering on the CPU");
+                    Ok(None)
+                }
+            }
+        }
     }
+}
+
+/// Why this machine cannot have a hardware GPU, told without starting a graphics API: on Linux
+/// every GPU driver (Mesa's DRM drivers, NVIDIA's) exposes a device node, so a machine with none
+/// of `/dev/dri/renderD*` and `/dev/nvidia*` has none. `None` elsewhere (or with nodes present):
+/// then only wgpu can tell.
+pub fn no_gpu_device() -> Option<String> {
+    if !cfg!(target_os = "linux") {
+        return None;
+    }
+    let has = |dir: &str, prefix: &str| {
+        std::fs::read_dir(dir).is_ok_and(|entries| {
+            entries
+                .flatten()
+                .any(|e| e.file_name().to_string_lossy().starts_with(prefix))
+        })
+    };
+    if has("/dev/dri", "renderD") || has("/dev", "nvidia") {
+        return None;
+    }
+    Some("no GPU device on this machine (no /dev/dri/renderD* or /dev/nvidia*)".into())
 }
