@@ -49,15 +49,25 @@
 //! index), so a sample depends on the sweep and its index alone.
 
 use crate::rng::{pcg_hash, SampleRng};
-use anyhow::{bail, Context, Result};
+use crate::scene::input::{read_text_limited, sanitize_message, user_text};
+use crate::scene::{line_col, KeyIndex};
+use anyhow::Result;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// Default sample limit above which a sweep needs `--yes`.
 pub const DEFAULT_MAX_SAMPLES: u64 = 10_000;
 
-/// Largest sweep file read, bytes.
-const MAX_SWEEP_BYTES: u64 = 1 << 20;
+/// Largest sweep file read, bytes (pipes and devices included).
+pub const MAX_SWEEP_BYTES: u64 = 1 << 20;
+
+/// Most fill levels of a `{ uniform, count }` axis (or a list): checked before the levels are
+/// drawn (`count = 4000000000` once allocated 16 GB before `max_samples` was looked at).
+pub const MAX_FILL_LEVELS: u64 = 100_000;
+
+/// Most samples any sweep may expand to, `--yes` or not: sample indices and seeds are hashed
+/// as 32-bit halves, and 4·10⁹ renders is beyond any dataset.
+pub const MAX_SWEEP_SAMPLES: u64 = 1 << 32;
 
 /// The sweep file.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -93,15 +103,19 @@ pub struct SequenceSweep {
     /// `human` or `robot`.
     pub push: crate::scene::desc::PushKind,
     /// Push distance range, metres; each trial draws uniformly in [lo, hi].
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     pub distance_m: Option<[f32; 2]>,
     /// In place of `distance_m`: each trial pushes as hard as a fraction drawn uniformly in
     /// [lo, hi] ⊂ (0, 1) of the highest wall elevation its container allows (scene
     /// `slosh.peak_fraction`), so that small and large containers slosh alike.
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     pub peak_fraction: Option<[f32; 2]>,
     /// Push duration range, seconds. Default: the push kind's (0.15 s human, 0.6 s robot).
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     pub duration_s: Option<[f32; 2]>,
     /// Push direction range, degrees from +x. Default [0, 0].
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub direction_deg: [f32; 2],
     /// Radial modes in the model, 1–12. Default 4.
     #[serde(default = "four")]
@@ -180,8 +194,7 @@ pub struct Axes {
 }
 
 /// Fill levels: a list, or `count` seeded uniform draws in `uniform = [lo, hi]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum FillAxis {
     /// These levels.
     List(Vec<f32>),
@@ -192,6 +205,68 @@ pub enum FillAxis {
         /// How many.
         count: u32,
     },
+}
+
+/// Read by hand rather than `#[serde(untagged)]`: an untagged enum accepts unknown keys
+/// (`{ uniform, count, seed }` lost the `seed`) and reports every mistake as "did not match any
+/// variant".
+impl<'de> Deserialize<'de> for FillAxis {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = FillAxis;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a list of fill fractions or { uniform = [lo, hi], count = n }")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<FillAxis, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<f32>()? {
+                    if v.len() as u64 >= MAX_FILL_LEVELS {
+                        return Err(serde::de::Error::custom(format!(
+                            "more than {MAX_FILL_LEVELS} fill levels"
+                        )));
+                    }
+                    v.push(x);
+                }
+                Ok(FillAxis::List(v))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<FillAxis, A::Error> {
+                const FIELDS: &[&str] = &["uniform", "count"];
+                let (mut uniform, mut count) = (None, None);
+                while let Some(key) = map.next_key::<String>()? {
+                    match key.as_str() {
+                        "uniform" if uniform.is_none() => {
+                            uniform =
+                                Some(map.next_value::<crate::scene::strict::Exact<f32, 2>>()?.0)
+                        }
+                        "count" if count.is_none() => count = Some(map.next_value::<u32>()?),
+                        "uniform" | "count" => {
+                            return Err(serde::de::Error::custom(format!(
+                                "duplicate field `{key}`"
+                            )))
+                        }
+                        _ => {
+                            return Err(serde::de::Error::unknown_field(
+                                &crate::scene::input::user_text(&key),
+                                FIELDS,
+                            ))
+                        }
+                    }
+                }
+                Ok(FillAxis::Uniform {
+                    uniform: uniform.ok_or_else(|| serde::de::Error::missing_field("uniform"))?,
+                    count: count.ok_or_else(|| serde::de::Error::missing_field("count"))?,
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// A lighting preset: replaces the base scene's `[[light]]` list and/or `[environment]`.
@@ -212,10 +287,13 @@ pub struct LightingPreset {
 #[serde(deny_unknown_fields, default)]
 pub struct PathDesc {
     /// Viewing angle from the vertical at the first and last view, degrees. Default [30, 30].
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub angle_from_vertical_deg: [f32; 2],
     /// Distance to the target, metres. Default [0.7, 0.7].
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub distance_m: [f32; 2],
     /// Azimuth around the container, degrees. Default [-90, -90].
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub azimuth_deg: [f32; 2],
     /// Each run's azimuth is offset by a seeded uniform draw in ±spread/2, degrees. Default 0.
     pub run_azimuth_spread_deg: f32,
@@ -286,6 +364,26 @@ pub struct Sweep {
     /// FNV-1a hash of the file's bytes: identifies the sweep a dataset folder belongs to.
     pub hash: String,
     fills: Vec<f32>,
+    /// The file's text and where its keys are, to locate per-sample errors.
+    text: String,
+    keys: KeyIndex,
+}
+
+/// The sweep file being checked: errors name it with the line and column of the key.
+struct SweepSource<'a> {
+    path: &'a Path,
+    text: &'a str,
+    keys: &'a KeyIndex,
+}
+
+impl SweepSource<'_> {
+    /// `file:line:col: ` of `field` (or its closest given parent), `file: ` when not found.
+    fn at(&self, field: &str) -> String {
+        match self.keys.position(self.text, field) {
+            (Some(l), Some(c)) => format!("{}:{l}:{c}", self.path.display()),
+            _ => self.path.display().to_string(),
+        }
+    }
 }
 
 /// Stream ids of the sweep's random draws.
@@ -295,39 +393,49 @@ const DRAW_VIEW: u32 = 3;
 const DRAW_SEED: u32 = 4;
 const DRAW_PUSH: u32 = 5;
 
-fn invalid(path: &Path, field: &str, message: impl std::fmt::Display) -> anyhow::Error {
-    anyhow::anyhow!("{}: {field}: {message}", path.display())
+fn invalid(src: &SweepSource, field: &str, message: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("{}: {field}: {message}", src.at(field))
 }
 
 impl Sweep {
     /// Reads and validates the sweep at `path`.
     pub fn load(path: &Path) -> Result<Sweep> {
-        let meta =
-            std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
-        if meta.len() > MAX_SWEEP_BYTES {
-            bail!(
-                "{}: sweep files are limited to {MAX_SWEEP_BYTES} bytes",
-                path.display()
-            );
-        }
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
+        let text = read_text_limited(path, MAX_SWEEP_BYTES)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let keys = KeyIndex::new(&text);
         let desc: SweepDesc = toml::from_str(&text).map_err(|e| {
-            let at = e.span().map_or(String::new(), |s| {
-                let before = &text[..s.start.min(text.len())];
-                let line = before.matches('\n').count() + 1;
-                let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            let raw = e.message().trim();
+            let message = sanitize_message(raw);
+            let offset = keys
+                .unknown_key(raw, e.span())
+                .map(|(_, off)| off)
+                .or(e.span().map(|s| s.start));
+            let at = offset.map_or(String::new(), |off| {
+                let (line, col) = line_col(&text, off);
                 format!("{line}:{col}: ")
             });
-            anyhow::anyhow!("{}:{at}{}", path.display(), e.message().trim())
+            let field = offset.map(|off| keys.path_at(off)).unwrap_or_default();
+            let field = if field.is_empty() {
+                String::new()
+            } else {
+                format!("{field}: ")
+            };
+            anyhow::anyhow!("{}:{at}{field}{message}", path.display())
         })?;
         let hash = format!("{:016x}", fnv1a(text.as_bytes()));
-        let fills = validate(path, &desc)?;
+        let src = SweepSource {
+            path,
+            text: &text,
+            keys: &keys,
+        };
+        let fills = validate(&src, &desc)?;
         Ok(Sweep {
             path: path.to_path_buf(),
             desc,
             hash,
             fills,
+            text,
+            keys,
         })
     }
 
@@ -336,16 +444,10 @@ impl Sweep {
         self.path.parent().unwrap_or(Path::new("."))
     }
 
-    /// Number of samples the sweep expands to.
+    /// Number of samples the sweep expands to (at most [`MAX_SWEEP_SAMPLES`], checked on
+    /// loading).
     pub fn len(&self) -> u64 {
-        let a = &self.desc.axes;
-        a.containers.len() as u64
-            * a.liquids.len() as u64
-            * self.fills.len() as u64
-            * a.lighting.len().max(1) as u64
-            * a.sensor_profiles.len().max(1) as u64
-            * a.runs as u64
-            * a.views_per_run as u64
+        expansion_len(&self.desc.axes, self.fills.len() as u64).unwrap_or(u64::MAX)
     }
 
     /// Whether the sweep expands to nothing.
@@ -511,8 +613,130 @@ impl Sweep {
     }
 }
 
+impl Sweep {
+    /// Loads the scene of sample `s` (its text and the compiled scene). An error names the
+    /// sweep file, the line and column of the sweep key the bad value came from (an
+    /// `axes.containers` entry, `[base]`, `[path]`, a lighting preset, `[sequence]`), that
+    /// key, the problem, and which sample and scene field it was.
+    pub fn load_sample_scene(&self, s: &SampleSpec) -> Result<(String, crate::scene::Scene)> {
+        let text = self.scene_text(s);
+        let origin = PathBuf::from(format!("{} (sample {})", self.path.display(), s.index));
+        let overrides = crate::scene::Overrides::default();
+        let scene = crate::scene::load_text(&text, &origin, self.asset_dir(), &overrides)
+            .map_err(|e| self.sample_error(s, &e.field, &e.message))?;
+        Ok((text, scene))
+    }
+
+    /// A problem of sample `s`'s scene field `field` (dotted, as the scene loader names it),
+    /// located at the sweep key that set it.
+    pub fn sample_error(&self, s: &SampleSpec, field: &str, message: &str) -> anyhow::Error {
+        let key = self.sweep_key_of(s, field);
+        let src = SweepSource {
+            path: &self.path,
+            text: &self.text,
+            keys: &self.keys,
+        };
+        let scene_field = if field.is_empty() {
+            String::new()
+        } else {
+            format!("; scene field {field}")
+        };
+        anyhow::anyhow!(
+            "{}: {key}: {message} (sample {}: {} {} at {:.2} of full, run {}, view {}{scene_field})",
+            src.at(&key),
+            s.index,
+            user_text(
+                self.desc.axes.containers[s.container]
+                    .get("kind")
+                    .and_then(|k| k.as_str())
+                    .unwrap_or("?")
+            ),
+            s.liquid,
+            s.fill_fraction,
+            s.run,
+            s.view
+        )
+    }
+
+    /// The sweep key that sets scene field `field` of sample `s` (`container.kind` →
+    /// `axes.containers[1].kind`, `camera.distance_m` → `path.distance_m`, ...).
+    fn sweep_key_of(&self, s: &SampleSpec, field: &str) -> String {
+        let (head, rest) = match field.find(['.', '[']) {
+            Some(i) => (&field[..i], &field[i..]),
+            None => (field, ""),
+        };
+        let a = &self.desc.axes;
+        let preset = a.lighting.iter().position(|l| l.name == s.lighting);
+        let from_preset = |has: bool| match (preset, has) {
+            (Some(i), true) => Some(format!("axes.lighting[{i}]")),
+            _ => None,
+        };
+        match head {
+            "container" => format!("axes.containers[{}]{rest}", s.container),
+            "liquid" => match rest {
+                ".name" => {
+                    let i = a.liquids.iter().position(|l| *l == s.liquid).unwrap_or(0);
+                    format!("axes.liquids[{i}]")
+                }
+                ".fill_fraction" | "" => match a.fill_fractions {
+                    FillAxis::List(_) => format!("axes.fill_fractions[{}]", s.level),
+                    FillAxis::Uniform { .. } => "axes.fill_fractions".to_string(),
+                },
+                _ => format!("base.liquid{rest}"),
+            },
+            "camera" => match rest {
+                ".angle_from_vertical_deg" | ".distance_m" | ".azimuth_deg" => {
+                    format!("path{rest}")
+                }
+                _ => format!("base.camera{rest}"),
+            },
+            "render" if rest == ".seed" => "sweep.seed".to_string(),
+            "light" => match from_preset(preset.is_some_and(|i| a.lighting[i].light.is_some())) {
+                Some(p) => format!("{p}.light{rest}"),
+                None => format!("base.light{rest}"),
+            },
+            "environment" => {
+                match from_preset(preset.is_some_and(|i| a.lighting[i].environment.is_some())) {
+                    Some(p) => format!("{p}.environment{rest}"),
+                    None => format!("base.environment{rest}"),
+                }
+            }
+            "sensor" if rest == ".profile" && s.sensor_profile != "base" => {
+                let i = a
+                    .sensor_profiles
+                    .iter()
+                    .position(|p| *p == s.sensor_profile)
+                    .unwrap_or(0);
+                format!("axes.sensor_profiles[{i}]")
+            }
+            "slosh" => match rest {
+                ".push" | ".distance_m" | ".peak_fraction" | ".duration_s" | ".direction_deg"
+                | ".modes" | ".surface_factor" | ".back_and_forth" => format!("sequence{rest}"),
+                _ => "sequence".to_string(),
+            },
+            "" => "base".to_string(),
+            _ => format!("base.{field}"),
+        }
+    }
+}
+
+/// The product of every axis' length (checked: `None` on overflow).
+fn expansion_len(a: &Axes, fills: u64) -> Option<u64> {
+    [
+        a.containers.len() as u64,
+        a.liquids.len() as u64,
+        fills,
+        a.lighting.len().max(1) as u64,
+        a.sensor_profiles.len().max(1) as u64,
+        a.runs as u64,
+        a.views_per_run as u64,
+    ]
+    .iter()
+    .try_fold(1u64, |n, &k| n.checked_mul(k))
+}
+
 /// Checks what serde cannot; returns the fill levels.
-fn validate(path: &Path, d: &SweepDesc) -> Result<Vec<f32>> {
+fn validate(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
     let a = &d.axes;
     if d.sweep.name.trim().is_empty() {
         return Err(invalid(path, "sweep.name", "must not be empty"));
@@ -558,7 +782,8 @@ fn validate(path: &Path, d: &SweepDesc) -> Result<Vec<f32>> {
                 path,
                 &format!("axes.liquids[{i}]"),
                 format!(
-                    "unknown liquid {name:?}; known: {}",
+                    "unknown liquid \"{}\"; known: {}",
+                    user_text(name),
                     crate::scene::liquids::names().join(", ")
                 ),
             ));
@@ -569,7 +794,10 @@ fn validate(path: &Path, d: &SweepDesc) -> Result<Vec<f32>> {
             return Err(invalid(
                 path,
                 &format!("axes.sensor_profiles[{i}]"),
-                format!("unknown profile {p:?}; known: kinect_v1, xtion"),
+                format!(
+                    "unknown profile \"{}\"; known: kinect_v1, xtion",
+                    user_text(p)
+                ),
             ));
         }
     }
@@ -581,6 +809,31 @@ fn validate(path: &Path, d: &SweepDesc) -> Result<Vec<f32>> {
             "axes.lighting",
             "preset names must be distinct and not \"base\"",
         ));
+    }
+    let levels = match &a.fill_fractions {
+        FillAxis::List(v) => v.len() as u64,
+        FillAxis::Uniform { count, .. } => *count as u64,
+    };
+    if levels > MAX_FILL_LEVELS {
+        return Err(invalid(
+            path,
+            "axes.fill_fractions",
+            format!("{levels} fill levels; at most {MAX_FILL_LEVELS}"),
+        ));
+    }
+    // Before anything is allocated per level or sample: the whole expansion's size.
+    match expansion_len(a, levels) {
+        Some(n) if n <= MAX_SWEEP_SAMPLES => {}
+        n => {
+            let n = n.map_or("more than 2^64".to_string(), |n| n.to_string());
+            return Err(invalid(
+                path,
+                "axes",
+                format!(
+                    "the axes expand to {n} samples; no sweep may exceed {MAX_SWEEP_SAMPLES} (not even with --yes)"
+                ),
+            ));
+        }
     }
     let fills = match &a.fill_fractions {
         FillAxis::List(v) => v.clone(),
@@ -640,24 +893,50 @@ fn validate(path: &Path, d: &SweepDesc) -> Result<Vec<f32>> {
             "must lie in [0, 90) degrees",
         ));
     }
-    if !p.distance_m.iter().all(|d| *d > 0.05) {
-        return Err(invalid(path, "path.distance_m", "must be above 0.05 m"));
+    let far = crate::scene::build::MAX_CAMERA_DISTANCE_M;
+    if !p.distance_m.iter().all(|d| *d > 0.05 && *d <= far) {
+        return Err(invalid(
+            path,
+            "path.distance_m",
+            format!(
+                "must lie above 0.05 m and at most {far} m (got {:?})",
+                p.distance_m
+            ),
+        ));
     }
-    for (field, v) in [
-        ("path.run_azimuth_spread_deg", p.run_azimuth_spread_deg),
-        ("path.jitter_angle_deg", p.jitter_angle_deg),
-        ("path.jitter_azimuth_deg", p.jitter_azimuth_deg),
-        ("path.jitter_distance_m", p.jitter_distance_m),
+    if !p.azimuth_deg.iter().all(|a| (-3600.0..=3600.0).contains(a)) {
+        return Err(invalid(
+            path,
+            "path.azimuth_deg",
+            format!(
+                "must lie in [-3600, 3600] degrees (got {:?})",
+                p.azimuth_deg
+            ),
+        ));
+    }
+    for (field, v, hi) in [
+        (
+            "path.run_azimuth_spread_deg",
+            p.run_azimuth_spread_deg,
+            360.0,
+        ),
+        ("path.jitter_angle_deg", p.jitter_angle_deg, 90.0),
+        ("path.jitter_azimuth_deg", p.jitter_azimuth_deg, 360.0),
+        ("path.jitter_distance_m", p.jitter_distance_m, 1.0),
     ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(invalid(path, field, format!("must be ≥ 0 (got {v})")));
+        if !(v.is_finite() && (0.0..=hi).contains(&v)) {
+            return Err(invalid(
+                path,
+                field,
+                format!("must lie in [0, {hi}] (got {v})"),
+            ));
         }
     }
     Ok(fills)
 }
 
 /// Checks a `[sequence]` table and what it implies for the rest of the sweep.
-fn validate_sequence(path: &Path, d: &SweepDesc, q: &SequenceSweep) -> Result<()> {
+fn validate_sequence(path: &SweepSource, d: &SweepDesc, q: &SequenceSweep) -> Result<()> {
     if d.base.contains_key("slosh") {
         return Err(invalid(
             path,

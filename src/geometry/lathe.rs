@@ -234,8 +234,11 @@ impl CupProfile {
             ("inner_fillet_radius_m", self.inner_fillet_radius_m),
             ("outer_fillet_radius_m", self.outer_fillet_radius_m),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err((field, format!("must be a finite length ≥ 0 (got {v})")));
+            if !(v.is_finite() && (0.0..=MAX_LENGTH_M).contains(&v)) {
+                return Err((
+                    field,
+                    format!("must be a finite length in [0, {MAX_LENGTH_M}] m (got {v})"),
+                ));
             }
         }
         if !(self.inner_taper_deg.is_finite() && (0.0..30.0).contains(&self.inner_taper_deg)) {
@@ -423,16 +426,29 @@ impl BowlProfile {
                 ));
             }
         }
-        if !(self.foot_height_m.is_finite() && self.foot_height_m >= 0.0) {
+        if !(self.foot_height_m.is_finite() && (0.0..=MAX_LENGTH_M).contains(&self.foot_height_m)) {
             return Err((
                 "foot_height_m",
-                format!("must be a finite length ≥ 0 (got {})", self.foot_height_m),
+                format!(
+                    "must be a finite length in [0, {MAX_LENGTH_M}] m (got {})",
+                    self.foot_height_m
+                ),
             ));
         }
         if self.depth_m > self.rim_radius_m {
             return Err((
                 "depth_m",
                 "a bowl deeper than its rim radius is not a spherical cap; use a mug or pot".into(),
+            ));
+        }
+        if self.sphere_radius() > MAX_LENGTH_M {
+            // A very shallow cap sits on a huge sphere, whose f32 points lose the bowl's shape.
+            return Err((
+                "depth_m",
+                format!(
+                    "too shallow for its rim radius: the inner sphere's radius would be {:.1} m; at most {MAX_LENGTH_M} m",
+                    self.sphere_radius()
+                ),
             ));
         }
         let rho = self.sphere_radius() + self.wall_thickness_m;

@@ -26,6 +26,25 @@ pub const MAX_CAMERA_DISTANCE_M: f32 = 1000.0;
 /// Largest image accepted, pixels (8192²: ~0.6 GB of colour, depth and labels).
 pub const MAX_PIXELS: u64 = 8192 * 8192;
 
+/// Largest table side, metres: a room is ~10 m; far larger tables break the BVH's f32 bounds
+/// (`size_m = 3.4e38` made obvhs index out of bounds).
+pub const MAX_TABLE_SIZE_M: f32 = 100.0;
+
+/// Largest radiance or radiant intensity of a light or the environment, W/sr(/m²) per channel:
+/// ~10⁴ times the default lights; beyond it an 8-bit image is white at any sane exposure.
+pub const MAX_RADIANCE: f32 = 1.0e6;
+
+/// Focal length limits of a camera relative to its image side, f/width (f/height for fy):
+/// 0.05 is a ~168° field of view, 50 is ~1.1° — beyond either the pinhole model is useless and
+/// the projector pattern, sized by f, grows without bound.
+pub const FOCAL_PER_PIXEL: std::ops::RangeInclusive<f32> = 0.05..=50.0;
+
+/// Pixel aspect limits fy/fx of a camera (real sensors are within a few percent of 1).
+pub const PIXEL_ASPECT: std::ops::RangeInclusive<f32> = 0.25..=4.0;
+
+/// Exposure limits (linear radiance-to-value scale); the default is 1.
+pub const EXPOSURE: std::ops::RangeInclusive<f32> = 1.0e-6..=1.0e6;
+
 /// Command-line overrides of `[render]` settings, applied before validation.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Overrides {
@@ -93,6 +112,8 @@ pub struct Scene {
     pub rgb: RgbSettings,
     /// The flat world.
     pub world: World,
+    /// Where the scene's keys stand in its file (for errors found later, e.g. by `[slosh]`).
+    pub source: super::SourceMap,
 }
 
 /// `v` if it is a positive finite number, else an error for `field`.
@@ -143,6 +164,113 @@ fn albedo1(field: &str, v: f32) -> Result<f32, Invalid> {
     } else {
         Err(Invalid::new(field, format!("must lie in [0, 1] (got {v})")))
     }
+}
+
+/// `v` if it is finite and within `range` (given in `unit`), else an error for `field`.
+pub(crate) fn within(
+    field: &str,
+    v: f32,
+    range: std::ops::RangeInclusive<f32>,
+    unit: &str,
+) -> Result<f32, Invalid> {
+    if v.is_finite() && range.contains(&v) {
+        Ok(v)
+    } else {
+        let sep = if unit.is_empty() { "" } else { " " };
+        Err(Invalid::new(
+            field,
+            format!(
+                "must lie in [{}, {}]{sep}{unit} (got {v})",
+                range.start(),
+                range.end()
+            ),
+        ))
+    }
+}
+
+/// Each of `v` finite and within `range`.
+fn within3(
+    field: &str,
+    v: [f32; 3],
+    range: std::ops::RangeInclusive<f32>,
+    unit: &str,
+) -> Result<Vec3, Invalid> {
+    if v.iter().all(|x| x.is_finite() && range.contains(x)) {
+        Ok(Vec3::from(v))
+    } else {
+        let sep = if unit.is_empty() { "" } else { " " };
+        Err(Invalid::new(
+            field,
+            format!(
+                "each value must lie in [{}, {}]{sep}{unit} (got {v:?})",
+                range.start(),
+                range.end()
+            ),
+        ))
+    }
+}
+
+/// A point within [`MAX_CAMERA_DISTANCE_M`] of the origin, metres.
+fn point_m(field: &str, v: [f32; 3]) -> Result<Vec3, Invalid> {
+    let p = finite3(field, v)?;
+    if p.length() > MAX_CAMERA_DISTANCE_M {
+        return Err(Invalid::new(
+            field,
+            format!(
+                "must lie within {MAX_CAMERA_DISTANCE_M} m of the origin (got {v:?}, {:.4e} m away)",
+                p.length()
+            ),
+        ));
+    }
+    Ok(p)
+}
+
+/// A camera's focal lengths and principal point, checked against its image size (`w` × `h`
+/// pixels); `prefix` names the fields (`camera.` + `fx_px`, or `sensor.ir_` + `fx_px`).
+pub(crate) fn check_intrinsics(
+    prefix: &str,
+    (w, h): (u32, u32),
+    (fx, fy): (f32, f32),
+    (cx, cy): (f32, f32),
+) -> Result<(), Invalid> {
+    for (name, f, side) in [("fx_px", fx, w), ("fy_px", fy, h)] {
+        let field = format!("{prefix}{name}");
+        positive(&field, f)?;
+        let (lo, hi) = (
+            FOCAL_PER_PIXEL.start() * side as f32,
+            FOCAL_PER_PIXEL.end() * side as f32,
+        );
+        if !(lo..=hi).contains(&f) {
+            return Err(Invalid::new(
+                field,
+                format!(
+                    "must lie in [{lo}, {hi}] px for an image side of {side} px ({}–{} times the side: fields of view of ~168° to ~1.1°) (got {f})",
+                    FOCAL_PER_PIXEL.start(),
+                    FOCAL_PER_PIXEL.end()
+                ),
+            ));
+        }
+    }
+    let aspect = fy / fx;
+    if !PIXEL_ASPECT.contains(&aspect) {
+        return Err(Invalid::new(
+            format!("{prefix}fy_px"),
+            format!(
+                "fy / fx = {aspect:.4} is no real pixel; it must lie in [{}, {}] (fx {fx}, fy {fy})",
+                PIXEL_ASPECT.start(),
+                PIXEL_ASPECT.end()
+            ),
+        ));
+    }
+    for (name, c, side) in [("cx_px", cx, w), ("cy_px", cy, h)] {
+        if !(c.is_finite() && (0.0..side as f32).contains(&c)) {
+            return Err(Invalid::new(
+                format!("{prefix}{name}"),
+                format!("must lie inside the image, in [0, {side}) px (got {c})"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn in_range(field: &str, v: u32, lo: u32, hi: u32) -> Result<u32, Invalid> {
@@ -203,7 +331,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
             "liquid.name",
             format!(
                 "unknown liquid `{}`; the library has: {}",
-                desc.liquid.name,
+                super::input::user_text(&desc.liquid.name),
                 liquids::names().join(", ")
             ),
         )
@@ -240,9 +368,15 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
     let materials = build_materials(&glaze, &desc.table)?;
     let media = vec![air(), liquid_medium(liquid)];
     let lights = build_lights(&desc.lights)?;
-    let env = finite3("environment.radiance_rgb", desc.environment.radiance_rgb)?;
-    if env.min_element() < 0.0 {
-        return Err(Invalid::new("environment.radiance_rgb", "must be ≥ 0"));
+    let env = within3(
+        "environment.radiance_rgb",
+        desc.environment.radiance_rgb,
+        0.0..=MAX_RADIANCE,
+        "W/(sr·m²)",
+    )?;
+    if let Some(slosh) = &desc.slosh {
+        crate::slosh::sequence::check_desc(slosh)
+            .map_err(|(field, message)| Invalid::new(format!("slosh.{field}"), message))?;
     }
     let table = table_mesh(&desc.table)?;
     let world = assemble_world(
@@ -270,9 +404,9 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
         seed: desc.render.seed,
         frame: 0,
         max_bounces: desc.render.max_bounces,
-        exposure: positive("camera.exposure", c.exposure)?,
-        noise_read_std: non_negative("camera.noise_read_std", c.noise_read_std)?,
-        noise_shot_gain: non_negative("camera.noise_shot_gain", c.noise_shot_gain)?,
+        exposure: within("camera.exposure", c.exposure, EXPOSURE, "")?,
+        noise_read_std: within("camera.noise_read_std", c.noise_read_std, 0.0..=1.0, "")?,
+        noise_shot_gain: within("camera.noise_shot_gain", c.noise_shot_gain, 0.0..=1.0, "")?,
     };
     Ok(Scene {
         desc,
@@ -284,6 +418,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
         sensor,
         rgb,
         world,
+        source: super::SourceMap::default(),
     })
 }
 
@@ -326,7 +461,12 @@ fn container_mesh(desc: &ContainerDesc, dir: &Path) -> Result<ContainerParts, In
             None,
         ),
         ContainerDesc::Gltf(g) => {
-            positive("container.scale_m_per_unit", g.scale_m_per_unit)?;
+            within(
+                "container.scale_m_per_unit",
+                g.scale_m_per_unit,
+                1.0e-6..=1.0e3,
+                "m per model unit",
+            )?;
             let path = dir.join(&g.path);
             let opts = gltf::ImportOptions {
                 scale_m_per_unit: g.scale_m_per_unit,
@@ -337,8 +477,12 @@ fn container_mesh(desc: &ContainerDesc, dir: &Path) -> Result<ContainerParts, In
                 center: g.center,
                 ..Default::default()
             };
-            let mesh = gltf::import(&path, &opts)
-                .map_err(|e| Invalid::new("container.path", e.to_string()))?;
+            let mesh = gltf::import(&path, &opts).map_err(|e| {
+                Invalid::new(
+                    "container.path",
+                    super::input::sanitize_message(&e.to_string()),
+                )
+            })?;
             (mesh, g.glaze.clone(), "gltf", Some(path))
         }
     })
@@ -350,9 +494,19 @@ fn describe_container(
     kind: &'static str,
     source: Option<PathBuf>,
 ) -> Result<ContainerInfo, Invalid> {
-    let (_, hi) = mesh
+    let (lo, hi) = mesh
         .bounds()
         .ok_or_else(|| Invalid::new("container", "the container has no triangles"))?;
+    let reach = lo.abs().max(hi.abs()).max_element();
+    if !(reach.is_finite() && reach <= geometry::lathe::MAX_LENGTH_M) {
+        return Err(Invalid::new(
+            "container",
+            format!(
+                "the container reaches {reach:.4e} m from the origin; containers must lie within {} m (check scale_m_per_unit)",
+                geometry::lathe::MAX_LENGTH_M
+            ),
+        ));
+    }
     let tris: Vec<Triangle> = (0..mesh.triangle_count())
         .map(|i| {
             let [a, b, c] = mesh.corners(i);
@@ -578,12 +732,14 @@ fn build_camera(
     let (w, h) = (desc.render.width_px, desc.render.height_px);
     let (sx, sy) = (w as f32 / w0 as f32, h as f32 / h0 as f32);
     let fx0 = c.fx_px.unwrap_or(525.0 * w0 as f32 / 640.0);
-    let fx = positive("camera.fx_px", fx0)? * sx;
-    let fy = positive("camera.fy_px", c.fy_px.unwrap_or(fx0))? * sy;
+    let fy0 = c.fy_px.unwrap_or(fx0);
+    let cx0 = c.cx_px.unwrap_or((w0 as f32 - 1.0) * 0.5);
+    let cy0 = c.cy_px.unwrap_or((h0 as f32 - 1.0) * 0.5);
+    // Checked at the file's own resolution, where the user wrote them.
+    check_intrinsics("camera.", (w0, h0), (fx0, fy0), (cx0, cy0))?;
+    let (fx, fy) = (fx0 * sx, fy0 * sy);
     let scale_pp = |p: f32, s: f32| (p + 0.5) * s - 0.5;
-    let cx = scale_pp(c.cx_px.unwrap_or((w0 as f32 - 1.0) * 0.5), sx);
-    let cy = scale_pp(c.cy_px.unwrap_or((h0 as f32 - 1.0) * 0.5), sy);
-    finite3("camera.cx_px", [cx, cy, 0.0])?;
+    let (cx, cy) = (scale_pp(cx0, sx), scale_pp(cy0, sy));
     let k = Intrinsics {
         width: w,
         height: h,
@@ -602,7 +758,7 @@ fn build_camera(
         },
     );
     let target = match c.target_m {
-        Some(t) => finite3("camera.target_m", t)?,
+        Some(t) => point_m("camera.target_m", t)?,
         None => default_target,
     };
     let orbit = c.angle_from_vertical_deg.is_some() || c.distance_m.is_some();
@@ -613,16 +769,7 @@ fn build_camera(
                 "give either position_m or angle_from_vertical_deg + distance_m, not both",
             ))
         }
-        (Some(p), false) => {
-            let p = finite3("camera.position_m", p)?;
-            if p.length() > MAX_CAMERA_DISTANCE_M {
-                return Err(Invalid::new(
-                    "camera.position_m",
-                    format!("must lie within {MAX_CAMERA_DISTANCE_M} m of the origin"),
-                ));
-            }
-            p
-        }
+        (Some(p), false) => point_m("camera.position_m", p)?,
         (None, true) => {
             let a = c
                 .angle_from_vertical_deg
@@ -643,9 +790,12 @@ fn build_camera(
                     format!("must be at most {MAX_CAMERA_DISTANCE_M} m (got {d})"),
                 ));
             }
-            if !c.azimuth_deg.is_finite() {
-                return Err(Invalid::new("camera.azimuth_deg", "must be finite"));
-            }
+            within(
+                "camera.azimuth_deg",
+                c.azimuth_deg,
+                -3600.0..=3600.0,
+                "degrees",
+            )?;
             let (a, az) = (a.to_radians(), c.azimuth_deg.to_radians());
             target + d * Vec3::new(a.sin() * az.cos(), a.sin() * az.sin(), a.cos())
         }
@@ -655,7 +805,7 @@ fn build_camera(
         )),
     };
     let look_at = match c.look_at_m {
-        Some(t) => finite3("camera.look_at_m", t)?,
+        Some(t) => point_m("camera.look_at_m", t)?,
         None => target,
     };
     PinholeCamera::look_at(k, position, look_at)
@@ -704,10 +854,10 @@ fn check_camera_outside_wall(
 
 fn build_materials(g: &GlazeDesc, t: &TableDesc) -> Result<Vec<GpuMaterial>, Invalid> {
     let coat_ior = g.coat_ior;
-    if !(coat_ior.is_finite() && coat_ior >= 1.0) {
+    if !(coat_ior.is_finite() && (1.0..=3.0).contains(&coat_ior)) {
         return Err(Invalid::new(
             "container.glaze.coat_ior",
-            format!("a refractive index must be ≥ 1 (got {coat_ior})"),
+            format!("a glaze's refractive index must lie in [1, 3] (got {coat_ior})"),
         ));
     }
     let r = g.coat_roughness;
@@ -721,7 +871,12 @@ fn build_materials(g: &GlazeDesc, t: &TableDesc) -> Result<Vec<GpuMaterial>, Inv
         kind: material_kind::DIFFUSE,
         roughness: 1.0,
         coat_ior: 1.0,
-        checker_size_m: non_negative("table.checker_size_m", t.checker_size_m)?,
+        checker_size_m: within(
+            "table.checker_size_m",
+            t.checker_size_m,
+            0.0..=MAX_TABLE_SIZE_M,
+            "m",
+        )?,
         albedo_rgb: albedo3("table.albedo_rgb", t.albedo_rgb)?,
         albedo_ir: albedo1("table.albedo_ir", t.albedo_ir)?,
         albedo2_rgb: albedo3("table.checker_albedo_rgb", t.checker_albedo_rgb)?,
@@ -778,17 +933,31 @@ pub fn liquid_medium(l: &Liquid) -> GpuMedium {
     m
 }
 
+/// Most lights in a scene: every shading point visits each one.
+pub const MAX_LIGHTS: usize = 256;
+
 fn build_lights(lights: &[LightDesc]) -> Result<Vec<GpuLight>, Invalid> {
+    if lights.len() > MAX_LIGHTS {
+        return Err(Invalid::new(
+            "light",
+            format!(
+                "{} lights; at most {MAX_LIGHTS} (every shading point visits each)",
+                lights.len()
+            ),
+        ));
+    }
     let mut out = Vec::with_capacity(lights.len());
     for (i, l) in lights.iter().enumerate() {
         let f = |name: &str| format!("light[{i}].{name}");
         match l {
             LightDesc::Point(p) => {
-                let pos = finite3(&f("position_m"), p.position_m)?;
-                let int = finite3(&f("intensity_w_sr"), p.intensity_w_sr)?;
-                if int.min_element() < 0.0 {
-                    return Err(Invalid::new(f("intensity_w_sr"), "must be ≥ 0"));
-                }
+                let pos = point_m(&f("position_m"), p.position_m)?;
+                let int = within3(
+                    &f("intensity_w_sr"),
+                    p.intensity_w_sr,
+                    0.0..=MAX_RADIANCE,
+                    "W/sr",
+                )?;
                 out.push(GpuLight {
                     kind: light_kind::POINT,
                     samples: 1,
@@ -798,14 +967,16 @@ fn build_lights(lights: &[LightDesc]) -> Result<Vec<GpuLight>, Invalid> {
                 });
             }
             LightDesc::Area(a) => {
-                let c = finite3(&f("center_m"), a.center_m)?;
-                let t = finite3(&f("look_at_m"), a.look_at_m)?;
-                let rad = finite3(&f("radiance_w_sr_m2"), a.radiance_w_sr_m2)?;
-                if rad.min_element() < 0.0 {
-                    return Err(Invalid::new(f("radiance_w_sr_m2"), "must be ≥ 0"));
-                }
-                let w = positive(&f("size_m"), a.size_m[0])?;
-                let h = positive(&f("size_m"), a.size_m[1])?;
+                let c = point_m(&f("center_m"), a.center_m)?;
+                let t = point_m(&f("look_at_m"), a.look_at_m)?;
+                let rad = within3(
+                    &f("radiance_w_sr_m2"),
+                    a.radiance_w_sr_m2,
+                    0.0..=MAX_RADIANCE,
+                    "W/(sr·m²)",
+                )?;
+                let w = within(&f("size_m"), a.size_m[0], 1.0e-4..=MAX_TABLE_SIZE_M, "m")?;
+                let h = within(&f("size_m"), a.size_m[1], 1.0e-4..=MAX_TABLE_SIZE_M, "m")?;
                 let samples = in_range(&f("samples"), a.samples, 1, 256)?;
                 let n = (t - c)
                     .try_normalize()
@@ -832,7 +1003,7 @@ fn table_mesh(t: &TableDesc) -> Result<Option<Mesh>, Invalid> {
     if !t.enabled {
         return Ok(None);
     }
-    let half = 0.5 * positive("table.size_m", t.size_m)?;
+    let half = 0.5 * within("table.size_m", t.size_m, 0.01..=MAX_TABLE_SIZE_M, "m")?;
     // Cells per side. Measured: one cell (two triangles) traces faster than a 16x16 grid, since
     // most primary rays end on the table and find it at once.
     const CELLS: u32 = 1;

@@ -257,6 +257,7 @@ pub enum ContainerDesc {
 #[serde(deny_unknown_fields, default)]
 pub struct GlazeDesc {
     /// Diffuse albedo of the body, linear RGB in [0, 1]. Default: off-white `[0.80, 0.78, 0.74]`.
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub albedo_rgb: [f32; 3],
     /// Diffuse albedo at 830 nm in [0, 1]. Default 0.8.
     pub albedo_ir: f32,
@@ -484,12 +485,14 @@ pub struct TableDesc {
     /// Side length, metres. Default 1.0.
     pub size_m: f32,
     /// Diffuse albedo, linear RGB. Default `[0.42, 0.30, 0.20]` (light wood).
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub albedo_rgb: [f32; 3],
     /// Diffuse albedo at 830 nm. Default 0.5.
     pub albedo_ir: f32,
     /// Checker square size, metres; 0 = plain. Default 0.
     pub checker_size_m: f32,
     /// Second checker colour, linear RGB. Default `[0.25, 0.17, 0.11]`.
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub checker_albedo_rgb: [f32; 3],
 }
 
@@ -522,8 +525,10 @@ pub enum LightDesc {
 #[serde(deny_unknown_fields)]
 pub struct PointLightDesc {
     /// Position, metres (required).
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub position_m: [f32; 3],
     /// Radiant intensity, W/sr per linear RGB channel (required).
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub intensity_w_sr: [f32; 3],
 }
 
@@ -532,13 +537,17 @@ pub struct PointLightDesc {
 #[serde(deny_unknown_fields)]
 pub struct AreaLightDesc {
     /// Centre of the rectangle, metres (required).
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub center_m: [f32; 3],
     /// Point the rectangle faces, metres. Default: the origin.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub look_at_m: [f32; 3],
     /// Width and height of the rectangle, metres (required).
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub size_m: [f32; 2],
     /// Emitted radiance, W/(sr·m²) per linear RGB channel (required).
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub radiance_w_sr_m2: [f32; 3],
     /// Shadow samples per shading point, 1–256 (stratified across the pixel's samples as well).
     /// Default 1.
@@ -551,6 +560,7 @@ pub struct AreaLightDesc {
 #[serde(deny_unknown_fields, default)]
 pub struct EnvironmentDesc {
     /// Radiance, W/(sr·m²) per linear RGB channel. Default `[0.25, 0.26, 0.28]` (a dim room).
+    #[serde(deserialize_with = "crate::scene::strict::array")]
     pub radiance_rgb: [f32; 3],
 }
 
@@ -568,8 +578,10 @@ impl Default for EnvironmentDesc {
 #[serde(deny_unknown_fields)]
 pub struct CameraDesc {
     /// Camera centre, metres. Excludes the orbit fields.
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     pub position_m: Option<[f32; 3]>,
     /// Point on the optical axis, metres. Default: the orbit target (see `target_m`).
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     pub look_at_m: Option<[f32; 3]>,
     /// Viewing angle between the optical axis and the vertical, degrees in [0, 90): paper 1's α.
     pub angle_from_vertical_deg: Option<f32>,
@@ -580,6 +592,7 @@ pub struct CameraDesc {
     pub azimuth_deg: f32,
     /// Point the orbit looks at, metres. Default: the centre of the free surface (or of the inner
     /// bottom when empty).
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     pub target_m: Option<[f32; 3]>,
     /// Focal length, pixels at the `[render]` resolution. Default 525 (Kinect v1 RGB at 640x480),
     /// scaled with the width when the render size differs from 640x480.
@@ -848,11 +861,17 @@ pub enum LightKind {
 #[serde(deny_unknown_fields)]
 pub struct RawLight {
     kind: LightKind,
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     position_m: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     intensity_w_sr: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     center_m: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     look_at_m: Option<[f32; 3]>,
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     size_m: Option<[f32; 2]>,
+    #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     radiance_w_sr_m2: Option<[f32; 3]>,
     samples: Option<u32>,
 }

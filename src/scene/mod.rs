@@ -6,7 +6,9 @@
 
 pub mod build;
 pub mod desc;
+pub mod input;
 pub mod liquids;
+pub mod strict;
 
 pub use build::{ContainerInfo, Fill, Overrides, Scene};
 pub use desc::SceneDesc;
@@ -79,21 +81,8 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
         field,
         message,
     };
-    let meta = std::fs::metadata(path)
-        .map_err(|e| fail(None, None, String::new(), format!("cannot read: {e}")))?;
-    if meta.len() > MAX_SCENE_BYTES {
-        return Err(fail(
-            None,
-            None,
-            String::new(),
-            format!(
-                "file is {} bytes; scene files are limited to {MAX_SCENE_BYTES}",
-                meta.len()
-            ),
-        ));
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| fail(None, None, String::new(), format!("cannot read: {e}")))?;
+    let text = input::read_text_limited(path, MAX_SCENE_BYTES)
+        .map_err(|e| fail(None, None, String::new(), e.to_string()))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     load_text(&text, path, dir, overrides)
 }
@@ -116,8 +105,9 @@ pub fn load_text(
     let text = text.to_string();
     let keys = KeyIndex::new(&text);
     let desc: SceneDesc = toml::from_str(&text).map_err(|e| {
-        let message = e.message().trim().to_string();
-        let (line, col, field) = match (keys.unknown_key(&message, e.span()), e.span()) {
+        let raw = e.message().trim();
+        let message = input::sanitize_message(raw);
+        let (line, col, field) = match (keys.unknown_key(raw, e.span()), e.span()) {
             (Some((path, offset)), _) => {
                 let (l, c) = line_col(&text, offset);
                 (Some(l), Some(c), path)
@@ -130,17 +120,43 @@ pub fn load_text(
         };
         fail(line, col, field, message)
     })?;
-    build::compile(desc, asset_dir, overrides).map_err(|inv| {
-        let (line, col) = keys
-            .locate(&inv.field)
-            .map(|off| line_col(&text, off))
-            .map_or((None, None), |(l, c)| (Some(l), Some(c)));
+    let mut scene = build::compile(desc, asset_dir, overrides).map_err(|inv| {
+        let (line, col) = keys.position(&text, &inv.field);
         fail(line, col, inv.field, inv.message)
-    })
+    })?;
+    scene.source = SourceMap {
+        origin: origin.to_path_buf(),
+        text,
+        keys,
+    };
+    Ok(scene)
+}
+
+/// Where a loaded scene's keys stand in its text, to locate errors found after loading (a
+/// `[slosh]` push that the liquid cannot follow, say).
+#[derive(Clone, Debug, Default)]
+pub struct SourceMap {
+    origin: PathBuf,
+    text: String,
+    keys: KeyIndex,
+}
+
+impl SourceMap {
+    /// An error at `field` (its key, or its closest given parent), in the scene's file.
+    pub fn error(&self, field: &str, message: impl Into<String>) -> SceneError {
+        let (line, column) = self.keys.position(&self.text, field);
+        SceneError {
+            file: self.origin.clone(),
+            line,
+            column,
+            field: field.to_string(),
+            message: message.into(),
+        }
+    }
 }
 
 /// 1-based line and column of byte `offset` in `text`.
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
@@ -148,12 +164,13 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 }
 
 /// Byte spans of every key of a TOML document, by dotted path (`light[1].size_m`).
-struct KeyIndex {
+#[derive(Clone, Debug, Default)]
+pub(crate) struct KeyIndex {
     entries: Vec<(String, std::ops::Range<usize>)>,
 }
 
 impl KeyIndex {
-    fn new(text: &str) -> KeyIndex {
+    pub(crate) fn new(text: &str) -> KeyIndex {
         let mut entries = Vec::new();
         if let Ok(doc) = toml_edit::ImDocument::parse(text.to_string()) {
             walk_table(doc.as_table(), "", &mut entries);
@@ -161,8 +178,15 @@ impl KeyIndex {
         KeyIndex { entries }
     }
 
+    /// Line and column in `text` of the key at `path` (or its closest existing parent).
+    pub(crate) fn position(&self, text: &str, path: &str) -> (Option<usize>, Option<usize>) {
+        self.locate(path)
+            .map(|off| line_col(text, off))
+            .map_or((None, None), |(l, c)| (Some(l), Some(c)))
+    }
+
     /// Offset of the key at `path`, or of its closest existing parent.
-    fn locate(&self, path: &str) -> Option<usize> {
+    pub(crate) fn locate(&self, path: &str) -> Option<usize> {
         let mut p = path.to_string();
         loop {
             if let Some((_, span)) = self.entries.iter().find(|(k, _)| *k == p) {
@@ -175,7 +199,7 @@ impl KeyIndex {
 
     /// For "unknown field `x`" errors (whose span serde may report as the whole table), the
     /// path and offset of the key `x` inside the reported span.
-    fn unknown_key(
+    pub(crate) fn unknown_key(
         &self,
         message: &str,
         span: Option<std::ops::Range<usize>>,
@@ -198,7 +222,7 @@ impl KeyIndex {
     }
 
     /// Dotted path of the innermost key whose span (key through value) contains `offset`.
-    fn path_at(&self, offset: usize) -> String {
+    pub(crate) fn path_at(&self, offset: usize) -> String {
         self.entries
             .iter()
             .filter(|(_, span)| span.contains(&offset))
@@ -248,15 +272,43 @@ fn walk_table(
                 if let Some(s) = span {
                     out.push((path.clone(), s));
                 }
-                if let toml_edit::Value::InlineTable(t) = v {
-                    for (k, v) in t.iter() {
-                        if let Some(s) = v.span() {
-                            out.push((join(&path, k), s));
-                        }
-                    }
-                }
+                walk_value(v, &path, out);
             }
             toml_edit::Item::None => {}
         }
+    }
+}
+
+/// The keys inside a value: inline tables' keys and arrays' elements (`axes.containers[1].kind`),
+/// at any depth.
+fn walk_value(
+    value: &toml_edit::Value,
+    path: &str,
+    out: &mut Vec<(String, std::ops::Range<usize>)>,
+) {
+    match value {
+        toml_edit::Value::InlineTable(t) => {
+            for (k, v) in t.iter() {
+                let p = join(path, k);
+                let span = match (t.key(k).and_then(|k| k.span()), v.span()) {
+                    (Some(k), Some(v)) => Some(k.start..v.end),
+                    (k, v) => k.or(v),
+                };
+                if let Some(s) = span {
+                    out.push((p.clone(), s));
+                }
+                walk_value(v, &p, out);
+            }
+        }
+        toml_edit::Value::Array(a) => {
+            for (i, v) in a.iter().enumerate() {
+                let p = format!("{path}[{i}]");
+                if let Some(s) = v.span() {
+                    out.push((p.clone(), s));
+                }
+                walk_value(v, &p, out);
+            }
+        }
+        _ => {}
     }
 }

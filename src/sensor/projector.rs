@@ -52,12 +52,33 @@ pub const NO_DOT: u32 = u32::MAX;
 /// Pattern pixels per IR pixel: dots are rasterised at twice the IR resolution.
 const OVERSAMPLE: f32 = 2.0;
 
+/// Most texels a pattern may have: 2²⁶ (67 M). Generating one costs 12 bytes a texel (value,
+/// dot id, strongest weight: 0.8 GB at the limit) and the GPU keeps 8. The Kinect v1 default
+/// needs 1.9 M; a 2048x1536 IR camera about 20 M. Checked before allocating
+/// ([`Pattern::generated_size`]): `ir_fy_px = 1e-6` once asked for 128 TB.
+pub const MAX_PATTERN_TEXELS: u64 = 1 << 26;
+
+/// Largest pattern PNG file read, bytes (a 16-bit grey PNG at [`MAX_PATTERN_TEXELS`] compresses
+/// far below this).
+pub const MAX_PATTERN_PNG_BYTES: u64 = 256 << 20;
+
 impl Pattern {
-    /// Generates the seeded dot pattern for an IR camera of focal length `fx_px`.
+    /// Width and height, texels, of the pattern [`Pattern::generate`] makes, computed without
+    /// allocating (f64, so that a huge or infinite size is reported, not wrapped).
+    pub fn generated_size(s: &PatternSettings, fx_px: f32) -> (f64, f64) {
+        let scale = fx_px * OVERSAMPLE;
+        (
+            (2.0 * s.half_extent[0] * scale).ceil() as f64,
+            (2.0 * s.half_extent[1] * scale).ceil() as f64,
+        )
+    }
+
+    /// Generates the seeded dot pattern for an IR camera of focal length `fx_px`. The caller
+    /// checks [`Pattern::generated_size`] against [`MAX_PATTERN_TEXELS`] first.
     pub fn generate(s: &PatternSettings, fx_px: f32) -> Pattern {
         let scale = fx_px * OVERSAMPLE;
-        let width = (2.0 * s.half_extent[0] * scale).ceil() as usize;
-        let height = (2.0 * s.half_extent[1] * scale).ceil() as usize;
+        let (width, height) = Self::generated_size(s, fx_px);
+        let (width, height) = (width as usize, height as usize);
         let mut data = vec![0.0f32; width * height];
         let mut dot_of = vec![NO_DOT; width * height];
         let mut strongest = vec![0.0f32; width * height];
@@ -118,7 +139,36 @@ impl Pattern {
     /// Loads a 8- or 16-bit grey PNG spanning the field `half_extent`; the image's width must be
     /// at least the IR image width (one pattern pixel per IR pixel or finer).
     pub fn from_png(path: &Path, half_extent: [f32; 2], min_width: u32) -> Result<Pattern, String> {
-        let img = image::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let bytes = crate::scene::input::read_limited(path, MAX_PATTERN_PNG_BYTES)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let reader = || {
+            image::ImageReader::new(std::io::Cursor::new(&bytes))
+                .with_guessed_format()
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))
+        };
+        // The size first, from the header: refuse a huge image before decoding it.
+        let mut probe = reader()?;
+        // Reading the header allocates nothing large; the decoder's own limit would only
+        // replace the message below with a vaguer one.
+        probe.no_limits();
+        let (w, h) = probe
+            .into_dimensions()
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        if w as u64 * h as u64 > MAX_PATTERN_TEXELS {
+            return Err(format!(
+                "{}: the pattern is {w}x{h} = {} texels; at most {MAX_PATTERN_TEXELS}",
+                path.display(),
+                w as u64 * h as u64
+            ));
+        }
+        let mut limits = image::Limits::default();
+        // 16-bit grey with alpha is the largest accepted layout: 4 bytes a texel.
+        limits.max_alloc = Some(MAX_PATTERN_TEXELS * 4 + (1 << 20));
+        let mut reader = reader()?;
+        reader.limits(limits);
+        let img = reader
+            .decode()
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         if !matches!(
             img.color(),
             image::ColorType::L8 | image::ColorType::L16 | image::ColorType::La8
@@ -234,6 +284,29 @@ mod tests {
             half_extent: [0.2, 0.15],
         };
         Pattern::generate(&s, 580.0)
+    }
+
+    #[test]
+    fn the_size_checked_before_generating_is_the_size_generated() {
+        let p = small_pattern();
+        let s = PatternSettings {
+            seed: 3,
+            dots: 900,
+            dot_sigma_px: 0.76,
+            centre_gain: 2.0,
+            pincushion: 0.0,
+            half_extent: [0.2, 0.15],
+        };
+        let (w, h) = Pattern::generated_size(&s, 580.0);
+        // 2 · 0.2 · 1160 = 464, 2 · 0.15 · 1160 = 348 (up to f32 rounding of the ceiling).
+        assert!(
+            (w - 464.0).abs() <= 1.0 && (h - 348.0).abs() <= 1.0,
+            "{w}x{h}"
+        );
+        assert_eq!(p.size(), (w as usize, h as usize));
+        // A focal length that would need terabytes reports it instead of wrapping.
+        let (w, h) = Pattern::generated_size(&s, 1.0e20);
+        assert!(w * h > 1.0e39, "{w}x{h}");
     }
 
     #[test]

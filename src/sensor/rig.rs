@@ -3,11 +3,28 @@
 //! orientation (design.md, Kinect v1 defaults).
 
 use super::camera::{Intrinsics, PinholeCamera};
-use crate::scene::build::positive;
+use crate::scene::build::{check_intrinsics, positive, within};
 use crate::scene::desc::{DepthMode, SensorDesc, SensorProfile};
 use crate::scene::Invalid;
 use glam::Vec3;
 use serde::Serialize;
+
+/// Baselines accepted, metres: 5 mm to 1 m (Kinect v1: 75 mm). Far below, depth from any
+/// match is the reference plane's (`baseline_m = 1e-45` gave 1.0 m everywhere).
+pub const BASELINE_M: std::ops::RangeInclusive<f32> = 0.005..=1.0;
+
+/// Largest IR-to-RGB camera offset, metres (Kinect v1: 25 mm).
+pub const MAX_RGB_OFFSET_M: f32 = 1.0;
+
+/// Nearest and farthest range limits accepted, metres (Kinect v1: 0.5–4 m).
+pub const RANGE_M: std::ops::RangeInclusive<f32> = 0.05..=100.0;
+
+/// Disparity steps accepted, pixels (Kinect v1: 1/8). A step as coarse as the disparity range
+/// rounds every match to the reference plane (`3.4e38` gave 1.0 m everywhere).
+pub const DISPARITY_STEP_PX: std::ops::RangeInclusive<f32> = (1.0 / 1024.0)..=1.0;
+
+/// Row mismatch accepted between camera and projector images, pixels (default 1).
+pub const MAX_ROW_MISMATCH_PX: std::ops::RangeInclusive<f32> = 0.01..=16.0;
 
 /// Resolved sensor numbers.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -92,25 +109,31 @@ pub fn build(desc: &SensorDesc, ir_position: Vec3, look_at: Vec3) -> Result<Rig,
     let fy = positive("sensor.ir_fy_px", desc.ir_fy_px.unwrap_or(fx))?;
     let cx = desc.ir_cx_px.unwrap_or((w as f32 - 1.0) * 0.5);
     let cy = desc.ir_cy_px.unwrap_or((h as f32 - 1.0) * 0.5);
-    if !(cx.is_finite() && (0.0..w as f32).contains(&cx)) {
-        return Err(Invalid::new(
-            "sensor.ir_cx_px",
-            format!("must lie inside the image (got {cx})"),
-        ));
-    }
-    if !(cy.is_finite() && (0.0..h as f32).contains(&cy)) {
-        return Err(Invalid::new(
-            "sensor.ir_cy_px",
-            format!("must lie inside the image (got {cy})"),
-        ));
-    }
-    let baseline = positive("sensor.baseline_m", desc.baseline_m.unwrap_or(0.075))?;
-    let rgb_offset = desc.rgb_offset_m.unwrap_or(0.025);
-    if !rgb_offset.is_finite() {
-        return Err(Invalid::new("sensor.rgb_offset_m", "must be finite"));
-    }
-    let min_range = positive("sensor.min_range_m", desc.min_range_m.unwrap_or(near))?;
-    let max_range = positive("sensor.max_range_m", desc.max_range_m.unwrap_or(far))?;
+    check_intrinsics("sensor.ir_", (w, h), (fx, fy), (cx, cy))?;
+    let baseline = within(
+        "sensor.baseline_m",
+        positive("sensor.baseline_m", desc.baseline_m.unwrap_or(0.075))?,
+        BASELINE_M,
+        "m",
+    )?;
+    let rgb_offset = within(
+        "sensor.rgb_offset_m",
+        desc.rgb_offset_m.unwrap_or(0.025),
+        -MAX_RGB_OFFSET_M..=MAX_RGB_OFFSET_M,
+        "m",
+    )?;
+    let min_range = within(
+        "sensor.min_range_m",
+        positive("sensor.min_range_m", desc.min_range_m.unwrap_or(near))?,
+        RANGE_M,
+        "m",
+    )?;
+    let max_range = within(
+        "sensor.max_range_m",
+        positive("sensor.max_range_m", desc.max_range_m.unwrap_or(far))?,
+        RANGE_M,
+        "m",
+    )?;
     if min_range >= max_range {
         return Err(Invalid::new(
             "sensor.max_range_m",
@@ -133,13 +156,31 @@ pub fn build(desc: &SensorDesc, ir_position: Vec3, look_at: Vec3) -> Result<Rig,
             format!("must lie in the range [{min_range}, {max_range}] m (got {z_ref})"),
         ));
     }
-    let step = positive(
+    let step = within(
         "sensor.disparity_step_px",
-        desc.disparity_step_px.unwrap_or(0.125),
+        positive(
+            "sensor.disparity_step_px",
+            desc.disparity_step_px.unwrap_or(0.125),
+        )?,
+        DISPARITY_STEP_PX,
+        "px",
     )?;
-    let mismatch = positive(
+    if span < 2.0 * step {
+        return Err(Invalid::new(
+            "sensor.max_range_m",
+            format!(
+                "the range {min_range}–{max_range} m spans {span:.4} px of disparity, less than two disparity steps of {step} px: the sensor could report at most one depth"
+            ),
+        ));
+    }
+    let mismatch = within(
         "sensor.max_row_mismatch_px",
-        desc.max_row_mismatch_px.unwrap_or(1.0),
+        positive(
+            "sensor.max_row_mismatch_px",
+            desc.max_row_mismatch_px.unwrap_or(1.0),
+        )?,
+        MAX_ROW_MISMATCH_PX,
+        "px",
     )?;
     let k = Intrinsics {
         width: w,

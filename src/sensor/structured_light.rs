@@ -3,7 +3,7 @@
 //! for every frame).
 
 use super::ir::{self, IrImage, IrSettings};
-use super::projector::{Pattern, PatternSettings};
+use super::projector::{Pattern, PatternSettings, MAX_PATTERN_TEXELS};
 use super::rig::Rig;
 use crate::depth::block_match::{self, MatchSettings};
 use crate::depth::{ideal, DepthImage};
@@ -87,7 +87,7 @@ impl StructuredLight {
             check(
                 field,
                 v.is_finite() && (0.0..=1.0e6).contains(&v),
-                format!("must be finite and ≥ 0 (got {v})"),
+                format!("must lie in [0, 1000000] 10-bit units (got {v})"),
             )?;
         }
         let landau = ir::landau_contrast();
@@ -129,6 +129,20 @@ impl StructuredLight {
             pincushion: desc.pincushion,
             half_extent,
         };
+        if desc.pattern_png.is_none() {
+            let (pw, ph) = Pattern::generated_size(&pattern_settings, k.fx);
+            let texels = pw * ph;
+            // NaN counts as too large.
+            if texels.is_nan() || texels > MAX_PATTERN_TEXELS as f64 {
+                return Err(Invalid::new(
+                    "sensor",
+                    format!(
+                        "the projector pattern would be {pw:.0}x{ph:.0} = {texels:.3e} texels, more than the limit of {MAX_PATTERN_TEXELS}: it grows with ir_fx_px, with ir_fx_px / ir_fy_px and with baseline_m / min_range_m (IR camera {}x{}, fx {} px, fy {} px)",
+                        k.width, k.height, k.fx, k.fy
+                    ),
+                ));
+            }
+        }
         let pattern = match &desc.pattern_png {
             Some(p) => Pattern::from_png(&dir.join(p), half_extent, k.width)
                 .map_err(|e| Invalid::new("sensor.pattern_png", e))?,

@@ -55,62 +55,92 @@ fn invalid(field: &str, message: impl std::fmt::Display) -> String {
     format!("slosh.{field}: {message}")
 }
 
+/// The push's duration, seconds: as given, or the push kind's default.
+fn duration_s(desc: &SloshDesc) -> f64 {
+    desc.duration_s.unwrap_or(match desc.push {
+        PushKind::Human => 0.15,
+        PushKind::Robot => 0.6,
+    }) as f64
+}
+
+/// Checks the numbers of a `[slosh]` table on their own (what needs no container or liquid);
+/// returns (field inside `slosh`, problem). The scene loader calls it, so that these errors
+/// carry the file's line and column.
+pub fn check_desc(desc: &SloshDesc) -> Result<(), (&'static str, String)> {
+    match (desc.distance_m, desc.peak_fraction) {
+        (Some(_), Some(_)) => {
+            return Err((
+                "peak_fraction",
+                "give either distance_m or peak_fraction, not both".into(),
+            ))
+        }
+        (None, Some(f)) => {
+            if !(f > 0.0 && f < 1.0) {
+                return Err(("peak_fraction", format!("must lie in (0, 1) (got {f})")));
+            }
+        }
+        (d, None) => {
+            let d = d.unwrap_or(DEFAULT_DISTANCE_M) as f64;
+            if !(d.is_finite() && d.abs() <= MAX_DISTANCE_M) {
+                return Err((
+                    "distance_m",
+                    format!("must be finite and at most {MAX_DISTANCE_M} m (got {d})"),
+                ));
+            }
+        }
+    }
+    let duration = duration_s(desc);
+    if !(duration.is_finite() && duration > 0.0 && duration <= 30.0) {
+        return Err((
+            "duration_s",
+            format!("must lie in (0, 30] s (got {duration})"),
+        ));
+    }
+    if !(1..=12).contains(&desc.modes) {
+        return Err(("modes", format!("must be 1–12 (got {})", desc.modes)));
+    }
+    let cs = desc.surface_factor;
+    if !(cs.is_finite() && (1.0..=3.0).contains(&cs)) {
+        return Err(("surface_factor", format!("must lie in [1, 3] (got {cs})")));
+    }
+    let dir = desc.direction_deg;
+    if !(dir.is_finite() && (-3600.0..=3600.0).contains(&dir)) {
+        return Err((
+            "direction_deg",
+            format!("must lie in [-3600, 3600] degrees (got {dir})"),
+        ));
+    }
+    Ok(())
+}
+
+impl SloshPlan {
+    /// [`SloshPlan::new`] for the scene's own `[slosh]` table, with errors located in the
+    /// scene file (file:line:col: slosh.field: problem).
+    pub fn for_scene(scene: &Scene) -> Result<SloshPlan, crate::scene::SceneError> {
+        let Some(desc) = &scene.desc.slosh else {
+            return Err(scene
+                .source
+                .error("slosh", "the scene has no [slosh] table"));
+        };
+        SloshPlan::new(scene, desc).map_err(|e| match e.split_once(": ") {
+            Some((field, message)) if field.starts_with("slosh") => {
+                scene.source.error(field, message)
+            }
+            _ => scene.source.error("slosh", e),
+        })
+    }
+}
+
 impl SloshPlan {
     /// Plans the sloshing of `scene` under `desc`.
     pub fn new(scene: &Scene, desc: &SloshDesc) -> Result<SloshPlan, String> {
-        let distance = match (desc.distance_m, desc.peak_fraction) {
-            (Some(_), Some(_)) => {
-                return Err(invalid(
-                    "peak_fraction",
-                    "give either distance_m or peak_fraction, not both",
-                ))
-            }
-            (None, Some(f)) => {
-                if !(f > 0.0 && f < 1.0) {
-                    return Err(invalid(
-                        "peak_fraction",
-                        format!("must lie in (0, 1) (got {f})"),
-                    ));
-                }
-                None
-            }
-            (d, None) => {
-                let d = d.unwrap_or(DEFAULT_DISTANCE_M) as f64;
-                if !(d.is_finite() && d.abs() <= MAX_DISTANCE_M) {
-                    return Err(invalid(
-                        "distance_m",
-                        format!("must be finite and at most {MAX_DISTANCE_M} m (got {d})"),
-                    ));
-                }
-                Some(d)
-            }
+        check_desc(desc).map_err(|(field, message)| invalid(field, message))?;
+        let distance = match desc.peak_fraction {
+            Some(_) => None,
+            None => Some(desc.distance_m.unwrap_or(DEFAULT_DISTANCE_M) as f64),
         };
-        let duration = desc.duration_s.unwrap_or(match desc.push {
-            PushKind::Human => 0.15,
-            PushKind::Robot => 0.6,
-        }) as f64;
-        if !(duration.is_finite() && duration > 0.0 && duration <= 30.0) {
-            return Err(invalid(
-                "duration_s",
-                format!("must lie in (0, 30] s (got {duration})"),
-            ));
-        }
-        if !(1..=12).contains(&desc.modes) {
-            return Err(invalid(
-                "modes",
-                format!("must be 1–12 (got {})", desc.modes),
-            ));
-        }
+        let duration = duration_s(desc);
         let cs = desc.surface_factor as f64;
-        if !(cs.is_finite() && (1.0..=3.0).contains(&cs)) {
-            return Err(invalid(
-                "surface_factor",
-                format!("must lie in [1, 3] (got {cs})"),
-            ));
-        }
-        if !desc.direction_deg.is_finite() {
-            return Err(invalid("direction_deg", "must be finite"));
-        }
         let motion = |d: f64| {
             let stroke = match desc.push {
                 PushKind::Human => Push::Human {
@@ -303,7 +333,7 @@ mod tests {
     use crate::scene::{load_text, Overrides};
     use std::path::Path;
 
-    fn scene(container: &str, fill: f32, slosh: &str) -> Scene {
+    fn try_scene(container: &str, fill: f32, slosh: &str) -> Result<Scene, String> {
         let text = format!(
             "[container]\n{container}\n[liquid]\nname = \"milk\"\nfill_fraction = {fill}\n[camera]\nangle_from_vertical_deg = 30\ndistance_m = 0.6\n[render]\nwidth_px = 8\nheight_px = 6\nspp = 1\n[slosh]\npush = \"human\"\nduration_s = 0.2\n{slosh}\n"
         );
@@ -313,7 +343,11 @@ mod tests {
             Path::new("."),
             &Overrides::default(),
         )
-        .unwrap()
+        .map_err(|e| e.to_string())
+    }
+
+    fn scene(container: &str, fill: f32, slosh: &str) -> Scene {
+        try_scene(container, fill, slosh).unwrap()
     }
 
     fn plan(s: &Scene) -> Result<SloshPlan, String> {
@@ -387,15 +421,20 @@ mod tests {
     #[test]
     fn a_push_given_twice_or_a_fraction_out_of_range_is_refused_by_name() {
         let pot = "kind = \"pot\"\nouter_radius_m = 0.055\nheight_m = 0.13";
-        let both = plan(&scene(pot, 0.5, "distance_m = 0.01\npeak_fraction = 0.5")).unwrap_err();
+        // Refused on loading, at the key's line (18 is the first line after duration_s).
+        let both = try_scene(pot, 0.5, "distance_m = 0.01\npeak_fraction = 0.5")
+            .err()
+            .unwrap();
         assert!(
-            both.contains("slosh.peak_fraction") && both.contains("not both"),
+            both.starts_with("t.toml:19:1: slosh.peak_fraction: ") && both.contains("not both"),
             "{both}"
         );
         for f in ["0.0", "1.0", "1.5", "-0.2"] {
-            let e = plan(&scene(pot, 0.5, &format!("peak_fraction = {f}"))).unwrap_err();
+            let e = try_scene(pot, 0.5, &format!("peak_fraction = {f}"))
+                .err()
+                .unwrap();
             assert!(
-                e.contains("slosh.peak_fraction") && e.contains("(0, 1)"),
+                e.starts_with("t.toml:18:1: slosh.peak_fraction: ") && e.contains("(0, 1)"),
                 "{f}: {e}"
             );
         }
