@@ -63,16 +63,17 @@ pub enum PushKind {
 pub struct SloshDesc {
     /// `human` or `robot`.
     pub push: PushKind,
-    /// Distance the container moves, metres. Default 0.02 (when `peak_fraction` is not given).
+    /// Distance the container moves, metres, |d| ≤ 0.5. Default 0.02 (when `peak_fraction` is
+    /// not given).
     pub distance_m: Option<f32>,
     /// In place of `distance_m`: push as hard as this fraction, in (0, 1), of the highest wall
     /// elevation the model allows (its weakly nonlinear limit or the rim, whichever is lower);
     /// the distance follows from the linear response. A person pushes a small pot more gently
     /// than a large one.
     pub peak_fraction: Option<f32>,
-    /// Duration of the push, seconds. Default 0.15 (human) or 0.6 (robot).
+    /// Duration of the push, seconds, in (0, 30]. Default 0.15 (human) or 0.6 (robot).
     pub duration_s: Option<f32>,
-    /// Direction of the push, degrees from +x. Default 0.
+    /// Direction of the push, degrees from +x, within ±3600. Default 0.
     #[serde(default)]
     pub direction_deg: f32,
     /// Radial modes (m = 1) in the model, 1–12. Default 4.
@@ -119,33 +120,38 @@ pub struct SensorDesc {
     /// Depth computation. Default `block_matching`.
     #[serde(default)]
     pub depth_mode: DepthMode,
-    /// IR camera to projector distance along the IR camera's +x, metres. Profile: 0.075.
+    /// IR camera to projector distance along the IR camera's +x, metres, 0.005–1. Profile:
+    /// 0.075.
     pub baseline_m: Option<f32>,
-    /// IR camera to RGB camera distance along the IR camera's +x, metres. Profile: 0.025.
+    /// IR camera to RGB camera distance along the IR camera's +x, metres, within ±1.
+    /// Profile: 0.025.
     pub rgb_offset_m: Option<f32>,
     /// IR/depth image width, pixels. Profile: 640.
     pub ir_width_px: Option<u32>,
     /// IR/depth image height, pixels. Profile: 480.
     pub ir_height_px: Option<u32>,
-    /// IR focal length, pixels. Profile: 580 (Kinect v1), 570 (Xtion).
+    /// IR focal length, pixels, 0.05–50 times the IR width. Profile: 580 (Kinect v1), 570
+    /// (Xtion).
     pub ir_fx_px: Option<f32>,
-    /// IR focal length along y, pixels. Default: `ir_fx_px`.
+    /// IR focal length along y, pixels, 0.05–50 times the IR height and 0.25–4 times
+    /// `ir_fx_px`. Default: `ir_fx_px`.
     pub ir_fy_px: Option<f32>,
-    /// IR principal point x, pixels. Default (width − 1)/2.
+    /// IR principal point x, pixels, inside the image. Default (width − 1)/2.
     pub ir_cx_px: Option<f32>,
-    /// IR principal point y, pixels. Default (height − 1)/2.
+    /// IR principal point y, pixels, inside the image. Default (height − 1)/2.
     pub ir_cy_px: Option<f32>,
     /// Distance of the reference plane the sensor matches against, metres, inside the range.
     /// Default 1.0.
     pub z_ref_m: Option<f32>,
-    /// Disparity quantisation step, pixels. Profile: 1/8.
+    /// Disparity quantisation step, pixels, 1/1024–1. Profile: 1/8.
     pub disparity_step_px: Option<f32>,
-    /// Nearest depth reported, metres. Profile: 0.5 (Kinect v1), 0.8 (Xtion).
+    /// Nearest depth reported, metres, 0.05–100. Profile: 0.5 (Kinect v1), 0.8 (Xtion).
     pub min_range_m: Option<f32>,
-    /// Farthest depth reported, metres. Profile: 4.0 (Kinect v1), 3.5 (Xtion).
+    /// Farthest depth reported, metres, up to 100, at least two disparity steps beyond the
+    /// nearest. Profile: 4.0 (Kinect v1), 3.5 (Xtion).
     pub max_range_m: Option<f32>,
     /// Largest vertical offset between camera and projector image rows that still matches,
-    /// pixels (the sensor matches along rows only). Default 1.0.
+    /// pixels, 0.01–16 (the sensor matches along rows only). Default 1.0.
     pub max_row_mismatch_px: Option<f32>,
     /// IR samples per pixel, stratified, 1–64: a sensor pixel integrates the pattern over its
     /// area, and point sampling (1) aliases the dots and adds sub-pixel jitter to the matcher.
@@ -165,7 +171,7 @@ pub struct SensorDesc {
     /// quadrature), 0–5. Default 0.3.
     #[serde(default = "blur")]
     pub pattern_blur_px: f32,
-    /// Brightness of the tile-centre dots over the ordinary ones, ≥ 1. Default 2.
+    /// Brightness of the tile-centre dots over the ordinary ones, 1–100. Default 2.
     #[serde(default = "two_f32")]
     pub centre_dot_gain: f32,
     /// Pincushion coefficient of the pattern, |k| < 1. Default 0.02.
@@ -261,7 +267,7 @@ pub struct GlazeDesc {
     pub albedo_rgb: [f32; 3],
     /// Diffuse albedo at 830 nm in [0, 1]. Default 0.8.
     pub albedo_ir: f32,
-    /// Refractive index of the glaze, ≥ 1. Default 1.5.
+    /// Refractive index of the glaze, 1–3. Default 1.5.
     pub coat_ior: f32,
     /// GGX roughness (alpha) of the glaze highlight, in (0, 1]. Default 0.08.
     pub coat_roughness: f32,
@@ -448,7 +454,8 @@ pub enum UpAxis {
 pub struct GltfDesc {
     /// Path of the .gltf or .glb file, relative to the scene file (required).
     pub path: String,
-    /// Metres per model unit. Default 1 (glTF's unit is the metre).
+    /// Metres per model unit, 1e-6–1000; the scaled model must lie within 10 m of the origin.
+    /// Default 1 (glTF's unit is the metre).
     #[serde(default = "one")]
     pub scale_m_per_unit: f32,
     /// Up axis of the model. Default "y".
@@ -482,14 +489,14 @@ pub struct LiquidDesc {
 pub struct TableDesc {
     /// Draw the table at all. Default true.
     pub enabled: bool,
-    /// Side length, metres. Default 1.0.
+    /// Side length, metres, 0.01–100. Default 1.0.
     pub size_m: f32,
     /// Diffuse albedo, linear RGB. Default `[0.42, 0.30, 0.20]` (light wood).
     #[serde(deserialize_with = "crate::scene::strict::array")]
     pub albedo_rgb: [f32; 3],
     /// Diffuse albedo at 830 nm. Default 0.5.
     pub albedo_ir: f32,
-    /// Checker square size, metres; 0 = plain. Default 0.
+    /// Checker square size, metres, 0–100; 0 = plain. Default 0.
     pub checker_size_m: f32,
     /// Second checker colour, linear RGB. Default `[0.25, 0.17, 0.11]`.
     #[serde(deserialize_with = "crate::scene::strict::array")]
@@ -524,10 +531,10 @@ pub enum LightDesc {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PointLightDesc {
-    /// Position, metres (required).
+    /// Position, metres, within 1000 m of the origin (required).
     #[serde(deserialize_with = "crate::scene::strict::array")]
     pub position_m: [f32; 3],
-    /// Radiant intensity, W/sr per linear RGB channel (required).
+    /// Radiant intensity, W/sr per linear RGB channel, 0–10⁶ (required).
     #[serde(deserialize_with = "crate::scene::strict::array")]
     pub intensity_w_sr: [f32; 3],
 }
@@ -536,17 +543,17 @@ pub struct PointLightDesc {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct AreaLightDesc {
-    /// Centre of the rectangle, metres (required).
+    /// Centre of the rectangle, metres, within 1000 m of the origin (required).
     #[serde(deserialize_with = "crate::scene::strict::array")]
     pub center_m: [f32; 3],
     /// Point the rectangle faces, metres. Default: the origin.
     #[serde(default)]
     #[serde(deserialize_with = "crate::scene::strict::array")]
     pub look_at_m: [f32; 3],
-    /// Width and height of the rectangle, metres (required).
+    /// Width and height of the rectangle, metres, 1e-4–100 each (required).
     #[serde(deserialize_with = "crate::scene::strict::array")]
     pub size_m: [f32; 2],
-    /// Emitted radiance, W/(sr·m²) per linear RGB channel (required).
+    /// Emitted radiance, W/(sr·m²) per linear RGB channel, 0–10⁶ (required).
     #[serde(deserialize_with = "crate::scene::strict::array")]
     pub radiance_w_sr_m2: [f32; 3],
     /// Shadow samples per shading point, 1–256 (stratified across the pixel's samples as well).
@@ -559,7 +566,8 @@ pub struct AreaLightDesc {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnvironmentDesc {
-    /// Radiance, W/(sr·m²) per linear RGB channel. Default `[0.25, 0.26, 0.28]` (a dim room).
+    /// Radiance, W/(sr·m²) per linear RGB channel, 0–10⁶. Default `[0.25, 0.26, 0.28]` (a dim
+    /// room).
     #[serde(deserialize_with = "crate::scene::strict::array")]
     pub radiance_rgb: [f32; 3],
 }
@@ -577,7 +585,7 @@ impl Default for EnvironmentDesc {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CameraDesc {
-    /// Camera centre, metres. Excludes the orbit fields.
+    /// Camera centre, metres, within 1000 m of the origin. Excludes the orbit fields.
     #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     pub position_m: Option<[f32; 3]>,
     /// Point on the optical axis, metres. Default: the orbit target (see `target_m`).
@@ -585,9 +593,10 @@ pub struct CameraDesc {
     pub look_at_m: Option<[f32; 3]>,
     /// Viewing angle between the optical axis and the vertical, degrees in [0, 90): paper 1's α.
     pub angle_from_vertical_deg: Option<f32>,
-    /// Distance from the target, metres.
+    /// Distance from the target, metres, at most 1000.
     pub distance_m: Option<f32>,
-    /// Direction of the camera around the z axis, degrees from +x. Default -90 (camera on −y).
+    /// Direction of the camera around the z axis, degrees from +x, within ±3600. Default -90
+    /// (camera on −y).
     #[serde(default = "minus_ninety")]
     pub azimuth_deg: f32,
     /// Point the orbit looks at, metres. Default: the centre of the free surface (or of the inner
@@ -595,21 +604,25 @@ pub struct CameraDesc {
     #[serde(default, deserialize_with = "crate::scene::strict::option_array")]
     pub target_m: Option<[f32; 3]>,
     /// Focal length, pixels at the `[render]` resolution. Default 525 (Kinect v1 RGB at 640x480),
-    /// scaled with the width when the render size differs from 640x480.
+    /// scaled with the width when the render size differs from 640x480; 0.05–50 times the
+    /// width (fields of view of ~168° to ~1.1°).
     pub fx_px: Option<f32>,
-    /// Focal length along y, pixels. Default: `fx_px`.
+    /// Focal length along y, pixels, 0.05–50 times the height and 0.25–4 times `fx_px`.
+    /// Default: `fx_px`.
     pub fy_px: Option<f32>,
-    /// Principal point x, pixels. Default (width − 1) / 2.
+    /// Principal point x, pixels, inside the image. Default (width − 1) / 2.
     pub cx_px: Option<f32>,
-    /// Principal point y, pixels. Default (height − 1) / 2.
+    /// Principal point y, pixels, inside the image. Default (height − 1) / 2.
     pub cy_px: Option<f32>,
-    /// Exposure: linear scale from radiance to sensor value before the sRGB curve. Default 1.
+    /// Exposure: linear scale from radiance to sensor value before the sRGB curve, 1e-6–10⁶.
+    /// Default 1.
     #[serde(default = "one")]
     pub exposure: f32,
-    /// Sensor read noise, standard deviation in linear [0, 1] units. Default 0 (no noise).
+    /// Sensor read noise, standard deviation in linear [0, 1] units, 0–1. Default 0 (no noise).
     #[serde(default)]
     pub noise_read_std: f32,
-    /// Shot noise: variance per unit of linear signal (σ² = noise_shot_gain · value). Default 0.
+    /// Shot noise: variance per unit of linear signal (σ² = noise_shot_gain · value), 0–1.
+    /// Default 0.
     #[serde(default)]
     pub noise_shot_gain: f32,
 }

@@ -9,6 +9,14 @@ use crate::scene::Invalid;
 use glam::Vec3;
 use serde::Serialize;
 
+/// Smallest IR image side, pixels (the matcher's largest window is 31).
+pub const MIN_IR_SIDE_PX: u32 = 16;
+
+/// Largest IR image side, pixels (Kinect v1: 640x480). A 4096x4096 frame costs about 44 bytes
+/// a pixel (IR image, reference, their integral images, depth: 0.74 GB) plus the matcher's
+/// per-task column sums (4 bytes × width × disparity shifts ≤ 2 × width: 128 MiB a task).
+pub const MAX_IR_SIDE_PX: u32 = 4096;
+
 /// Baselines accepted, metres: 5 mm to 1 m (Kinect v1: 75 mm). Far below, depth from any
 /// match is the reference plane's (`baseline_m = 1e-45` gave 1.0 m everywhere).
 pub const BASELINE_M: std::ops::RangeInclusive<f32> = 0.005..=1.0;
@@ -98,10 +106,10 @@ pub fn build(desc: &SensorDesc, ir_position: Vec3, look_at: Vec3) -> Result<Rig,
     let w = desc.ir_width_px.unwrap_or(640);
     let h = desc.ir_height_px.unwrap_or(480);
     for (field, v) in [("sensor.ir_width_px", w), ("sensor.ir_height_px", h)] {
-        if !(16..=4096).contains(&v) {
+        if !(MIN_IR_SIDE_PX..=MAX_IR_SIDE_PX).contains(&v) {
             return Err(Invalid::new(
                 field,
-                format!("must lie in 16..=4096 (got {v})"),
+                format!("must lie in {MIN_IR_SIDE_PX}..={MAX_IR_SIDE_PX} (got {v})"),
             ));
         }
     }

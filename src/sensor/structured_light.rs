@@ -72,8 +72,11 @@ impl StructuredLight {
         )?;
         check(
             "sensor.centre_dot_gain",
-            desc.centre_dot_gain.is_finite() && desc.centre_dot_gain >= 1.0,
-            format!("must be ≥ 1 (got {})", desc.centre_dot_gain),
+            desc.centre_dot_gain.is_finite() && (1.0..=100.0).contains(&desc.centre_dot_gain),
+            format!(
+                "must lie in [1, 100]: above it the ordinary dots vanish (got {})",
+                desc.centre_dot_gain
+            ),
         )?;
         check(
             "sensor.pincushion",
