@@ -1101,6 +1101,46 @@ run_azimuth_spread_deg = 40.0
     }
 
     #[test]
+    fn a_sample_error_points_at_the_sweep_key_that_set_the_field() {
+        let s = sweep();
+        let file = s.path.display().to_string();
+        // Sample 6: container 0, water, level 0, lighting "b" (which sets the environment).
+        let x = s.sample(6);
+        assert_eq!(
+            (x.lighting.as_str(), x.container, x.liquid.as_str()),
+            ("b", 0, "water")
+        );
+        // (scene field, sweep key it maps to, line of that key or its closest parent in SWEEP)
+        for (field, key, line) in [
+            ("container.height_m", "axes.containers[0].height_m", 6),
+            ("container.kind", "axes.containers[0].kind", 6),
+            ("liquid.name", "axes.liquids[0]", 7),
+            ("liquid.fill_fraction", "axes.fill_fractions", 8),
+            (
+                "environment.radiance_rgb",
+                "axes.lighting[1].environment.radiance_rgb",
+                9,
+            ),
+            ("camera.distance_m", "path.distance_m", 12),
+            ("render.seed", "sweep.seed", 4),
+            ("render.spp", "base.render.spp", 0),
+        ] {
+            let e = s.sample_error(&x, field, "bad").to_string();
+            let at = if line > 0 {
+                format!("{file}:{line}:")
+            } else {
+                format!("{file}: ") // not in the file at all: no line to give
+            };
+            assert!(e.starts_with(&at), "{field}: {e}");
+            assert!(
+                e.contains(&format!(": {key}: bad (sample 6: mug water at ")),
+                "{field}: {e}"
+            );
+            assert!(e.ends_with(&format!("; scene field {field})")), "{e}");
+        }
+    }
+
+    #[test]
     fn a_sample_scene_carries_the_axes_values() {
         let s = sweep();
         let x = s.sample(40);
