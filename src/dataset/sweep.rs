@@ -47,6 +47,8 @@
 //! Expansion order: container, liquid, level, lighting, sensor profile, run, view; the sample index
 //! is the position in that order. Every random draw is a hash of (sweep seed, what it is for,
 //! index), so a sample depends on the sweep and its index alone.
+// Input reaches these modules: no panicking shortcuts outside tests (issue 23).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 use crate::rng::{pcg_hash, SampleRng};
 use crate::scene::input::{read_text_limited, sanitize_message, user_text};
@@ -609,6 +611,8 @@ impl Sweep {
             slosh.insert("back_and_forth".into(), Value::Boolean(q.back_and_forth));
             doc.insert("slosh".into(), Value::Table(slosh));
         }
+        // A table parsed from TOML always serialises back.
+        #[allow(clippy::expect_used)]
         toml::to_string(&doc).expect("a TOML table always serialises")
     }
 }

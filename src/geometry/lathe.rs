@@ -4,6 +4,8 @@
 //! [`Label`]; pieces meet at hard edges. The profile runs around the solid wall of the container
 //! from the outer bottom centre, up the outside, over the rim, down the inside, to the inner bottom
 //! centre, so the revolved surface is closed and its normals point out of the ceramic.
+// Input reaches these modules: no panicking shortcuts outside tests (issue 23).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 use super::mesh::{Label, Mesh};
 use glam::{Vec2, Vec3};
@@ -72,8 +74,11 @@ pub fn revolve(pieces: &[ProfilePiece], segments: usize) -> Mesh {
     // Pieces must meet exactly, and end exactly on the axis, for the mesh to be closed.
     let mut pieces = pieces.to_vec();
     for k in 1..pieces.len() {
-        let joint = *pieces[k - 1].points.last().expect("non-empty piece");
-        pieces[k].points[0] = joint;
+        if let Some(&joint) = pieces[k - 1].points.last() {
+            if let Some(first) = pieces[k].points.first_mut() {
+                *first = joint;
+            }
+        }
     }
     for piece in &mut pieces {
         for p in &mut piece.points {

@@ -3,6 +3,8 @@
 //!
 //! Errors name the file, the line and column, and the field: `scenes/bad.toml:7:1:
 //! container.wall_thickness_m: must be a positive finite length (got -0.004)`.
+// Input reaches these modules: no panicking shortcuts outside tests (issue 23).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod build;
 pub mod desc;

@@ -1,4 +1,6 @@
 //! Sensors: the cameras that look at the scene and the images they produce.
+// Input reaches these modules: no panicking shortcuts outside tests (issue 23).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod camera;
 pub mod connection;

@@ -16,6 +16,8 @@
 //! - [`sequence`]: a scene's plan (its container's modes, damped, driven by its `[slosh]` push)
 //!   turned into each frame's free surface; `pipeline::render_sequence` renders the frames and the
 //!   dataset generator sweeps trials of them.
+// Input reaches these modules: no panicking shortcuts outside tests (issue 23).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod container;
 pub mod damping;
