@@ -4,6 +4,8 @@
 //! [`Label`]; pieces meet at hard edges. The profile runs around the solid wall of the container
 //! from the outer bottom centre, up the outside, over the rim, down the inside, to the inner bottom
 //! centre, so the revolved surface is closed and its normals point out of the ceramic.
+// Input reaches these modules: no panicking shortcuts outside tests (issue 23).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 use super::mesh::{Label, Mesh};
 use glam::{Vec2, Vec3};
@@ -72,8 +74,11 @@ pub fn revolve(pieces: &[ProfilePiece], segments: usize) -> Mesh {
     // Pieces must meet exactly, and end exactly on the axis, for the mesh to be closed.
     let mut pieces = pieces.to_vec();
     for k in 1..pieces.len() {
-        let joint = *pieces[k - 1].points.last().expect("non-empty piece");
-        pieces[k].points[0] = joint;
+        if let Some(&joint) = pieces[k - 1].points.last() {
+            if let Some(first) = pieces[k].points.first_mut() {
+                *first = joint;
+            }
+        }
     }
     for piece in &mut pieces {
         for p in &mut piece.points {
@@ -234,8 +239,11 @@ impl CupProfile {
             ("inner_fillet_radius_m", self.inner_fillet_radius_m),
             ("outer_fillet_radius_m", self.outer_fillet_radius_m),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err((field, format!("must be a finite length ≥ 0 (got {v})")));
+            if !(v.is_finite() && (0.0..=MAX_LENGTH_M).contains(&v)) {
+                return Err((
+                    field,
+                    format!("must be a finite length in [0, {MAX_LENGTH_M}] m (got {v})"),
+                ));
             }
         }
         if !(self.inner_taper_deg.is_finite() && (0.0..30.0).contains(&self.inner_taper_deg)) {
@@ -423,16 +431,29 @@ impl BowlProfile {
                 ));
             }
         }
-        if !(self.foot_height_m.is_finite() && self.foot_height_m >= 0.0) {
+        if !(self.foot_height_m.is_finite() && (0.0..=MAX_LENGTH_M).contains(&self.foot_height_m)) {
             return Err((
                 "foot_height_m",
-                format!("must be a finite length ≥ 0 (got {})", self.foot_height_m),
+                format!(
+                    "must be a finite length in [0, {MAX_LENGTH_M}] m (got {})",
+                    self.foot_height_m
+                ),
             ));
         }
         if self.depth_m > self.rim_radius_m {
             return Err((
                 "depth_m",
                 "a bowl deeper than its rim radius is not a spherical cap; use a mug or pot".into(),
+            ));
+        }
+        if self.sphere_radius() > MAX_LENGTH_M {
+            // A very shallow cap sits on a huge sphere, whose f32 points lose the bowl's shape.
+            return Err((
+                "depth_m",
+                format!(
+                    "too shallow for its rim radius: the inner sphere's radius would be {:.1} m; at most {MAX_LENGTH_M} m",
+                    self.sphere_radius()
+                ),
             ));
         }
         let rho = self.sphere_radius() + self.wall_thickness_m;
