@@ -608,11 +608,15 @@ fn estimate_fill(
     };
     let dirs = run_dirs(run_dir, run)?;
     let (views, failed) = run_features(&dirs);
-    for (d, e) in &failed {
-        eprintln!("warning: {}: view skipped: {e}", d.display());
+    // A run of many views goes on without its broken ones (each named, and counted below); a
+    // run left with none is an error that says why they failed.
+    if !views.is_empty() {
+        for (d, e) in &failed {
+            eprintln!("warning: {}: view skipped: {e}", d.display());
+        }
     }
     let est = model
-        .estimate(&views)
+        .estimate_run(&views, &failed)
         .with_context(|| format!("{}: no fill level", run_dir.display()))?;
     if json {
         let v = serde_json::json!({
@@ -623,5 +627,12 @@ fn estimate_fill(
         return Ok(());
     }
     println!("{}", est.describe());
+    if !failed.is_empty() {
+        println!(
+            "{} of {} views failed and were left out (see the warnings)",
+            failed.len(),
+            dirs.len()
+        );
+    }
     Ok(())
 }

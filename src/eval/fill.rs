@@ -358,7 +358,9 @@ pub fn evaluate(
                 .into_iter()
                 .map(|(d, f)| (d.clone(), f.clone().unwrap_err()))
                 .collect();
-            let estimate = model.estimate(&views).map_err(|e| format!("{e:#}"));
+            let estimate = model
+                .estimate_run(&views, &failed_views)
+                .map_err(|e| format!("{e:#}"));
             let (obs, _, h_c) = model.observations(&views);
             let steps = (h_c.max(0.0) / model.height_step_m).floor() as usize;
             results[i] = Some(RunResult {

@@ -23,6 +23,7 @@ pub mod edge_model;
 pub mod ransac;
 pub mod recording;
 
+use crate::estimate::sensor_files;
 use anyhow::{bail, Result};
 use depth_model::{height_from_raw, DepthModel, DepthObservation, OPAQUE};
 use edge_model::{EdgeKind, EdgeMixture, EdgeObservation};
@@ -32,6 +33,10 @@ use std::path::{Path, PathBuf};
 
 /// HARA14's fixed refractive index (water).
 pub const HARA14_INDEX: f64 = 1.33;
+
+/// Deepest cup accepted, metres (a tall jug is 0.3 m): a deeper "cup" is a failed detection,
+/// and its height grid would grow without bound.
+pub const MAX_CUP_HEIGHT_M: f64 = 0.5;
 
 /// What one view gives, independent of any trained parameter (heights above the table plane).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -193,9 +198,13 @@ pub struct FillEstimate {
     pub raw_m: f64,
 }
 
+/// The median, NaN for no values.
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
     if n % 2 == 1 {
         v[n / 2]
     } else {
@@ -236,13 +245,20 @@ impl FillModel {
     /// Estimates the fill level of one run from its views' features.
     pub fn estimate(&self, views: &[ViewFeatures]) -> Result<FillEstimate> {
         if views.is_empty() {
-            bail!("no usable view (the cup was not found in any)");
+            bail!("no usable view");
         }
         let (depth, edge, h_c) = self.observations(views);
-        if h_c < 0.01 {
+        if !(h_c >= 0.01) {
             bail!(
                 "the detected cup is only {:.1} mm deep above its calibrated bottom",
                 h_c * 1e3
+            );
+        }
+        if h_c > MAX_CUP_HEIGHT_M {
+            bail!(
+                "the detected cup is {:.0} mm deep, more than any cup ({:.0} mm): not a cup",
+                h_c * 1e3,
+                MAX_CUP_HEIGHT_M * 1e3
             );
         }
         if depth.is_empty() {
@@ -291,6 +307,26 @@ impl FillModel {
             hara14_m: (num / den).clamp(0.0, h_c),
             raw_m,
         })
+    }
+
+    /// [`FillModel::estimate`] of a run whose views `failed` (folder, why) gave no features:
+    /// when none is left, the error says why each failed (the first three, and how many).
+    pub fn estimate_run(
+        &self,
+        views: &[ViewFeatures],
+        failed: &[(PathBuf, String)],
+    ) -> Result<FillEstimate> {
+        if views.is_empty() && !failed.is_empty() {
+            let reasons: Vec<String> = failed.iter().take(3).map(|(_, e)| e.clone()).collect();
+            bail!(
+                "{} of {} views failed: {}{}",
+                failed.len(),
+                failed.len(),
+                reasons.join("; "),
+                if failed.len() > 3 { "; …" } else { "" }
+            );
+        }
+        self.estimate(views)
     }
 
     /// Fits the model on training views with known truth (`eval` supplies it): the cup's bottom
@@ -416,11 +452,11 @@ pub struct TrainingView {
 }
 
 impl FillModel {
-    /// Reads a model written by `eval fill` (`model.json`).
+    /// Reads a model written by `eval fill` (`model.json`, at most
+    /// [`sensor_files::MAX_TABLE_BYTES`]) and checks every parameter ([`FillModel::check`]).
     pub fn load(path: &Path) -> Result<FillModel> {
         use anyhow::Context;
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let text = sensor_files::read_text(path, sensor_files::MAX_TABLE_BYTES)?;
         let m: FillModel = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a fill-level model", path.display()))?;
         m.check()
@@ -428,35 +464,64 @@ impl FillModel {
         Ok(m)
     }
 
-    /// Checks the parameters' ranges.
+    /// Checks every parameter's range; the error names the field. The ranges hold any cup and
+    /// any household liquid with room to spare, and keep the height and index grids bounded.
     pub fn check(&self) -> Result<()> {
         let d = &self.depth;
-        if !(self.height_step_m > 0.0 && self.height_step_m <= 0.005) {
+        let within = |field: &str, v: f64, lo: f64, hi: f64, unit: &str| -> Result<()> {
+            if !(lo..=hi).contains(&v) {
+                bail!("{field} = {v}{unit} must lie in [{lo}, {hi}]{unit}");
+            }
+            Ok(())
+        };
+        within("height_step_m", self.height_step_m, 1e-5, 0.005, " m")?;
+        within(
+            "bottom_thickness_m",
+            self.bottom_thickness_m,
+            -0.05,
+            0.1,
+            " m",
+        )?;
+        within("full_below_rim_m", self.full_below_rim_m, 0.0, 0.2, " m")?;
+        within("depth.noise.sigma_r_m", d.noise.sigma_r_m, 1e-6, 0.1, " m")?;
+        within(
+            "depth.noise.sigma_cos_alpha",
+            d.noise.sigma_cos_alpha,
+            0.0,
+            1.0,
+            "",
+        )?;
+        within("depth.p_clear", d.p_clear, 0.0, 1.0, "")?;
+        if !(d.n_range[0] > 1.0 && d.n_range[1] > d.n_range[0] && d.n_range[1] <= 3.0) {
             bail!(
-                "height_step_m must be in (0, 0.005], got {}",
-                self.height_step_m
+                "depth.n_range = {:?} must be [n_L, n_H] with 1 < n_L < n_H ≤ 3",
+                d.n_range
             );
         }
-        if !(self.bottom_thickness_m.is_finite() && self.full_below_rim_m.is_finite()) {
-            bail!("bottom_thickness_m and full_below_rim_m must be finite");
+        if !(3..=1001).contains(&d.n_nodes) {
+            bail!("depth.n_nodes = {} must lie in [3, 1001]", d.n_nodes);
         }
-        if !(d.noise.sigma_r_m > 0.0 && d.noise.sigma_cos_alpha >= 0.0) {
-            bail!("depth.noise: sigma_r_m must be > 0 and sigma_cos_alpha ≥ 0");
+        let c = &self.edge.components;
+        if c.is_empty() || c.len() > 3 {
+            bail!("edge.components: {} components, must be 1 to 3", c.len());
         }
-        if !(d.p_clear >= 0.0 && d.p_clear <= 1.0) {
-            bail!("depth.p_clear must be in [0, 1], got {}", d.p_clear);
+        for (k, e) in c.iter().enumerate() {
+            let at = |f: &str| format!("edge.components[{k}].{f}");
+            if !(e.weight > 0.0 && e.weight <= 1.0) {
+                bail!("{} = {} must lie in (0, 1]", at("weight"), e.weight);
+            }
+            within(&at("sigma_m"), e.sigma_m, 1e-6, 0.1, " m")?;
+            match e.kind {
+                // Unused by the true edge; δ_cr (m) for the rim's shadow; n_cb (EM searches
+                // [1, 2]) for the cup bottom.
+                edge_model::EdgeKind::TrueHeight => within(&at("param"), e.param, -1.0, 1.0, "")?,
+                edge_model::EdgeKind::RimShadow => within(&at("param"), e.param, -0.2, 0.2, " m")?,
+                edge_model::EdgeKind::CupBottom => within(&at("param"), e.param, 1.0, 3.0, "")?,
+            }
         }
-        if !(d.n_range[0] > 1.0 && d.n_range[1] > d.n_range[0]) {
-            bail!("depth.n_range must be [n_L, n_H] with 1 < n_L < n_H");
-        }
-        if self.edge.components.is_empty()
-            || self
-                .edge
-                .components
-                .iter()
-                .any(|c| !(c.weight > 0.0 && c.sigma_m > 0.0))
-        {
-            bail!("edge.components must be non-empty with positive weights and sigmas");
+        let total: f64 = c.iter().map(|e| e.weight).sum();
+        if (total - 1.0).abs() > 1e-3 {
+            bail!("edge.components' weights sum to {total}, not 1");
         }
         Ok(())
     }

@@ -2,14 +2,16 @@
 //! cameras of `meta.json` (intrinsics and `T_world_camera`). Nothing else of `meta.json` is read:
 //! the liquid, the container and the fill height in it are ground truth.
 
-use crate::dataset::formats::read_depth_exr;
+use crate::estimate::sensor_files::{
+    camera, camera_pose, depth_range, read_depth, read_json, read_rgb_gray, read_text,
+    MAX_META_BYTES, MAX_TABLE_BYTES,
+};
 use anyhow::{bail, Context, Result};
 use glam::{Mat4, Vec3};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-/// The cameras' model: a pinhole in the OpenCV convention (shared with the renderer).
-pub use crate::sensor::camera::Intrinsics as Pinhole;
+pub use crate::estimate::sensor_files::Pinhole;
 
 /// One RGB-D view.
 #[derive(Clone, Debug)]
@@ -41,29 +43,18 @@ impl View {
     }
 }
 
-/// Reads the view in the sample folder `dir`.
+/// Reads the view in the sample folder `dir` (every file checked: see [`crate::estimate::sensor_files`]).
 pub fn read_view(dir: &Path) -> Result<View> {
     let meta_path = dir.join("meta.json");
-    let text = std::fs::read_to_string(&meta_path)
-        .with_context(|| format!("{}: cannot read", meta_path.display()))?;
-    let meta: Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not valid JSON", meta_path.display()))?;
+    let meta = read_json(&meta_path, MAX_META_BYTES)?;
     let cameras = &meta["cameras"];
     let (depth_camera, world_from_depth) = camera(cameras, "ir", &meta_path)
         .with_context(|| format!("{}: this sample has no usable depth camera", dir.display()))?;
     let (rgb_camera, world_from_rgb) = camera(cameras, "rgb", &meta_path)?;
+    let range = depth_range(&meta, &meta_path)?;
 
-    let depth = read_depth(dir, &depth_camera)?;
-
-    let rgb_path = dir.join("rgb.png");
-    let rgb = image::open(&rgb_path)
-        .with_context(|| format!("{}: cannot read", rgb_path.display()))?
-        .into_rgb8();
-    check_size(&rgb_path, rgb.dimensions(), &rgb_camera, "cameras.rgb")?;
-    let gray = rgb
-        .pixels()
-        .map(|p| (0.299 * p.0[0] as f32 + 0.587 * p.0[1] as f32 + 0.114 * p.0[2] as f32) / 255.0)
-        .collect();
+    let depth = read_depth(dir, &depth_camera, range)?;
+    let gray = read_rgb_gray(&dir.join("rgb.png"), &rgb_camera)?;
 
     let baseline_midpoint = match camera_pose(cameras, "projector", &meta_path)? {
         Some(world_from_projector) => {
@@ -86,115 +77,6 @@ pub fn read_view(dir: &Path) -> Result<View> {
     })
 }
 
-/// The sensor depth of the sample folder `dir`: `depth.exr` (metres), or else `depth_mm.png`
-/// (16-bit millimetres), checked against the depth camera's size and for finite, non-negative
-/// values.
-pub(crate) fn read_depth(dir: &Path, cam: &Pinhole) -> Result<Vec<f32>> {
-    let depth_path = dir.join("depth.exr");
-    let depth = if depth_path.exists() {
-        let (w, h, z) = read_depth_exr(&depth_path)?;
-        check_size(&depth_path, (w, h), cam, "cameras.ir")?;
-        z
-    } else {
-        let mm_path = dir.join("depth_mm.png");
-        let img = image::open(&mm_path)
-            .with_context(|| {
-                format!(
-                    "{}: no depth.exr and no readable depth_mm.png",
-                    dir.display()
-                )
-            })?
-            .into_luma16();
-        check_size(&mm_path, img.dimensions(), cam, "cameras.ir")?;
-        img.pixels().map(|p| p.0[0] as f32 * 1e-3).collect()
-    };
-    if depth.iter().any(|z| !z.is_finite() || *z < 0.0) {
-        bail!(
-            "{}: depth values must be finite and ≥ 0",
-            depth_path.display()
-        );
-    }
-    Ok(depth)
-}
-
-fn check_size(path: &Path, got: (u32, u32), cam: &Pinhole, field: &str) -> Result<()> {
-    if got != (cam.width, cam.height) {
-        bail!(
-            "{}: image is {}x{} but meta.json {field} says {}x{}",
-            path.display(),
-            got.0,
-            got.1,
-            cam.width,
-            cam.height
-        );
-    }
-    Ok(())
-}
-
-pub(crate) fn camera(cameras: &Value, name: &str, meta: &Path) -> Result<(Pinhole, Mat4)> {
-    let c = &cameras[name];
-    if c.is_null() {
-        bail!("{}: no cameras.{name}", meta.display());
-    }
-    let num = |field: &str| -> Result<f64> {
-        c[field].as_f64().with_context(|| {
-            format!(
-                "{}: cameras.{name}.{field} is missing or not a number",
-                meta.display()
-            )
-        })
-    };
-    let cam = Pinhole {
-        width: num("width")? as u32,
-        height: num("height")? as u32,
-        fx: num("fx")? as f32,
-        fy: num("fy")? as f32,
-        cx: num("cx")? as f32,
-        cy: num("cy")? as f32,
-    };
-    if cam.width == 0 || cam.height == 0 || !(cam.fx > 0.0 && cam.fy > 0.0) {
-        bail!(
-            "{}: cameras.{name} needs a positive size and focal length",
-            meta.display()
-        );
-    }
-    let pose = camera_pose(cameras, name, meta)?.with_context(|| {
-        format!(
-            "{}: cameras.{name}.T_world_camera is missing",
-            meta.display()
-        )
-    })?;
-    Ok((cam, pose))
-}
-
-/// `cameras.NAME.T_world_camera`, if the camera is there.
-fn camera_pose(cameras: &Value, name: &str, meta: &Path) -> Result<Option<Mat4>> {
-    let c = &cameras[name];
-    if c.is_null() {
-        return Ok(None);
-    }
-    let t = c["T_world_camera"]
-        .as_array()
-        .filter(|a| a.len() == 16)
-        .with_context(|| {
-            format!(
-                "{}: cameras.{name}.T_world_camera must be 16 numbers",
-                meta.display()
-            )
-        })?;
-    let mut m = [0f32; 16];
-    for (k, v) in t.iter().enumerate() {
-        m[k] = v.as_f64().with_context(|| {
-            format!(
-                "{}: cameras.{name}.T_world_camera[{k}] is not a number",
-                meta.display()
-            )
-        })? as f32;
-    }
-    // Row-major in the file; glam is column-major.
-    Ok(Some(Mat4::from_cols_array(&m).transpose()))
-}
-
 /// The sample folders of a run: `path` itself when it is a sample (has `meta.json`), run `run`
 /// of the dataset at `path` (grouped by the manifest's `run`), or the sample folders directly
 /// inside `path` (or inside `path/samples`), sorted by name.
@@ -204,12 +86,13 @@ pub fn run_dirs(path: &Path, run: Option<u64>) -> Result<Vec<PathBuf>> {
     }
     let manifest = path.join("manifest.jsonl");
     if let Some(run) = run {
-        let text = std::fs::read_to_string(&manifest).with_context(|| {
-            format!(
+        if !manifest.is_file() {
+            bail!(
                 "{}: --run needs a dataset folder with manifest.jsonl",
                 path.display()
-            )
-        })?;
+            );
+        }
+        let text = read_text(&manifest, MAX_TABLE_BYTES)?;
         let mut dirs = Vec::new();
         for (k, line) in text
             .lines()

@@ -52,11 +52,20 @@ pub struct SurfaceMotion {
 }
 
 /// Reads the sequence at `dir` and computes its σ\[t\] with variance window `window` frames.
+/// Refuses a recording in which a frame lost its depth over the liquid
+/// ([`signal::check_region_coverage`]): σ would read the dropout as a still surface.
 pub fn surface_motion(dir: &Path, window: usize) -> Result<SurfaceMotion> {
     let seq = recording::read_sequence(dir)?;
-    let region = surface::find_region(&seq.frames[0], &seq.camera)
-        .with_context(|| format!("{}: no surface found", dir.display()))?;
-    let sigma = signal::surface_signal(&seq, &region, window);
+    let region = surface::find_region(&seq.frames[0], &seq.camera).with_context(|| {
+        format!(
+            "{}: no surface found in frame 0",
+            dir.join("frames/00000").display()
+        )
+    })?;
+    let maps = signal::elevation_maps(&seq, &region);
+    signal::check_region_coverage(&maps)
+        .with_context(|| format!("{}: a broken recording", dir.display()))?;
+    let sigma = signal::sigma_from_maps(&maps, window);
     Ok(SurfaceMotion { sigma, region })
 }
 
@@ -384,32 +393,168 @@ impl ViscosityModel {
             .unwrap_or(0)
     }
 
-    /// Reads a `model.json`.
+    /// Reads a `model.json` (at most [`crate::estimate::sensor_files::MAX_TABLE_BYTES`]) and
+    /// checks every parameter ([`ViscosityModel::check`]).
     pub fn load(path: &Path) -> Result<ViscosityModel> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
+        use crate::estimate::sensor_files::{read_text, MAX_TABLE_BYTES};
+        let text = read_text(path, MAX_TABLE_BYTES)?;
         let m: ViscosityModel = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a viscosity model", path.display()))?;
-        if m.classes.is_empty() || m.training.is_empty() || m.n_raw < 8 || m.window < 2 {
-            bail!("{}: the model is incomplete", path.display());
-        }
-        let keep = m.pca_raw.components.len();
-        if m.pca_raw.mean.len() != m.n_raw
-            || m.pca_spectrum.mean.len() != m.n_raw / 2
-            || m.pca_spectrum.components.len() != keep
-            || m.nn.n_d > keep
-            || m.nn.n_ft > keep
-            || m.regression_params.n_d > keep
-            || m.regression_params.n_ft > keep
-            || m.training.iter().any(|(p, l)| {
-                *l >= m.classes.len() || p.raw.len() != keep || p.spectrum.len() != keep
-            })
-        {
-            bail!("{}: the model's parts do not fit together", path.display());
-        }
+        m.check()
+            .with_context(|| format!("{}: not a usable viscosity model", path.display()))?;
         Ok(m)
     }
+
+    /// Checks every parameter's range and that the parts fit together; the error names the field.
+    pub fn check(&self) -> Result<()> {
+        let m = self;
+        if !(2..=MAX_WINDOW).contains(&m.window) {
+            bail!(
+                "window = {} frames: the variance window must lie in [2, {MAX_WINDOW}]",
+                m.window
+            );
+        }
+        if !(8..=MAX_N_RAW).contains(&m.n_raw) {
+            bail!(
+                "n_raw = {} frames: N_raw must lie in [8, {MAX_N_RAW}]",
+                m.n_raw
+            );
+        }
+        if !(m.theta_sigma > 0.0 && m.theta_sigma <= MAX_THETA_SIGMA) {
+            bail!(
+                "theta_sigma = {} mm²: the trigger's floor must lie in (0, {MAX_THETA_SIGMA}] mm²",
+                m.theta_sigma
+            );
+        }
+        check_trigger_rho(m.trigger_rho).context("trigger_rho")?;
+        let finite = |field: &str, v: &[f64]| -> Result<()> {
+            match v.iter().position(|x| !x.is_finite()) {
+                Some(i) => bail!("{field}[{i}] = {} is not finite", v[i]),
+                None => Ok(()),
+            }
+        };
+        let keep = m.pca_raw.components.len();
+        if keep == 0 || keep > MAX_COMPONENTS {
+            bail!("pca_raw.components: {keep} components, must be 1 to {MAX_COMPONENTS}");
+        }
+        for (name, pca, len) in [
+            ("pca_raw", &m.pca_raw, m.n_raw),
+            ("pca_spectrum", &m.pca_spectrum, m.n_raw / 2),
+        ] {
+            if pca.mean.len() != len {
+                bail!(
+                    "{name}.mean has {} values, N_raw = {} needs {len}",
+                    pca.mean.len(),
+                    m.n_raw
+                );
+            }
+            if pca.components.len() != keep || pca.variances.len() != keep {
+                bail!(
+                    "{name}: {} components and {} variances, pca_raw has {keep}",
+                    pca.components.len(),
+                    pca.variances.len()
+                );
+            }
+            finite(&format!("{name}.mean"), &pca.mean)?;
+            finite(&format!("{name}.variances"), &pca.variances)?;
+            for (k, c) in pca.components.iter().enumerate() {
+                if c.len() != len {
+                    bail!("{name}.components[{k}] has {} values, not {len}", c.len());
+                }
+                finite(&format!("{name}.components[{k}]"), c)?;
+            }
+            if let Some(k) = pca.variances.iter().position(|v| *v < 0.0) {
+                bail!("{name}.variances[{k}] is negative");
+            }
+        }
+        if m.classes.is_empty() {
+            bail!("classes is empty");
+        }
+        for (k, c) in m.classes.iter().enumerate() {
+            if c.name.is_empty() || !(c.viscosity_cst > 0.0 && c.viscosity_cst <= MAX_VISCOSITY_CST)
+            {
+                bail!(
+                    "classes[{k}]: a name and a viscosity_cst in (0, {MAX_VISCOSITY_CST}] cSt are needed (got {:?}, {})",
+                    c.name,
+                    c.viscosity_cst
+                );
+            }
+        }
+        if m.training.is_empty() {
+            bail!("training is empty: the nearest neighbour has no memory");
+        }
+        for (k, (p, label)) in m.training.iter().enumerate() {
+            if *label >= m.classes.len() {
+                bail!(
+                    "training[{k}]: label {label}, but there are {} classes",
+                    m.classes.len()
+                );
+            }
+            if p.raw.len() != keep || p.spectrum.len() != keep {
+                bail!(
+                    "training[{k}]: {} raw and {} spectrum projections, the PCAs keep {keep}",
+                    p.raw.len(),
+                    p.spectrum.len()
+                );
+            }
+            finite(&format!("training[{k}].raw"), &p.raw)?;
+            finite(&format!("training[{k}].spectrum"), &p.spectrum)?;
+            finite(&format!("training[{k}].k"), &[p.k])?;
+        }
+        for (name, p) in [("nn", &m.nn), ("regression_params", &m.regression_params)] {
+            if !(1..=keep).contains(&p.n_d) || !(1..=keep).contains(&p.n_ft) {
+                bail!(
+                    "{name}: n_d = {} and n_ft = {} must lie in [1, {keep}] (the PCAs' components)",
+                    p.n_d,
+                    p.n_ft
+                );
+            }
+            if !(p.lambda_d.is_finite() && p.lambda_d >= 0.0)
+                || !(p.lambda_ft.is_finite() && p.lambda_ft >= 0.0)
+            {
+                bail!(
+                    "{name}: lambda_d = {} and lambda_ft = {} must be finite and ≥ 0",
+                    p.lambda_d,
+                    p.lambda_ft
+                );
+            }
+        }
+        let inputs = m.regression_params.n_d + m.regression_params.n_ft + 1;
+        let r = &m.regression;
+        if r.standardise.len() != inputs || r.coefficients.len() != models::regression_terms(inputs)
+        {
+            bail!(
+                "regression: {} standardisations and {} coefficients, regression_params ({} inputs) need {inputs} and {}",
+                r.standardise.len(),
+                r.coefficients.len(),
+                inputs,
+                models::regression_terms(inputs)
+            );
+        }
+        finite("regression.coefficients", &r.coefficients)?;
+        if let Some(i) = r
+            .standardise
+            .iter()
+            .position(|(mean, sd)| !(mean.is_finite() && sd.is_finite() && *sd > 0.0))
+        {
+            bail!(
+                "regression.standardise[{i}] = {:?}: a finite mean and a positive deviation are needed",
+                r.standardise[i]
+            );
+        }
+        Ok(())
+    }
 }
+
+/// Longest variance window n a model may ask for, frames (10 s at 30 Hz; the default is 10).
+pub const MAX_WINDOW: usize = 300;
+/// Longest N_raw a model may ask for, frames (10 minutes at 30 Hz; paper 2's is 500).
+pub const MAX_N_RAW: usize = 18_000;
+/// Largest trigger floor θ_sigma, mm²: a 10 cm standard deviation of the surface's height, far
+/// beyond any slosh that stays in a container (trained floors are around 0.01–1 mm²).
+pub const MAX_THETA_SIGMA: f64 = 1e4;
+/// Largest class viscosity, cSt (honey is about 10⁴).
+pub const MAX_VISCOSITY_CST: f64 = 1e6;
 
 /// What `estimate viscosity` says of one recording.
 #[derive(Clone, Debug, PartialEq, Serialize)]

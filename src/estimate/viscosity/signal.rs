@@ -45,14 +45,70 @@ pub fn elevation_map(depth: &[f32], seq: &DepthSequence, region: &SurfaceRegion)
         .collect()
 }
 
-/// σ\[t\] for every frame t of `seq` (mm²); frames before the first full window read 0.
-pub fn surface_signal(seq: &DepthSequence, region: &SurfaceRegion, window: usize) -> Vec<f64> {
-    let maps: Vec<Vec<f32>> = seq
-        .frames
+/// The elevation maps of every frame of `seq` ([`elevation_map`]).
+pub fn elevation_maps(seq: &DepthSequence, region: &SurfaceRegion) -> Vec<Vec<f32>> {
+    seq.frames
         .par_iter()
         .map(|d| elevation_map(d, seq, region))
+        .collect()
+}
+
+/// σ\[t\] for every frame t of `seq` (mm²); frames before the first full window read 0.
+pub fn surface_signal(seq: &DepthSequence, region: &SurfaceRegion, window: usize) -> Vec<f64> {
+    sigma_from_maps(&elevation_maps(seq, region), window)
+}
+
+/// A frame has lost its depth over the liquid when fewer than this share of frame 0's readings
+/// in C remain. A sloshing opaque surface keeps nearly all of them (it tilts by a few degrees);
+/// a dropped frame, a covered lens or a damaged file keeps none.
+pub const MIN_REGION_COVERAGE: f64 = 0.5;
+
+/// Refuses elevation maps of which any frame has lost its depth over C
+/// ([`MIN_REGION_COVERAGE`]), naming the frames. No share of such frames is tolerated: one
+/// frame without readings in C empties the variance window of the n frames that hold it (σ = 0
+/// there, which the trigger reads as a still surface), so a few of them already move the crop.
+pub fn check_region_coverage(maps: &[Vec<f32>]) -> anyhow::Result<()> {
+    let counts: Vec<usize> = maps
+        .par_iter()
+        .map(|m| m.iter().filter(|e| **e != 0.0).count())
         .collect();
-    sigma_from_maps(&maps, window)
+    let Some(&first) = counts.first() else {
+        anyhow::bail!("the sequence has no frames");
+    };
+    let need = (MIN_REGION_COVERAGE * first as f64).ceil().max(1.0) as usize;
+    let lost: Vec<usize> = (0..counts.len()).filter(|&t| counts[t] < need).collect();
+    if lost.is_empty() {
+        return Ok(());
+    }
+    // Runs of consecutive frames, "100–699", the first ten of them.
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for &t in &lost {
+        match runs.last_mut() {
+            Some(r) if r.1 + 1 == t => r.1 = t,
+            _ => runs.push((t, t)),
+        }
+    }
+    let mut list: Vec<String> = runs
+        .iter()
+        .take(10)
+        .map(|&(a, b)| {
+            if a == b {
+                format!("{a}")
+            } else {
+                format!("{a}–{b}")
+            }
+        })
+        .collect();
+    if runs.len() > 10 {
+        list.push("…".into());
+    }
+    anyhow::bail!(
+        "{} of {} frames have no depth over the liquid (fewer than {:.0} % of frame 0's {first} readings in the region C): frames {}",
+        lost.len(),
+        counts.len(),
+        100.0 * MIN_REGION_COVERAGE,
+        list.join(", ")
+    )
 }
 
 /// σ\[t\] from the elevation maps (see the module docs).
@@ -87,6 +143,32 @@ pub fn sigma_from_maps(maps: &[Vec<f32>], window: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn frames_without_depth_over_the_liquid_are_named() {
+        // 10 readings in C in frame 0; frames 3–5 and 8 keep 4 of them (under half), frame 6
+        // keeps 5 (exactly half: enough).
+        let map = |valid: usize| -> Vec<f32> {
+            (0..12)
+                .map(|i| if i < valid { 40.0 } else { 0.0 })
+                .collect()
+        };
+        let keep = [10, 10, 10, 4, 4, 4, 5, 10, 4, 10];
+        let maps: Vec<Vec<f32>> = keep.iter().map(|&k| map(k)).collect();
+        let e = check_region_coverage(&maps).unwrap_err().to_string();
+        assert!(
+            e.contains("4 of 10 frames")
+                && e.contains("frames 3–5, 8")
+                && e.contains("10 readings"),
+            "{e}"
+        );
+        assert!(check_region_coverage(&maps[..3]).is_ok());
+        // Frame 0 without any reading in C.
+        let e = check_region_coverage(&[map(0), map(3)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("frames 0"), "{e}");
+    }
 
     #[test]
     fn sigma_is_the_mean_variance_of_the_pixels_seen_in_every_frame() {

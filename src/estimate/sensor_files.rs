@@ -1,0 +1,439 @@
+//! A recording's sensor files, read defensively: every size that drives an allocation is checked
+//! against a stated limit before the allocation (PNG and EXR headers are read first), images must
+//! have the format and bit depth liquidsim writes, cameras must be plausible pinholes with rigid
+//! poses, and depth must be metres inside the sensor's range. Each error names the file, the field
+//! and the problem: an estimator must never turn garbage into a confident number.
+
+use anyhow::{bail, Context, Result};
+use glam::{Mat3, Mat4};
+use image::{ColorType, ImageDecoder};
+use serde_json::Value;
+use std::io::Read;
+use std::path::Path;
+
+/// The cameras' model: a pinhole in the OpenCV convention (shared with the renderer).
+pub use crate::sensor::camera::Intrinsics as Pinhole;
+
+/// Largest image accepted, pixels: 8192², the renderer's own limit (268 MB of f32 depth).
+pub const MAX_IMAGE_PIXELS: u64 = 8192 * 8192;
+/// Largest `meta.json` or `sequence.json` read, bytes (liquidsim writes about 4 KB).
+pub const MAX_META_BYTES: u64 = 1 << 20;
+/// Largest `model.json` or `manifest.jsonl` read, bytes (a viscosity model of 360 trainings is
+/// about 2 MB; a 10 000-sample manifest about 5 MB).
+pub const MAX_TABLE_BYTES: u64 = 256 << 20;
+/// Tolerance of a rigid pose: entries of RᵀR − I, det R − 1 and the last row's deviation from
+/// 0 0 0 1. A pose written as f32 is exact to ~1e-7; one typed with four decimals to ~1e-4.
+pub const POSE_TOLERANCE: f32 = 1e-3;
+/// Farthest camera from the world origin, metres (f32 poses lose millimetres beyond).
+pub const MAX_CAMERA_DISTANCE_M: f32 = 1000.0;
+/// Field of view accepted along each image axis, degrees: narrower is a telescope, wider is not
+/// a pinhole (a Kinect's depth camera sees 58° x 45°).
+pub const FOV_RANGE_DEG: [f32; 2] = [0.5, 170.0];
+/// Depth range assumed when `meta.json` gives none (`depth.min_range_m`, `depth.max_range_m`),
+/// metres: wide enough for any structured-light or time-of-flight camera, narrow enough to catch
+/// millimetres or centimetres written as metres.
+pub const DEFAULT_DEPTH_RANGE_M: [f32; 2] = [0.1, 20.0];
+/// Slack on the depth range, relative: depth_mm.png rounds to 1 mm, EXR stores f32.
+const RANGE_SLACK: f32 = 0.005;
+
+/// Reads the text file `path`, refusing files over `max_bytes` (devices and pipes included:
+/// nothing beyond the limit is read).
+pub fn read_text(path: &Path, max_bytes: u64) -> Result<String> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let mut bytes = Vec::new();
+    file.take(max_bytes + 1)
+        .read_to_end(&mut bytes)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    if bytes.len() as u64 > max_bytes {
+        bail!(
+            "{}: larger than {max_bytes} bytes, not a file liquidsim writes",
+            path.display()
+        );
+    }
+    String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))
+}
+
+/// Reads the JSON file `path` (at most `max_bytes`).
+pub fn read_json(path: &Path, max_bytes: u64) -> Result<Value> {
+    let text = read_text(path, max_bytes)?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not valid JSON", path.display()))
+}
+
+/// `cameras.NAME` of a `meta.json` (read from `meta`): checked intrinsics and a rigid pose.
+pub fn camera(cameras: &Value, name: &str, meta: &Path) -> Result<(Pinhole, Mat4)> {
+    let c = &cameras[name];
+    if c.is_null() {
+        bail!("{}: no cameras.{name}", meta.display());
+    }
+    let field = |f: &str| format!("{}: cameras.{name}.{f}", meta.display());
+    let num = |f: &str| -> Result<f32> {
+        let v = c[f]
+            .as_f64()
+            .with_context(|| format!("{} is missing or not a number", field(f)))?
+            as f32;
+        if !v.is_finite() {
+            bail!("{} = {} is not a finite f32", field(f), c[f]);
+        }
+        Ok(v)
+    };
+    let side = |f: &str| -> Result<u32> {
+        c[f].as_u64()
+            .filter(|v| (1..=u64::from(u16::MAX)).contains(v))
+            .map(|v| v as u32)
+            .with_context(|| {
+                format!(
+                    "{} must be a whole number of pixels in [1, 65535], got {}",
+                    field(f),
+                    c[f]
+                )
+            })
+    };
+    let cam = Pinhole {
+        width: side("width")?,
+        height: side("height")?,
+        fx: num("fx")?,
+        fy: num("fy")?,
+        cx: num("cx")?,
+        cy: num("cy")?,
+    };
+    let pixels = u64::from(cam.width) * u64::from(cam.height);
+    if pixels > MAX_IMAGE_PIXELS {
+        bail!(
+            "{}x{}: {} is {pixels} pixels, at most {MAX_IMAGE_PIXELS} (8192x8192) are read",
+            field("width"),
+            cam.width,
+            cam.height
+        );
+    }
+    for (f, focal, size) in [("fx", cam.fx, cam.width), ("fy", cam.fy, cam.height)] {
+        let fov = 2.0 * (0.5 * size as f32 / focal).atan().to_degrees();
+        if !(focal > 0.0 && (FOV_RANGE_DEG[0]..=FOV_RANGE_DEG[1]).contains(&fov)) {
+            bail!(
+                "{} = {focal} px with an image {size} px across gives a field of view of {fov:.2}°, outside [{}, {}]°",
+                field(f),
+                FOV_RANGE_DEG[0],
+                FOV_RANGE_DEG[1]
+            );
+        }
+    }
+    for (f, p, size) in [("cx", cam.cx, cam.width), ("cy", cam.cy, cam.height)] {
+        if !(0.0..=size as f32).contains(&p) {
+            bail!(
+                "{} = {p} px: the principal point must lie in the image [0, {size}]",
+                field(f)
+            );
+        }
+    }
+    let pose = camera_pose(cameras, name, meta)?
+        .with_context(|| format!("{} is missing", field("T_world_camera")))?;
+    Ok((cam, pose))
+}
+
+/// `cameras.NAME.T_world_camera`, if the camera is there: 16 numbers, row-major, a rigid motion
+/// (finite, rotation orthonormal with det +1, last row 0 0 0 1, within [`POSE_TOLERANCE`]).
+pub fn camera_pose(cameras: &Value, name: &str, meta: &Path) -> Result<Option<Mat4>> {
+    let c = &cameras[name];
+    if c.is_null() {
+        return Ok(None);
+    }
+    let field = format!("{}: cameras.{name}.T_world_camera", meta.display());
+    let t = c["T_world_camera"]
+        .as_array()
+        .filter(|a| a.len() == 16)
+        .with_context(|| format!("{field} must be 16 numbers"))?;
+    let mut m = [0f32; 16];
+    for (k, v) in t.iter().enumerate() {
+        m[k] = v
+            .as_f64()
+            .with_context(|| format!("{field}[{k}] is not a number"))? as f32;
+        if !m[k].is_finite() {
+            bail!("{field}[{k}] = {v} is not a finite f32");
+        }
+    }
+    check_rigid(&m).with_context(|| format!("{field} is not a camera pose"))?;
+    // Row-major in the file; glam is column-major.
+    Ok(Some(Mat4::from_cols_array(&m).transpose()))
+}
+
+/// Checks that the row-major 4x4 `m` is a rigid motion (see [`camera_pose`]).
+fn check_rigid(m: &[f32; 16]) -> Result<()> {
+    let last = [m[12], m[13], m[14], m[15]];
+    let want = [0.0, 0.0, 0.0, 1.0];
+    if last
+        .iter()
+        .zip(want)
+        .any(|(a, b)| (a - b).abs() > POSE_TOLERANCE)
+    {
+        bail!("its last row must be 0 0 0 1, got {last:?}");
+    }
+    // Column-major for glam: column j holds row-major entries m[j], m[4 + j], m[8 + j].
+    let r = Mat3::from_cols_array(&[m[0], m[4], m[8], m[1], m[5], m[9], m[2], m[6], m[10]]);
+    let e = r.transpose() * r - Mat3::IDENTITY;
+    let off = e.to_cols_array().iter().fold(0f32, |a, v| a.max(v.abs()));
+    if off > POSE_TOLERANCE {
+        bail!("its rotation is not orthonormal: |RᵀR − I| reaches {off:.3e} (at most {POSE_TOLERANCE:e})");
+    }
+    let det = r.determinant();
+    if (det - 1.0).abs() > POSE_TOLERANCE {
+        bail!("its rotation has det {det:.4}, not +1 (a reflection)");
+    }
+    let t = glam::Vec3::new(m[3], m[7], m[11]);
+    if t.length() > MAX_CAMERA_DISTANCE_M {
+        bail!(
+            "its camera lies {:.0} m from the origin, at most {MAX_CAMERA_DISTANCE_M} m",
+            t.length()
+        );
+    }
+    Ok(())
+}
+
+/// The sensor's depth range `[min, max]` from `meta.json`'s `depth.min_range_m` and
+/// `depth.max_range_m`, or [`DEFAULT_DEPTH_RANGE_M`] when it gives none.
+pub fn depth_range(meta_json: &Value, meta: &Path) -> Result<[f32; 2]> {
+    let d = &meta_json["depth"];
+    let (lo, hi) = (&d["min_range_m"], &d["max_range_m"]);
+    if lo.is_null() && hi.is_null() {
+        return Ok(DEFAULT_DEPTH_RANGE_M);
+    }
+    match (lo.as_f64(), hi.as_f64()) {
+        (Some(lo), Some(hi)) if lo > 0.0 && hi > lo && hi <= 1000.0 => Ok([lo as f32, hi as f32]),
+        _ => bail!(
+            "{}: depth.min_range_m = {lo} and depth.max_range_m = {hi} must satisfy 0 < min < max ≤ 1000 m",
+            meta.display()
+        ),
+    }
+}
+
+/// "16-bit RGB" and the like.
+fn describe(ct: ColorType) -> String {
+    let channels = ct.channel_count().max(1);
+    let kind = match channels {
+        1 => "grayscale",
+        2 => "grayscale with alpha",
+        3 => "RGB",
+        _ => "RGBA",
+    };
+    let float = matches!(ct, ColorType::Rgb32F | ColorType::Rgba32F);
+    format!(
+        "{}-bit{} {kind}",
+        8 * u32::from(ct.bytes_per_pixel()) / u32::from(channels),
+        if float { " float" } else { "" }
+    )
+}
+
+fn check_size(path: &Path, got: (u64, u64), cam: &Pinhole, field: &str) -> Result<()> {
+    if got != (u64::from(cam.width), u64::from(cam.height)) {
+        bail!(
+            "{}: image is {}x{} but meta.json {field} says {}x{}",
+            path.display(),
+            got.0,
+            got.1,
+            cam.width,
+            cam.height
+        );
+    }
+    Ok(())
+}
+
+/// Decodes the PNG `path` once its header says it is `cam`'s size (camera `field` of
+/// `meta.json`) and one of the colour types `allowed` (`want` says which in words).
+fn read_png(
+    path: &Path,
+    cam: &Pinhole,
+    field: &str,
+    allowed: &[ColorType],
+    want: &str,
+) -> Result<image::DynamicImage> {
+    let reader = image::ImageReader::open(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?
+        .with_guessed_format()
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    if reader.format() != Some(image::ImageFormat::Png) {
+        bail!("{}: not a PNG file", path.display());
+    }
+    let decoder = reader
+        .into_decoder()
+        .with_context(|| format!("{}: not a readable PNG", path.display()))?;
+    let (w, h) = decoder.dimensions();
+    check_size(path, (w.into(), h.into()), cam, field)?;
+    let ct = decoder.color_type();
+    if !allowed.contains(&ct) {
+        bail!(
+            "{}: must be {want}, but it is {}",
+            path.display(),
+            describe(ct)
+        );
+    }
+    image::DynamicImage::from_decoder(decoder)
+        .with_context(|| format!("{}: damaged PNG", path.display()))
+}
+
+/// `rgb.png`'s grayscale (0–1, OpenCV weights 0.299 R + 0.587 G + 0.114 B on the sRGB values):
+/// 8-bit RGB or RGBA, as liquidsim writes it, of `cam`'s size.
+pub fn read_rgb_gray(path: &Path, cam: &Pinhole) -> Result<Vec<f32>> {
+    let rgb = read_png(
+        path,
+        cam,
+        "cameras.rgb",
+        &[ColorType::Rgb8, ColorType::Rgba8],
+        "8-bit RGB or RGBA (sRGB)",
+    )?
+    .into_rgb8();
+    Ok(rgb
+        .pixels()
+        .map(|p| (0.299 * p.0[0] as f32 + 0.587 * p.0[1] as f32 + 0.114 * p.0[2] as f32) / 255.0)
+        .collect())
+}
+
+/// The sensor depth of the sample folder `dir` (metres along the camera axis, 0 = no reading):
+/// `depth.exr` (float channel `Z`, metres), or else `depth_mm.png` (16-bit grayscale,
+/// millimetres), of `cam`'s size, every reading finite and inside `range` (metres, with 0.5 %
+/// slack: a reading outside the sensor's range means another unit).
+pub fn read_depth(dir: &Path, cam: &Pinhole, range: [f32; 2]) -> Result<Vec<f32>> {
+    let exr_path = dir.join("depth.exr");
+    let mm_path = dir.join("depth_mm.png");
+    let (path, depth) = if exr_path.exists() {
+        (exr_path.clone(), read_exr_depth(&exr_path, cam)?)
+    } else if mm_path.exists() {
+        let img = read_png(
+            &mm_path,
+            cam,
+            "cameras.ir",
+            &[ColorType::L16],
+            "16-bit grayscale millimetres",
+        )?
+        .into_luma16();
+        (
+            mm_path,
+            img.pixels().map(|p| p.0[0] as f32 * 1e-3).collect(),
+        )
+    } else {
+        bail!("{}: no depth.exr and no depth_mm.png", dir.display());
+    };
+    check_depth_values(&path, &depth, cam.width as usize, range)?;
+    Ok(depth)
+}
+
+/// `depth.exr`'s channel `Z`, its header checked before the pixels are read.
+fn read_exr_depth(path: &Path, cam: &Pinhole) -> Result<Vec<f32>> {
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .with_context(|| format!("{}: not a readable EXR file", path.display()))?;
+    let Some(header) = meta.headers.first() else {
+        bail!("{}: an EXR file without a layer", path.display());
+    };
+    let size = header.layer_size;
+    check_size(path, (size.0 as u64, size.1 as u64), cam, "cameras.ir")?;
+    if header.deep {
+        bail!("{}: deep EXR data, not a depth image", path.display());
+    }
+    let Some(z) = header.channels.list.iter().find(|c| c.name.eq("Z")) else {
+        bail!(
+            "{}: no channel Z (sensor depth, float metres)",
+            path.display()
+        );
+    };
+    if z.sample_type == exr::meta::attribute::SampleType::U32 {
+        bail!(
+            "{}: channel Z holds 32-bit integers, not float metres",
+            path.display()
+        );
+    }
+    let (w, h, values) = crate::dataset::formats::read_depth_exr(path)
+        .with_context(|| format!("{}: damaged EXR", path.display()))?;
+    check_size(path, (w.into(), h.into()), cam, "cameras.ir")?;
+    Ok(values)
+}
+
+/// Every reading finite and 0 (none) or inside `range` (with [`RANGE_SLACK`]).
+fn check_depth_values(path: &Path, depth: &[f32], width: usize, range: [f32; 2]) -> Result<()> {
+    let (lo, hi) = (
+        range[0] * (1.0 - RANGE_SLACK),
+        range[1] * (1.0 + RANGE_SLACK),
+    );
+    let bad = |z: f32| !(z == 0.0 || (lo..=hi).contains(&z));
+    if let Some(i) = depth.iter().position(|z| bad(*z)) {
+        let count = depth.iter().filter(|z| bad(**z)).count();
+        bail!(
+            "{}: {count} depth readings lie outside the sensor's range {}–{} m (the first, pixel ({}, {}), reads {}): the wrong unit, or not sensor depth",
+            path.display(),
+            range[0],
+            range[1],
+            i % width.max(1),
+            i / width.max(1),
+            depth[i]
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(rows: [[f32; 4]; 4]) -> [f32; 16] {
+        let mut m = [0.0; 16];
+        for (r, row) in rows.iter().enumerate() {
+            m[4 * r..4 * r + 4].copy_from_slice(row);
+        }
+        m
+    }
+
+    #[test]
+    fn a_pose_must_be_a_rigid_motion() {
+        let (c, s) = (0.6f32, 0.8f32); // a rotation by atan2(0.8, 0.6) about z
+        let good = pose([
+            [c, -s, 0.0, 0.1],
+            [s, c, 0.0, -0.3],
+            [0.0, 0.0, 1.0, 0.5],
+            [0.0, 0.0, 0.0, 1.0],
+        ]);
+        assert!(check_rigid(&good).is_ok());
+        let err = |m: &[f32; 16]| format!("{:#}", check_rigid(m).unwrap_err());
+        assert!(err(&[0.0; 16]).contains("last row must be 0 0 0 1"));
+        let mut scaled = good;
+        for k in [0, 1, 4, 5] {
+            scaled[k] *= 2.0; // RᵀR − I reaches 3 in x and y
+        }
+        assert!(err(&scaled).contains("not orthonormal"), "{}", err(&scaled));
+        let mut mirror = good;
+        mirror[10] = -1.0; // det −1
+        assert!(err(&mirror).contains("det -1.0000"), "{}", err(&mirror));
+        let mut far = good;
+        far[3] = 2000.0;
+        assert!(
+            err(&far).contains("2000 m from the origin"),
+            "{}",
+            err(&far)
+        );
+    }
+
+    #[test]
+    fn depth_outside_the_sensors_range_is_the_wrong_unit() {
+        let p = Path::new("d/depth_mm.png");
+        // 0.5–4 m (Kinect): 0 and readings in range pass, 1 mm slack at the ends.
+        assert!(check_depth_values(p, &[0.0, 0.4980, 0.85, 4.0], 2, [0.5, 4.0]).is_ok());
+        // Metres written where millimetres belong: 0.85 m reads 0.85 mm.
+        let e = check_depth_values(p, &[0.0, 0.85e-3, 0.85e-3, 0.0], 2, [0.5, 4.0]).unwrap_err();
+        let e = format!("{e:#}");
+        assert!(
+            e.contains("2 depth readings") && e.contains("pixel (1, 0)"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn oversized_text_files_are_refused_without_reading_them_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("meta.json");
+        std::fs::write(&p, vec![b' '; 2000]).unwrap();
+        let e = format!("{:#}", read_text(&p, 1000).unwrap_err());
+        assert!(e.contains("meta.json") && e.contains("larger than 1000 bytes"));
+        // The zero device never ends: only the limit is read.
+        let e = format!(
+            "{:#}",
+            read_text(Path::new("/dev/zero"), 1 << 16).unwrap_err()
+        );
+        assert!(e.contains("larger than 65536 bytes"), "{e}");
+    }
+}
