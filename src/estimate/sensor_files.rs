@@ -16,10 +16,11 @@ pub use crate::sensor::camera::Intrinsics as Pinhole;
 
 /// Largest image accepted, pixels: 8192², the renderer's own limit (268 MB of f32 depth).
 pub const MAX_IMAGE_PIXELS: u64 = 8192 * 8192;
-/// Largest `meta.json` or `sequence.json` read, bytes (liquidsim writes about 4 KB).
+/// Largest `meta.json` read, bytes (liquidsim writes about 4 KB).
 pub const MAX_META_BYTES: u64 = 1 << 20;
-/// Largest `model.json` or `manifest.jsonl` read, bytes (a viscosity model of 360 trainings is
-/// about 2 MB; a 10 000-sample manifest about 5 MB).
+/// Largest `model.json`, `manifest.jsonl` or `sequence.json` read, bytes (a viscosity model of
+/// 360 trainings is about 2 MB; a 10 000-sample manifest about 5 MB; `sequence.json` grows by
+/// about 250 bytes a frame).
 pub const MAX_TABLE_BYTES: u64 = 256 << 20;
 /// Tolerance of a rigid pose: entries of RᵀR − I, det R − 1 and the last row's deviation from
 /// 0 0 0 1. A pose written as f32 is exact to ~1e-7; one typed with four decimals to ~1e-4.

@@ -8,6 +8,7 @@
 
 use crate::estimate::fill::depth_model::DepthObservation;
 use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
+use crate::estimate::sensor_files;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -166,21 +167,21 @@ pub struct FillReport {
     pub model: FillModel,
 }
 
+/// A JSON file of the dataset, bounded ([`sensor_files::MAX_TABLE_BYTES`]).
 fn read_json(path: &Path) -> Result<Value> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{}: not valid JSON", path.display()))
+    sensor_files::read_json(path, sensor_files::MAX_TABLE_BYTES)
 }
 
 /// Reads the runs of a dataset folder and their truth.
 pub fn read_runs(dataset: &Path) -> Result<(String, Vec<RunTruth>)> {
     let manifest = dataset.join("manifest.jsonl");
-    let text = std::fs::read_to_string(&manifest).with_context(|| {
-        format!(
+    if !manifest.is_file() {
+        bail!(
             "{}: not a dataset folder (no manifest.jsonl; merge shards first)",
             dataset.display()
-        )
-    })?;
+        );
+    }
+    let text = sensor_files::read_text(&manifest, sensor_files::MAX_TABLE_BYTES)?;
     let sweep = read_json(&dataset.join("dataset.json"))
         .ok()
         .and_then(|v| v["sweep"].as_str().map(str::to_string))

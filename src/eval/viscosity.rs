@@ -8,6 +8,7 @@
 //! surface found, a trigger that never fires, too short for N_raw) are counted and listed.
 //! Also a physics check the paper could not make: the fitted decay k against the model's 2γ.
 
+use crate::estimate::sensor_files::{read_text, MAX_TABLE_BYTES};
 use crate::estimate::viscosity::{
     self, models, models::RegressionSelection, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal,
     Trial, ViscosityModel, TRIGGER_RHO,
@@ -66,8 +67,10 @@ impl SequenceTruth {
 /// Reads a sequence dataset's manifest and each sequence's truth.
 pub fn read_dataset(dir: &Path) -> Result<Vec<SequenceTruth>> {
     let manifest = dir.join("manifest.jsonl");
-    let text = std::fs::read_to_string(&manifest)
-        .with_context(|| format!("{}: not a dataset (no manifest.jsonl)", dir.display()))?;
+    if !manifest.is_file() {
+        bail!("{}: not a dataset (no manifest.jsonl)", dir.display());
+    }
+    let text = read_text(&manifest, MAX_TABLE_BYTES)?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let at = || format!("{}:{}", manifest.display(), i + 1);
@@ -85,11 +88,8 @@ pub fn read_dataset(dir: &Path) -> Result<Vec<SequenceTruth>> {
                 .with_context(|| format!("{}: no path", at()))?,
         );
         let seq_path = path.join("sequence.json");
-        let seq: Value = serde_json::from_str(
-            &std::fs::read_to_string(&seq_path)
-                .with_context(|| format!("{}: cannot read", seq_path.display()))?,
-        )
-        .with_context(|| format!("{}: damaged", seq_path.display()))?;
+        let seq: Value = serde_json::from_str(&read_text(&seq_path, MAX_TABLE_BYTES)?)
+            .with_context(|| format!("{}: damaged", seq_path.display()))?;
         let num =
             |x: &Value, what: &str| x.as_f64().with_context(|| format!("{}: no {what}", at()));
         out.push(SequenceTruth {

@@ -248,7 +248,7 @@ impl FillModel {
             bail!("no usable view");
         }
         let (depth, edge, h_c) = self.observations(views);
-        if !(h_c >= 0.01) {
+        if h_c.is_nan() || h_c < 0.01 {
             bail!(
                 "the detected cup is only {:.1} mm deep above its calibrated bottom",
                 h_c * 1e3

@@ -509,9 +509,8 @@ impl ViscosityModel {
                     p.n_ft
                 );
             }
-            if !(p.lambda_d.is_finite() && p.lambda_d >= 0.0)
-                || !(p.lambda_ft.is_finite() && p.lambda_ft >= 0.0)
-            {
+            let weight_ok = |w: f64| w.is_finite() && w >= 0.0;
+            if !(weight_ok(p.lambda_d) && weight_ok(p.lambda_ft)) {
                 bail!(
                     "{name}: lambda_d = {} and lambda_ft = {} must be finite and ≥ 0",
                     p.lambda_d,

@@ -9,7 +9,7 @@
 //! when one of its files is unreadable or implausible ([`crate::estimate::sensor_files`]).
 
 use crate::estimate::sensor_files::{
-    camera, depth_range, read_depth, read_json, Pinhole, MAX_META_BYTES,
+    camera, depth_range, read_depth, read_json, Pinhole, MAX_META_BYTES, MAX_TABLE_BYTES,
 };
 use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
@@ -89,7 +89,7 @@ pub fn read_sequence(dir: &Path) -> Result<DepthSequence> {
     }
     let seq_json = dir.join("sequence.json");
     if seq_json.exists() {
-        let s = read_json(&seq_json, MAX_META_BYTES)?;
+        let s = read_json(&seq_json, MAX_TABLE_BYTES)?;
         if let Some(n) = s["frames"].as_u64() {
             if n != frames.len() as u64 {
                 bail!(
