@@ -22,6 +22,9 @@ pub const MAX_META_BYTES: u64 = 1 << 20;
 /// 360 trainings is about 2 MB; a 10 000-sample manifest about 5 MB; `sequence.json` grows by
 /// about 250 bytes a frame).
 pub const MAX_TABLE_BYTES: u64 = 256 << 20;
+/// Most channels of a `depth.exr` read (liquidsim writes `Z` alone; a Z-buffer export may add
+/// a few).
+pub const MAX_EXR_CHANNELS: usize = 4;
 /// Tolerance of a rigid pose: entries of RᵀR − I, det R − 1 and the last row's deviation from
 /// 0 0 0 1. A pose written as f32 is exact to ~1e-7; one typed with four decimals to ~1e-4.
 pub const POSE_TOLERANCE: f32 = 1e-3;
@@ -328,6 +331,14 @@ fn read_exr_depth(path: &Path, cam: &Pinhole) -> Result<Vec<f32>> {
     if header.deep {
         bail!("{}: deep EXR data, not a depth image", path.display());
     }
+    // Every channel is decoded: a file of many would allocate many images.
+    let channels = header.channels.list.len();
+    if channels > MAX_EXR_CHANNELS {
+        bail!(
+            "{}: {channels} channels, at most {MAX_EXR_CHANNELS} are read (liquidsim writes Z alone)",
+            path.display()
+        );
+    }
     let Some(z) = header.channels.list.iter().find(|c| c.name.eq("Z")) else {
         bail!(
             "{}: no channel Z (sensor depth, float metres)",
@@ -421,6 +432,40 @@ mod tests {
             e.contains("2 depth readings") && e.contains("pixel (1, 0)"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn an_exr_of_many_channels_is_refused_before_it_is_decoded() {
+        use exr::prelude::*;
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (8usize, 6usize);
+        let channels: Vec<AnyChannel<FlatSamples>> = ["A", "B", "G", "R", "Z"]
+            .iter()
+            .map(|n| AnyChannel::new(*n, FlatSamples::F32(vec![0.7; w * h])))
+            .collect();
+        let layer = Layer::new(
+            (w, h),
+            LayerAttributes::named("depth"),
+            Encoding::UNCOMPRESSED,
+            AnyChannels::sort(channels.into_iter().collect()),
+        );
+        Image::from_layer(layer)
+            .write()
+            .to_file(dir.path().join("depth.exr"))
+            .unwrap();
+        let cam = Pinhole {
+            width: w as u32,
+            height: h as u32,
+            fx: 8.0,
+            fy: 8.0,
+            cx: 3.5,
+            cy: 2.5,
+        };
+        let e = format!(
+            "{:#}",
+            read_depth(dir.path(), &cam, [0.5, 4.0]).unwrap_err()
+        );
+        assert!(e.contains("depth.exr: 5 channels, at most 4"), "{e}");
     }
 
     #[test]
