@@ -9,6 +9,7 @@
 use crate::dataset::writer::{OutputDir, OutputKind};
 use crate::estimate::fill::depth_model::DepthObservation;
 use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
+use crate::estimate::sensor_files;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -167,21 +168,21 @@ pub struct FillReport {
     pub model: FillModel,
 }
 
+/// A JSON file of the dataset, bounded ([`sensor_files::MAX_TABLE_BYTES`]).
 fn read_json(path: &Path) -> Result<Value> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{}: not valid JSON", path.display()))
+    sensor_files::read_json(path, sensor_files::MAX_TABLE_BYTES)
 }
 
 /// Reads the runs of a dataset folder and their truth.
 pub fn read_runs(dataset: &Path) -> Result<(String, Vec<RunTruth>)> {
     let manifest = dataset.join("manifest.jsonl");
-    let text = std::fs::read_to_string(&manifest).with_context(|| {
-        format!(
+    if !manifest.is_file() {
+        bail!(
             "{}: not a dataset folder (no manifest.jsonl; merge shards first)",
             dataset.display()
-        )
-    })?;
+        );
+    }
+    let text = sensor_files::read_text(&manifest, sensor_files::MAX_TABLE_BYTES)?;
     let sweep = read_json(&dataset.join("dataset.json"))
         .ok()
         .and_then(|v| v["sweep"].as_str().map(str::to_string))
@@ -361,7 +362,9 @@ pub fn evaluate(
                 .into_iter()
                 .map(|(d, f)| (d.clone(), f.clone().unwrap_err()))
                 .collect();
-            let estimate = model.estimate(&views).map_err(|e| format!("{e:#}"));
+            let estimate = model
+                .estimate_run(&views, &failed_views)
+                .map_err(|e| format!("{e:#}"));
             let (obs, _, h_c) = model.observations(&views);
             let steps = (h_c.max(0.0) / model.height_step_m).floor() as usize;
             results[i] = Some(RunResult {
