@@ -343,17 +343,20 @@ pub struct DatasetBench {
 pub fn run_dataset(sweep_path: &Path, samples: u64, backend: Backend) -> Result<DatasetBench> {
     let sweep = crate::dataset::sweep::Sweep::load(sweep_path)?;
     let gpu = crate::gpu::select(backend)?;
-    let scratch = std::env::temp_dir().join(format!("liquidsim-bench-{}", std::process::id()));
+    // A fresh folder of our own, removed with everything in it when the benchmark ends.
+    let scratch = tempfile::Builder::new()
+        .prefix("liquidsim-bench-")
+        .tempdir()
+        .context("cannot make a scratch folder for the dataset benchmark")?;
     let opts = crate::dataset::generate::GenerateOptions {
-        out: scratch.clone(),
+        out: scratch.path().join("dataset"),
         shard: crate::dataset::shard::Shard::ALL,
         yes: true,
         quiet: true,
         limit: Some(samples),
     };
-    let result = crate::dataset::generate::generate(&sweep, &opts, gpu.as_ref());
-    std::fs::remove_dir_all(&scratch).ok();
-    let summary = result?;
+    let summary = crate::dataset::generate::generate(&sweep, &opts, gpu.as_ref())?;
+    drop(scratch);
     Ok(DatasetBench {
         sweep: sweep.desc.sweep.name.clone(),
         samples: summary.rendered,
@@ -400,8 +403,8 @@ pub struct SequenceBench {
 /// the CPU and (when `backend` selects one) on the GPU.
 pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<SequenceBench> {
     use crate::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
-    let text = std::fs::read_to_string(scene_path)
-        .with_context(|| format!("cannot read {}", scene_path.display()))?;
+    let text = scene::input::read_text_limited(scene_path, scene::MAX_SCENE_BYTES)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
     let dir = scene_path.parent().unwrap_or(Path::new("."));
     let load = |text: &str| {
         scene::load_text(text, scene_path, dir, &Overrides::default())
@@ -424,7 +427,12 @@ pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<
         s.insert("depth_mode".into(), toml::Value::String("ideal".into()));
     }
     let mut ideal = load(&toml::to_string(&doc)?)?;
-    let scratch = std::env::temp_dir().join(format!("liquidsim-seqbench-{}", std::process::id()));
+    // A fresh folder of our own (removed with everything in it when the benchmark ends).
+    let scratch_dir = tempfile::Builder::new()
+        .prefix("liquidsim-seqbench-")
+        .tempdir()
+        .context("cannot make a scratch folder for the sequence benchmark")?;
+    let scratch = scratch_dir.path().to_path_buf();
     let opts = SequenceOptions {
         frames,
         fps: 30.0,
@@ -433,7 +441,9 @@ pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<
     let gpu = crate::gpu::select(backend)?;
     let run = |scene: &mut scene::Scene, name: &str, gpu: Option<&crate::gpu::GpuContext>| {
         let r = render_sequence(scene, scene_path, &scratch.join(name), &opts, gpu, &|| {});
-        std::fs::remove_dir_all(scratch.join(name)).ok();
+        if r.is_ok() {
+            std::fs::remove_dir_all(scratch.join(name)).ok(); // written by this call
+        }
         r
     };
     let as_given = run(&mut given, "given", None);
@@ -443,7 +453,7 @@ pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<
         let i = run(&mut ideal, "gpu_ideal", Some(ctx));
         (ctx.describe(), g, i)
     });
-    std::fs::remove_dir_all(&scratch).ok();
+    drop(scratch_dir);
     let gpu = match on_gpu {
         Some((name, g, i)) => Some((name, g?, i?)),
         None => None,

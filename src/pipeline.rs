@@ -453,6 +453,10 @@ pub fn render_sequence(
     Ok(timings)
 }
 
+/// Most frames a sequence may have (55 min at 30 Hz): the frame times and modal amplitudes are
+/// planned for all frames before rendering.
+pub const MAX_SEQUENCE_FRAMES: u32 = 100_000;
+
 /// A sequence's modal model, checked: what [`render_sequence`] will render.
 pub struct SequencePlan {
     /// The scene's `[slosh]` table.
@@ -478,8 +482,8 @@ pub fn plan_sequence(
     let desc = scene.desc.slosh.clone().ok_or_else(|| {
         anyhow::anyhow!("{}: the scene has no [slosh] table", scene_path.display())
     })?;
-    if frames == 0 || !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-        anyhow::bail!("a sequence needs at least one frame and a frame rate in (0, 1000] (got {frames} at {fps})");
+    if frames == 0 || frames > MAX_SEQUENCE_FRAMES || !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+        anyhow::bail!("a sequence needs 1 to {MAX_SEQUENCE_FRAMES} frames and a frame rate in (0, 1000] (got {frames} at {fps})");
     }
     if opts.outputs == SequenceOutputs::Depth && scene.sensor.is_none() {
         anyhow::bail!(
@@ -487,8 +491,8 @@ pub fn plan_sequence(
             scene_path.display()
         );
     }
-    let plan = SloshPlan::new(scene, &desc)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
+    // Located in the scene file (a sweep maps the field to its own key: `SceneError` downcasts).
+    let plan = SloshPlan::for_scene(scene).map_err(anyhow::Error::new)?;
     let times: Vec<f64> = (0..frames).map(|k| k as f64 / fps).collect();
     let amplitudes = plan
         .amplitudes(&times)

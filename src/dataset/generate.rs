@@ -16,7 +16,7 @@ use super::sweep::{SampleSpec, Sweep};
 use super::writer::{OutputDir, OutputKind};
 use crate::gpu::GpuContext;
 use crate::pipeline::{self, BackendRecord};
-use crate::scene::{self, Overrides, Scene};
+use crate::scene::{self, Scene};
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -125,12 +125,9 @@ fn write_atomically(path: &Path, text: &str) -> Result<()> {
 }
 
 /// Loads the scene of sample `s`.
+/// Errors name the sweep file and the line of the sweep key that set the offending field.
 pub fn sample_scene(sweep: &Sweep, s: &SampleSpec) -> Result<(String, Scene)> {
-    let text = sweep.scene_text(s);
-    let origin = PathBuf::from(describe(sweep, s));
-    let scene = scene::load_text(&text, &origin, sweep.asset_dir(), &Overrides::default())
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok((text, scene))
+    sweep.load_sample_scene(s)
 }
 
 /// Names sample `s` in messages: the sweep file and the sample's place in it.
@@ -139,7 +136,7 @@ fn describe(sweep: &Sweep, s: &SampleSpec) -> String {
         "{} (sample {}: {} {} at {:.2} of full, run {}, view {})",
         sweep.path.display(),
         s.index,
-        container_kind(sweep, s.container),
+        crate::scene::input::user_text(&container_kind(sweep, s.container)),
         s.liquid,
         s.fill_fraction,
         s.run,
@@ -209,7 +206,11 @@ pub fn preflight(sweep: &Sweep, yes: bool) -> Result<()> {
             .map(|index| -> Result<()> {
                 let spec = sweep.sample(index);
                 let (_, scene) = sample_scene(sweep, &spec)?;
-                pipeline::plan_sequence(&scene, Path::new(&describe(sweep, &spec)), &opts)?;
+                pipeline::plan_sequence(&scene, Path::new(&describe(sweep, &spec)), &opts)
+                    .map_err(|e| match e.downcast::<scene::SceneError>() {
+                        Ok(se) => sweep.sample_error(&spec, &se.field, &se.message),
+                        Err(e) => e,
+                    })?;
                 Ok(())
             })
             .find_first(|r| r.is_err());
