@@ -321,6 +321,7 @@ pub fn meta(scene: &Scene, scene_path: &Path) -> Value {
             "inner_bottom_z_m": c.inner_bottom_z_m,
             "rim_z_m": c.rim_z_m,
             "inner_radius_m": (f.fill_height_m > 0.0).then_some(f.surface_radius_m),
+            "inner_radius_spread": c.inner_radius_spread,
             "triangles": c.mesh.triangle_count(),
             "source": c.source.as_ref().map(|p| p.display().to_string()),
         },

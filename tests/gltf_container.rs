@@ -82,3 +82,53 @@ fn a_scene_with_an_escaping_gltf_buffer_is_refused() {
     assert!(err.contains("container.path"), "{err}");
     assert!(err.contains("../secret.bin"), "{err}");
 }
+
+/// Loads `mesh`, written as a GLB, as the container of a water scene filled to 6 cm; returns
+/// the scene's meta.json "container" object.
+fn container_meta(mesh: &liquidsim::geometry::Mesh) -> serde_json::Value {
+    let tmp = tempfile::tempdir().unwrap();
+    liquidsim::geometry::gltf::export_glb(mesh, &tmp.path().join("cup.glb")).unwrap();
+    let scene = tmp.path().join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[container]\nkind = \"gltf\"\npath = \"cup.glb\"\nup_axis = \"y\"\n[liquid]\nname = \"water\"\nfill_height_m = 0.054\n[camera]\nangle_from_vertical_deg = 40\ndistance_m = 0.45\n[render]\nwidth_px = 32\nheight_px = 24\n",
+    )
+    .unwrap();
+    let s = liquidsim::scene::load(&scene, &Default::default()).unwrap_or_else(|e| panic!("{e}"));
+    pipeline::meta(&s, &scene)["container"].clone()
+}
+
+#[test]
+fn inside_out_gltf_reports_the_inner_radius_and_keeps_its_rim() {
+    // Before: clockwise winding swapped the wall labels and meta.json gave the outer radius.
+    let mesh = assets::default_mug(64);
+    let mut inverted = mesh.clone();
+    for t in &mut inverted.triangles {
+        t.swap(1, 2);
+    }
+    let (right, wrong) = (container_meta(&mesh), container_meta(&inverted));
+    let r = |m: &serde_json::Value, k: &str| m[k].as_f64().unwrap_or(f64::NAN);
+    // Inside the 4.5 mm wall of the 0.042 m mug (tapered by 3°), not at the outer 0.042 m.
+    let inner = r(&right, "inner_radius_m");
+    assert!(inner > 0.03 && inner < 0.042 - 0.0045 + 1e-4, "{right}");
+    for k in ["inner_radius_m", "inner_bottom_z_m", "rim_z_m"] {
+        assert!(
+            (r(&wrong, k) - r(&right, k)).abs() < 1e-6,
+            "{k}: {wrong} vs {right}"
+        );
+    }
+}
+
+#[test]
+fn square_cup_records_its_radius_spread_in_meta() {
+    // Before: a non-axisymmetric cup got a radius and no warning.
+    let round = container_meta(&assets::default_mug(128));
+    let square = container_meta(&assets::default_mug(4));
+    let spread = |m: &serde_json::Value| m["inner_radius_spread"].as_f64().unwrap_or(f64::NAN);
+    // 128 facets: chord midpoints at r cos(π/128), a spread of 3.0e-4.
+    assert!(spread(&round) < 3.1e-4, "{round}");
+    // Four facets: corners at r, the cut diagonals down to r/√2.
+    assert!(spread(&square) > 0.05, "{square}");
+    let tol = liquidsim::geometry::free_surface::AXISYMMETRY_TOLERANCE as f64;
+    assert!(spread(&square) > tol && spread(&round) < tol);
+}

@@ -144,6 +144,11 @@ impl FreeSurface {
     }
 }
 
+/// Largest [`Wetting::radius_spread`] of a container taken as round: 2 % is 0.8 mm on a 4 cm
+/// radius, below the Kinect's depth step at 1 m (2.9 mm), and 60 times the faceting of a 128-facet
+/// lathe (3e-4). Above it `inner_radius_m` and the fill labels, which assume a round cup, are off.
+pub const AXISYMMETRY_TOLERANCE: f32 = 0.02;
+
 /// Rings between the centre and the contact line of a wavy surface's mesh: about 1.7 mm apart
 /// in a 4 cm cup, where the chord error of a 2 mm wave is under 1 µm.
 const WAVE_RINGS: usize = 24;
@@ -162,6 +167,34 @@ pub struct Wetting {
 }
 
 impl Wetting {
+    /// Axisymmetry of the container at the free surface: (max − min) / mean of the contact line's
+    /// distance from the z axis, dimensionless; 0 for a round cup centred on the axis (a
+    /// 128-facet polygon gives 3e-4), 0.34 for a square one. 0 when there is no contact line.
+    pub fn radius_spread(&self) -> f32 {
+        let r = || self.contact_line.iter().map(|p| p.truncate().length());
+        let mean = self.surface_radius();
+        if mean <= 0.0 {
+            return 0.0;
+        }
+        let (lo, hi) = r().fold((f32::INFINITY, 0.0f32), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        });
+        (hi - lo) / mean
+    }
+
+    /// A warning when [`Wetting::radius_spread`] exceeds [`AXISYMMETRY_TOLERANCE`].
+    pub fn axisymmetry_warning(&self) -> Option<String> {
+        let spread = self.radius_spread();
+        (spread > AXISYMMETRY_TOLERANCE).then(|| {
+            format!(
+                "the container is not axisymmetric at the free surface: the inner wall's distance from the z axis varies by {:.1} % over azimuth (more than {:.0} %), so inner_radius_m ({:.4} m, a mean) and the fill labels, which assume a round cup on the z axis, are approximate",
+                spread * 100.0,
+                AXISYMMETRY_TOLERANCE * 100.0,
+                self.surface_radius()
+            )
+        })
+    }
+
     /// Mean distance of the contact line from the z axis: the free surface's radius, metres.
     pub fn surface_radius(&self) -> f32 {
         if self.contact_line.is_empty() {
@@ -225,57 +258,25 @@ pub fn wet(container: &Mesh, surface: &FreeSurface) -> Option<Wetting> {
         centroid.y,
         surface.height_at(centroid.x, centroid.y),
     );
-    // Fan from the centre: exact for a flat surface and a star-shaped (lathe) contact line. A
-    // wavy surface subdivides each wedge into rings that follow the heightfield; the outer ring is
-    // the contact line itself, so the volume stays watertight.
-    let rings = match surface {
-        FreeSurface::Flat { .. } => 1,
-        FreeSurface::Waves { .. } => WAVE_RINGS,
-    };
     let mut fan = Mesh::default();
     fan.positions.push(centre);
     fan.normals.push(surface.normal_at(centre.x, centre.y));
-    // Vertex of contact vertex `v` on ring j (1..=rings), shared by the two wedges beside it.
-    let mut local: HashMap<(u32, usize), u32> = HashMap::new();
-    for &v in &line_vertices {
-        let end = split.mesh.positions[v as usize];
-        for j in 1..=rings {
-            let p = if j == rings {
-                end
-            } else {
-                let q = centre.lerp(end, j as f32 / rings as f32);
-                Vec3::new(q.x, q.y, surface.height_at(q.x, q.y))
-            };
-            local.insert((v, j), fan.positions.len() as u32);
-            fan.positions.push(p);
-            fan.normals.push(surface.normal_at(p.x, p.y));
+    match contact_loop(&edges, line_vertices.len()) {
+        Some(ring) if ring.len() > FAN_MAX_WEDGES => {
+            let rim: Vec<Vec3> = ring
+                .iter()
+                .map(|&v| split.mesh.positions[v as usize])
+                .collect();
+            ring_mesh(&mut fan, surface, centre, &rim);
         }
-    }
-    let push_up = |fan: &mut Mesh, a: u32, b: u32, c: u32| {
-        let (pa, pb, pc) = (
-            fan.positions[a as usize],
-            fan.positions[b as usize],
-            fan.positions[c as usize],
-        );
-        let n = (pb - pa).cross(pc - pa);
-        if n.length_squared() > 0.0 {
-            fan.triangles
-                .push(if n.z >= 0.0 { [a, b, c] } else { [a, c, b] });
-            fan.labels.push(Label::LiquidSurface);
-        }
-    };
-    for (a, b) in edges {
-        push_up(&mut fan, 0, local[&(a, 1)], local[&(b, 1)]);
-        for j in 1..rings {
-            let (a0, a1, b0, b1) = (
-                local[&(a, j)],
-                local[&(a, j + 1)],
-                local[&(b, j)],
-                local[&(b, j + 1)],
-            );
-            push_up(&mut fan, a0, a1, b1);
-            push_up(&mut fan, a0, b1, b0);
-        }
+        _ => fan_mesh(
+            &mut fan,
+            surface,
+            centre,
+            &split.mesh.positions,
+            &line_vertices,
+            &edges,
+        ),
     }
     Some(Wetting {
         container: split.mesh,
@@ -283,6 +284,168 @@ pub fn wet(container: &Mesh, surface: &FreeSurface) -> Option<Wetting> {
         surface: fan,
         contact_line,
     })
+}
+
+/// Most wedges of a free surface meshed as a fan from its centre. A fan of n wedges is n slivers
+/// whose bounding boxes overlap over most of the surface: obvhs' PLOC build over them grows like
+/// n² (measured, test profile: 12 000 wedges 0.5 s, 24 000 wedges 2.0 s) and a ray tests O(n) of
+/// them. A longer contact line (a glTF cup of more than 512 facets) is meshed by [`ring_mesh`].
+pub const FAN_MAX_WEDGES: usize = 1024;
+
+/// Vertices [`ring_mesh`] decimates a long contact line down to before fanning the rest: 64
+/// wedges of 5.6° each, so a point of the surface lies in the bounding boxes of about 10 of them.
+pub const RING_MIN_VERTICES: usize = 64;
+
+/// The contact line's vertices in loop order, if its edges (directed as in their wetted
+/// triangles) form one simple closed loop through all `count` vertices.
+fn contact_loop(edges: &[(u32, u32)], count: usize) -> Option<Vec<u32>> {
+    let mut next: HashMap<u32, u32> = HashMap::with_capacity(edges.len());
+    for &(a, b) in edges {
+        if next.insert(a, b).is_some() {
+            return None; // two edges leave one vertex: not a simple loop
+        }
+    }
+    let first = edges.first()?.0;
+    let mut ring = vec![first];
+    let mut v = *next.get(&first)?;
+    while v != first {
+        if ring.len() >= edges.len() {
+            return None;
+        }
+        ring.push(v);
+        v = *next.get(&v)?;
+    }
+    (ring.len() == edges.len() && ring.len() == count).then_some(ring)
+}
+
+/// Adds an upward-facing triangle (a, b, c) of `fan` unless it is degenerate.
+fn push_up(fan: &mut Mesh, a: u32, b: u32, c: u32) {
+    let (pa, pb, pc) = (
+        fan.positions[a as usize],
+        fan.positions[b as usize],
+        fan.positions[c as usize],
+    );
+    let n = (pb - pa).cross(pc - pa);
+    if n.length_squared() > 0.0 {
+        fan.triangles
+            .push(if n.z >= 0.0 { [a, b, c] } else { [a, c, b] });
+        fan.labels.push(Label::LiquidSurface);
+    }
+}
+
+/// Adds a vertex at fraction `f` of the way from `centre` to `end` (on the surface) to `fan`.
+fn push_between(fan: &mut Mesh, surface: &FreeSurface, centre: Vec3, end: Vec3, f: f32) -> u32 {
+    let p = if f >= 1.0 {
+        end
+    } else {
+        let q = centre.lerp(end, f);
+        Vec3::new(q.x, q.y, surface.height_at(q.x, q.y))
+    };
+    fan.positions.push(p);
+    fan.normals.push(surface.normal_at(p.x, p.y));
+    (fan.positions.len() - 1) as u32
+}
+
+/// Rings between the centre and `outer_f` (the fraction of the contact line's distance that the
+/// outermost fan ring lies at): 1 for a flat surface, else enough to follow the waves.
+fn fan_rings(surface: &FreeSurface) -> usize {
+    match surface {
+        FreeSurface::Flat { .. } => 1,
+        FreeSurface::Waves { .. } => WAVE_RINGS,
+    }
+}
+
+/// Fan from the centre to every contact-line edge: exact for a flat surface and a star-shaped
+/// (lathe) contact line. A wavy surface subdivides each wedge into rings that follow the
+/// heightfield; the outer ring is the contact line itself, so the volume stays watertight.
+fn fan_mesh(
+    fan: &mut Mesh,
+    surface: &FreeSurface,
+    centre: Vec3,
+    positions: &[Vec3],
+    line_vertices: &[u32],
+    edges: &[(u32, u32)],
+) {
+    let rings = fan_rings(surface);
+    // Vertex of contact vertex `v` on ring j (1..=rings), shared by the two wedges beside it.
+    let mut local: HashMap<(u32, usize), u32> = HashMap::new();
+    for &v in line_vertices {
+        let end = positions[v as usize];
+        for j in 1..=rings {
+            let i = push_between(fan, surface, centre, end, j as f32 / rings as f32);
+            local.insert((v, j), i);
+        }
+    }
+    for &(a, b) in edges {
+        push_up(fan, 0, local[&(a, 1)], local[&(b, 1)]);
+        for j in 1..rings {
+            let (a0, a1, b0, b1) = (
+                local[&(a, j)],
+                local[&(a, j + 1)],
+                local[&(b, j)],
+                local[&(b, j + 1)],
+            );
+            push_up(fan, a0, a1, b1);
+            push_up(fan, a0, b1, b0);
+        }
+    }
+}
+
+/// Meshes the surface inside a long contact line `rim` (loop order, metres) without slivers:
+/// each ring inward keeps every other vertex of the one outside it, at a radius fraction that
+/// makes its band about as wide as its vertex spacing (f′ = f / (1 + 2π/m′) for m′ vertices), until
+/// at most [`RING_MIN_VERTICES`] remain; those are fanned to the centre as in [`fan_mesh`]. A band
+/// triangle spans a few vertex spacings of its ring, so only the final fan's few wedges have
+/// large bounding boxes; the outer ring is the contact line itself (watertight). About 3
+/// triangles per contact vertex (1.5 per vertex of each ring), O(n) to build.
+fn ring_mesh(fan: &mut Mesh, surface: &FreeSurface, centre: Vec3, rim: &[Vec3]) {
+    // (fan vertex, contact point it descends from) of the current ring, and its fraction.
+    let mut ring: Vec<(u32, Vec3)> = rim
+        .iter()
+        .map(|&p| (push_between(fan, surface, centre, p, 1.0), p))
+        .collect();
+    let mut f = 1.0f32;
+    while ring.len() > RING_MIN_VERTICES {
+        let m = ring.len().div_ceil(2);
+        f /= 1.0 + std::f32::consts::TAU / m as f32;
+        let inner: Vec<(u32, Vec3)> = ring
+            .iter()
+            .step_by(2)
+            .map(|&(_, end)| (push_between(fan, surface, centre, end, f), end))
+            .collect();
+        // Inner vertex j sits below outer vertex 2j; the outer edges 2j..2j+2 (one edge for the
+        // last j of an odd ring) and the inner edge (j, j + 1) close the band.
+        let a = ring.len();
+        for j in 0..inner.len() {
+            let k1 = (2 * j + 2).min(a);
+            for k in 2 * j..k1 {
+                push_up(fan, ring[k].0, ring[(k + 1) % a].0, inner[j].0);
+            }
+            let next = inner[(j + 1) % inner.len()].0;
+            push_up(fan, ring[k1 % a].0, next, inner[j].0);
+        }
+        ring = inner;
+    }
+    let rings = fan_rings(surface);
+    let mut prev: Vec<u32> = ring.iter().map(|&(v, _)| v).collect();
+    for j in (1..rings).rev() {
+        let g = f * j as f32 / rings as f32;
+        let cur: Vec<u32> = ring
+            .iter()
+            .map(|&(_, end)| push_between(fan, surface, centre, end, g))
+            .collect();
+        let n = cur.len();
+        for k in 0..n {
+            let (a0, b0, a1, b1) = (cur[k], cur[(k + 1) % n], prev[k], prev[(k + 1) % n]);
+            push_up(fan, a0, a1, b1);
+            push_up(fan, a0, b1, b0);
+        }
+        prev = cur;
+    }
+    let n = prev.len();
+    for k in 0..n {
+        push_up(fan, 0, prev[k], prev[(k + 1) % n]);
+    }
 }
 
 struct Split {
@@ -358,5 +521,106 @@ fn split_at(mesh: &Mesh, surface: &FreeSurface) -> Split {
     Split {
         mesh: out,
         on_surface,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::assets::default_mug;
+
+    /// The liquid's boundary: the wetted container triangles plus the free surface.
+    fn liquid_boundary(w: &Wetting) -> Mesh {
+        let mut wet = Mesh::default();
+        wet.positions = w.container.positions.clone();
+        wet.normals = w.container.normals.clone();
+        for (i, t) in w.container.triangles.iter().enumerate() {
+            if w.wetted[i] {
+                wet.triangles.push(*t);
+                wet.labels.push(w.container.labels[i]);
+            }
+        }
+        wet.append(&w.surface);
+        wet
+    }
+
+    /// Surface triangles whose xy bounding box holds (x, y): what a ray down there must test.
+    fn boxes_over(surface: &Mesh, x: f32, y: f32) -> usize {
+        (0..surface.triangle_count())
+            .filter(|&i| {
+                let c = surface.corners(i);
+                let lo = c[0].min(c[1]).min(c[2]);
+                let hi = c[0].max(c[1]).max(c[2]);
+                (lo.x..=hi.x).contains(&x) && (lo.y..=hi.y).contains(&y)
+            })
+            .count()
+    }
+
+    #[test]
+    fn long_contact_line_is_meshed_in_rings_not_slivers() {
+        // A 4096-facet mug cut at 6 cm: 8192 contact vertices. Before, a fan of 8192 slivers:
+        // the point below lay in ~1300 of their boxes, and PLOC's build grew like n².
+        let mug = default_mug(4096);
+        let waves = RadialWaves::from_profile(|r| 0.002 * r / 0.04, 0.05, 0.3, 64);
+        for surface in [
+            FreeSurface::Flat { z_m: 0.06 },
+            FreeSurface::Waves {
+                z_m: 0.06,
+                waves: std::sync::Arc::new(waves),
+            },
+        ] {
+            let w = wet(&mug, &surface).expect("wets");
+            let n = w.contact_line.len();
+            assert!(n > FAN_MAX_WEDGES, "{n} contact vertices");
+            let r = w.surface_radius();
+            let over = boxes_over(&w.surface, 0.3 * r, 0.3 * r);
+            assert!(over <= 40, "{over} triangle boxes over one point");
+            // O(n) triangles: 1.5 m per band of m outer vertices (3 n in all), plus the fan rings.
+            let rings = fan_rings(&surface);
+            let bound = 3 * n + 2 * RING_MIN_VERTICES * rings;
+            assert!(
+                w.surface.triangle_count() <= bound,
+                "{}",
+                w.surface.triangle_count()
+            );
+            // Watertight liquid, every surface triangle facing up, and (flat) the disc's area:
+            // the inscribed 8192-gon has π r² (1 − 2.4e-7); 1e-4 covers f32 sums.
+            assert_eq!(liquid_boundary(&w).open_edge_count(), 0);
+            assert!((0..w.surface.triangle_count()).all(|i| w.surface.face_normal(i).z > 0.0));
+            if let FreeSurface::Flat { .. } = surface {
+                let area: f64 = (0..w.surface.triangle_count())
+                    .map(|i| 0.5 * w.surface.face_normal(i).length() as f64)
+                    .sum();
+                let disc = std::f64::consts::PI * (r as f64).powi(2);
+                assert!((area / disc - 1.0).abs() < 1e-4, "{area} vs {disc}");
+                assert!(w.surface.positions.iter().all(|p| p.z == 0.06));
+            }
+        }
+    }
+
+    #[test]
+    fn short_contact_line_keeps_the_fan() {
+        let w = wet(&default_mug(192), &FreeSurface::Flat { z_m: 0.06 }).expect("wets");
+        assert!(w.contact_line.len() <= FAN_MAX_WEDGES);
+        assert_eq!(w.surface.triangle_count(), w.contact_line.len());
+        assert_eq!(liquid_boundary(&w).open_edge_count(), 0);
+    }
+
+    #[test]
+    fn radius_spread_tells_a_square_cup_from_a_round_one() {
+        let round = wet(&default_mug(128), &FreeSurface::Flat { z_m: 0.06 }).expect("wets");
+        // 128 facets: vertices at r, chord midpoints at r cos(π/128) = r (1 − 3.0e-4).
+        assert!(round.radius_spread() < 3.1e-4, "{}", round.radius_spread());
+        assert!(round.axisymmetry_warning().is_none());
+        // Four facets: a square, corners at r and side midpoints at r/√2 (spread up to 0.35).
+        let square = wet(&default_mug(4), &FreeSurface::Flat { z_m: 0.06 }).expect("wets");
+        let spread = square.radius_spread();
+        assert!(spread > 0.05 && spread < 0.42, "{spread}");
+        let warning = square.axisymmetry_warning().expect("warns");
+        assert!(warning.contains("not axisymmetric"), "{warning}");
+        assert!(
+            warning.contains(&format!("{:.1} %", spread * 100.0)),
+            "{warning}"
+        );
     }
 }

@@ -49,7 +49,17 @@ pub struct ImportOptions {
     pub max_file_bytes: u64,
     /// Largest accepted number of triangles in the whole scene.
     pub max_triangles: usize,
+    /// Largest accepted number of triangles meeting at one point (a fan, such as the bottom of
+    /// a many-segment lathe cup): see [`MAX_FAN_TRIANGLES`].
+    pub max_fan_triangles: usize,
 }
+
+/// Default [`ImportOptions::max_fan_triangles`]: twice the procedural lathe's largest segment
+/// count (4096). A fan of n slivers has n bounding boxes that overlap over most of its disc, so
+/// obvhs' BVH build over it grows like n² (measured in the test profile: 12 000 slivers 0.5 s,
+/// 24 000 slivers 2.0 s; a 50 000-segment cup's two bottom fans and its liquid surface took most
+/// of 52 s) and every ray through the disc tests O(n) triangles; 8192 costs about 0.2 s.
+pub const MAX_FAN_TRIANGLES: usize = 8192;
 
 impl Default for ImportOptions {
     fn default() -> Self {
@@ -59,6 +69,7 @@ impl Default for ImportOptions {
             center: true,
             max_file_bytes: 256 << 20,
             max_triangles: 4_000_000,
+            max_fan_triangles: MAX_FAN_TRIANGLES,
         }
     }
 }
@@ -119,7 +130,14 @@ fn import_inner(path: &Path, opts: &ImportOptions) -> Res<Mesh> {
     for part in &parts {
         read_part(part, &buffers, opts.up, &mut asm).map_err(|e| format!("{}: {e}", part.ctx))?;
     }
-    finish(asm, opts)
+    let (mesh, flipped) = finish(asm, opts)?;
+    if let Some(volume) = flipped {
+        eprintln!(
+            "notice: {}: the container is inside out (clockwise triangles: signed volume {volume:.3e} m³ < 0); its winding was flipped so that the normals point out of the solid",
+            path.display()
+        );
+    }
+    Ok(mesh)
 }
 
 /// Refuses options that cannot give a valid mesh.
@@ -232,6 +250,10 @@ fn glb_chunks(data: &[u8]) -> Res<Vec<([u8; 4], &[u8])>> {
 
 /// Parses and validates the glTF JSON; also returns it as a plain value for object names.
 fn parse_document(json: &[u8]) -> Res<(gltf::Document, Value)> {
+    // Names are read separately: the gltf crate drops them without its `names` feature.
+    let names: Value =
+        serde_json::from_slice(json).map_err(|e| format!("not valid glTF JSON: {e}"))?;
+    check_version(&names)?;
     let root: gltf::json::Root =
         serde_json::from_slice(json).map_err(|e| format!("not valid glTF JSON: {e}"))?;
     check_position_indices(&root)?;
@@ -247,9 +269,24 @@ fn parse_document(json: &[u8]) -> Res<(gltf::Document, Value)> {
     if !problems.is_empty() {
         return Err(format!("invalid glTF: {}", problems.join("; ")));
     }
-    // Names are read separately: the gltf crate drops them without its `names` feature.
-    let names = serde_json::from_slice(json).map_err(|e| format!("not valid JSON: {e}"))?;
     Ok((gltf::Document::from_json_without_validation(root), names))
+}
+
+/// Refuses an asset whose `asset.version` is not 2.x (glTF 1.0 has another schema: its meshes,
+/// accessors and nodes are keyed objects, which would otherwise read as an empty scene).
+fn check_version(value: &Value) -> Res<()> {
+    let version = value.get("asset").and_then(|a| a.get("version"));
+    match version.and_then(Value::as_str) {
+        Some(v) if v == "2" || v.starts_with("2.") => Ok(()),
+        Some(v) => {
+            let shown: String = v.chars().take(16).collect();
+            Err(format!(
+                "asset.version is \"{}\": only glTF 2.0 is supported (convert glTF 1.0 files, e.g. with gltf-pipeline)",
+                shown.escape_debug()
+            ))
+        }
+        None => Err("asset.version is missing: not a glTF 2.0 file".into()),
+    }
 }
 
 /// Refuses POSITION indices past the accessor list (the gltf crate's validator would panic).
@@ -309,13 +346,15 @@ fn name_label(name: Option<&str>) -> Option<Label> {
 /// Every primitive of every mesh instance of the chosen scene, in traversal order.
 fn plan_parts<'a>(doc: &'a gltf::Document, names: &Value) -> Res<Vec<Part<'a>>> {
     let mut parts = Vec::new();
+    let mut hidden = Vec::new();
     for (node, mesh, matrix) in mesh_instances(doc)? {
         let det = Mat3::from_mat4(matrix).determinant();
         if !det.is_finite() {
             return Err(format!("node {} has a non-finite transform", node.index()));
         }
         if det == 0.0 {
-            continue; // A zero scale hides the node: it has no area to import.
+            hidden.push(node.index()); // A zero scale hides the node: it has no area to import.
+            continue;
         }
         let mesh_label = name_label(name_of(names, "meshes", mesh.index()))
             .or_else(|| name_label(name_of(names, "nodes", node.index())));
@@ -327,6 +366,14 @@ fn plan_parts<'a>(doc: &'a gltf::Document, names: &Value) -> Res<Vec<Part<'a>>> 
                 .or(mesh_label);
             parts.push(plan_part(&prim, ctx, matrix, label)?);
         }
+    }
+    if parts.is_empty() && !hidden.is_empty() {
+        let list: Vec<String> = hidden.iter().take(8).map(|n| n.to_string()).collect();
+        return Err(format!(
+            "every mesh node has a zero scale (a singular transform, determinant 0: node {}{}), so nothing is visible to import",
+            list.join(", "),
+            if hidden.len() > 8 { ", …" } else { "" }
+        ));
     }
     Ok(parts)
 }
@@ -524,7 +571,13 @@ fn safe_relative_path(uri: &str) -> Res<PathBuf> {
     }
     let decoded =
         percent_decode(uri).ok_or_else(|| format!("URI \"{uri}\" has invalid percent-encoding"))?;
-    if decoded.starts_with(['/', '\\']) || decoded.contains('\0') {
+    if decoded.contains('\0') {
+        return Err(format!(
+            "URI \"{}\" contains a NUL character, which no file name can hold",
+            uri.escape_debug()
+        ));
+    }
+    if decoded.starts_with(['/', '\\']) {
         return Err(format!(
             "URI \"{uri}\" is an absolute path; only relative paths are allowed"
         ));
@@ -794,8 +847,9 @@ fn append_part(
     }
 }
 
-/// Scales, centres, labels and completes the normals of the assembled mesh.
-fn finish(asm: Assembly, opts: &ImportOptions) -> Res<Mesh> {
+/// Scales, centres, orients, labels and completes the normals of the assembled mesh; also returns
+/// the signed volume, m³, of a closed mesh that was inside out and got flipped.
+fn finish(asm: Assembly, opts: &ImportOptions) -> Res<(Mesh, Option<f64>)> {
     let Assembly {
         mut mesh,
         has_normal,
@@ -810,12 +864,76 @@ fn finish(asm: Assembly, opts: &ImportOptions) -> Res<Mesh> {
     if mesh.positions.iter().any(|p| !p.is_finite()) {
         return Err("positions overflow after transforms and scaling".into());
     }
+    check_fans(&mesh, opts.max_fan_triangles)?;
     if opts.center {
         center(&mut mesh);
     }
+    let flipped = orient_outward(&mut mesh, &has_normal);
     mesh.labels = label_triangles(&mesh, &labels);
     complete_normals(&mut mesh, &has_normal);
-    Ok(mesh)
+    Ok((mesh, flipped))
+}
+
+/// Refuses a mesh with more than `max` triangles meeting at one point (positions matched
+/// exactly), before any BVH is built over it: O(n log n), by sorting the corner positions.
+fn check_fans(mesh: &Mesh, max: usize) -> Res<()> {
+    let key = |p: Vec3| [p.x + 0.0, p.y + 0.0, p.z + 0.0].map(f32::to_bits);
+    let mut corners: Vec<[u32; 3]> = Vec::with_capacity(3 * mesh.triangle_count());
+    for i in 0..mesh.triangle_count() {
+        let [a, b, c] = mesh.corners(i).map(key);
+        corners.push(a);
+        if b != a {
+            corners.push(b);
+        }
+        if c != a && c != b {
+            corners.push(c);
+        }
+    }
+    corners.sort_unstable();
+    let widest = corners.chunk_by(|a, b| a == b).max_by_key(|run| run.len());
+    match widest {
+        Some(run) if run.len() > max => {
+            let p = run[0].map(f32::from_bits);
+            Err(format!(
+                "{} triangles meet at one point ({:.4}, {:.4}, {:.4}) m, more than max_fan_triangles = {max}: a fan of that many slivers makes the BVH build grow as the square of its size; re-mesh it (rings instead of a fan) or use fewer segments around the axis",
+                run.len(),
+                p[0],
+                p[1],
+                p[2]
+            ))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Turns an inside-out closed mesh (clockwise winding seen from outside: negative signed volume)
+/// the right way out, so that the outer/inner wall labels, the rim and the wetted side come out
+/// right: every triangle's winding is reversed, and NORMAL vectors that then oppose their faces
+/// are negated. Returns the signed volume, m³, when it flipped.
+///
+/// Only a closed mesh (every edge shared by exactly two triangles) is judged: an open surface
+/// has no inside, and the sign of its volume depends on the origin.
+fn orient_outward(mesh: &mut Mesh, has_normal: &[bool]) -> Option<f64> {
+    let volume = mesh.volume();
+    if volume >= 0.0 || mesh.open_edge_count() != 0 {
+        return None;
+    }
+    for t in &mut mesh.triangles {
+        t.swap(1, 2);
+    }
+    let mut faces = vec![Vec3::ZERO; mesh.positions.len()];
+    for i in 0..mesh.triangle_count() {
+        let n = mesh.face_normal(i);
+        for v in mesh.triangles[i] {
+            faces[v as usize] += n;
+        }
+    }
+    for ((n, face), &given) in mesh.normals.iter_mut().zip(&faces).zip(has_normal) {
+        if given && n.dot(*face) < 0.0 {
+            *n = -*n;
+        }
+    }
+    Some(volume)
 }
 
 /// Moves the mesh so its bounding box is centred on x = y = 0 with its minimum z at 0, metres.
@@ -1640,6 +1758,129 @@ mod tests {
             .unwrap();
         let v = back.triangles[inner][0] as usize;
         assert!(back.normals[v].truncate().dot(back.positions[v].truncate()) < 0.0);
+    }
+
+    /// A flat disc of radius 0.04 m fanned from its centre into `n` triangles, normals up.
+    fn fan_disc(n: usize) -> Mesh {
+        let mut mesh = Mesh::default();
+        mesh.positions.push(Vec3::ZERO);
+        mesh.normals.push(Vec3::Z);
+        for k in 0..n {
+            let a = TAU * k as f32 / n as f32;
+            mesh.positions
+                .push(Vec3::new(0.04 * a.cos(), 0.04 * a.sin(), 0.0));
+            mesh.normals.push(Vec3::Z);
+        }
+        for k in 0..n as u32 {
+            mesh.triangles.push([0, 1 + k, 1 + (k + 1) % n as u32]);
+            mesh.labels.push(Label::InnerBottom);
+        }
+        mesh
+    }
+
+    #[test]
+    fn fans_over_the_limit_are_refused_before_the_bvh() {
+        // Before: a 50 000-segment cup's fans were accepted and took most of 52 s to build.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("fan.glb");
+        export_glb(&fan_disc(MAX_FAN_TRIANGLES + 1), &path).unwrap();
+        let e = import(&path, &no_center()).unwrap_err().message;
+        assert!(
+            e.contains("8193 triangles meet at one point (0.0000, 0.0000, 0.0000) m")
+                && e.contains("max_fan_triangles = 8192"),
+            "{e}"
+        );
+        export_glb(&fan_disc(MAX_FAN_TRIANGLES), &path).unwrap();
+        let ok = import(&path, &no_center()).unwrap();
+        assert_eq!(ok.triangle_count(), MAX_FAN_TRIANGLES);
+        let small = ImportOptions {
+            max_fan_triangles: 16,
+            ..no_center()
+        };
+        // A closed cup's axis fans count: 32 segments give 32 triangles at the bottom centres.
+        export_glb(&cup(32), &path).unwrap();
+        let e = import(&path, &small).unwrap_err().message;
+        assert!(e.contains("32 triangles meet at one point"), "{e}");
+    }
+
+    #[test]
+    fn inside_out_cup_is_flipped_and_labelled_right() {
+        // Before: clockwise winding swapped the outer and inner wall labels and lost the rim.
+        let mesh = crate::geometry::assets::default_mug(32);
+        let mut inverted = mesh.clone();
+        for t in &mut inverted.triangles {
+            t.swap(1, 2);
+        }
+        for n in &mut inverted.normals {
+            *n = -*n;
+        }
+        assert!(inverted.volume() < 0.0 && inverted.open_edge_count() == 0);
+        let dir = tempfile::tempdir().unwrap();
+        let unlabelled = |m: &Mesh, name: &str| {
+            let (mut json, bin) = build_gltf(m).unwrap();
+            json.as_object_mut().unwrap().remove("materials");
+            for p in json["meshes"][0]["primitives"].as_array_mut().unwrap() {
+                p.as_object_mut().unwrap().remove("material");
+            }
+            let path = write_glb(dir.path(), name, &json, &bin);
+            import(&path, &no_center()).unwrap()
+        };
+        let right = unlabelled(&mesh, "right.glb");
+        let back = unlabelled(&inverted, "inside_out.glb");
+        // The same triangles, wound as the right-way-out cup, with its labels (rim included).
+        assert_eq!(back.labels, right.labels);
+        assert!(back.labels.contains(&Label::Rim) && back.labels.contains(&Label::InnerWall));
+        for i in 0..back.triangle_count() {
+            assert_eq!(back.corners(i), right.corners(i), "triangle {i}");
+        }
+        assert!((back.volume() - mesh.volume()).abs() < 1e-12 && back.volume() > 0.0);
+        // The inward NORMALs were turned outward with the faces.
+        for i in 0..back.triangle_count() {
+            for v in back.triangles[i] {
+                assert!(
+                    back.normals[v as usize].dot(back.face_normal(i)) > 0.0,
+                    "{i}"
+                );
+            }
+        }
+        // An open surface is not judged: a lone triangle keeps its winding.
+        let (json, bin) = triangle_asset([Vec3::ZERO, Vec3::Z, Vec3::X]);
+        let path = write_glb(dir.path(), "one.glb", &json, &bin);
+        let one = import(&path, &no_center()).unwrap();
+        assert_eq!(one.triangles, vec![[0, 1, 2]]);
+    }
+
+    #[test]
+    fn nul_uri_old_version_and_zero_scale_each_say_what_is_wrong() {
+        let (json, bin) = build_gltf(&cup(8)).unwrap();
+        for uri in ["cup%00.bin", "cup\u{0}.bin"] {
+            let mut j = json.clone();
+            j["buffers"][0]["uri"] = json!(uri);
+            let e = error_of(&j, &bin);
+            assert!(
+                e.contains("NUL character") && !e.contains("absolute"),
+                "{e}"
+            );
+        }
+        let mut j = json.clone();
+        j["asset"]["version"] = json!("1.0");
+        let e = error_of(&j, &bin);
+        assert!(e.contains("asset.version is \"1.0\": only glTF 2.0"), "{e}");
+        // A real glTF 1.0 document (keyed objects) gets the same message, not a schema error.
+        let dir = tempfile::tempdir().unwrap();
+        let old = dir.path().join("old.gltf");
+        fs::write(
+            &old,
+            r#"{"asset":{"version":"1.0"},"meshes":{"m":{"primitives":[]}}}"#,
+        )
+        .unwrap();
+        let e = import(&old, &no_center()).unwrap_err().message;
+        assert!(e.contains("only glTF 2.0"), "{e}");
+        let mut j = json.clone();
+        j["nodes"][0]["scale"] = json!([0.0, 0.0, 0.0]);
+        let e = error_of(&j, &bin);
+        assert!(e.contains("zero scale") && e.contains("node 0"), "{e}");
+        assert!(!e.contains("no triangles"), "{e}");
     }
 
     #[test]

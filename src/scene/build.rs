@@ -56,6 +56,8 @@ pub struct ContainerInfo {
     pub source: Option<PathBuf>,
     /// Whether the mesh is closed (every edge shared by exactly two triangles).
     pub closed: bool,
+    /// Axisymmetry at the free surface ([`geometry::free_surface::Wetting::radius_spread`]); None when empty.
+    pub inner_radius_spread: Option<f32>,
 }
 
 /// How much liquid there is and where its surface lies.
@@ -197,7 +199,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
     in_range("render.max_bounces", desc.render.max_bounces, 1, 64)?;
 
     let (mesh, glaze, kind, source) = container_mesh(&desc.container, dir)?;
-    let container = describe_container(mesh, kind, source)?;
+    let mut container = describe_container(mesh, kind, source)?;
     let liquid = liquids::by_name(&desc.liquid.name).ok_or_else(|| {
         Invalid::new(
             "liquid.name",
@@ -220,6 +222,13 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
     };
     if let Some(w) = &wetting {
         fill.surface_radius_m = w.surface_radius();
+        container.inner_radius_spread = Some(w.radius_spread());
+        if let Some(warning) = w.axisymmetry_warning() {
+            eprintln!(
+                "warning: {}: {warning}",
+                container.source.as_deref().unwrap_or(dir).display()
+            );
+        }
     }
     let mut camera = build_camera(&desc, &container, &fill, (w0, h0))?;
     let rig = match &desc.sensor {
@@ -409,6 +418,7 @@ fn describe_container(
         rim_z_m: hi.z,
         inner_top_z_m,
         source,
+        inner_radius_spread: None,
     })
 }
 
