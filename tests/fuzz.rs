@@ -259,7 +259,7 @@ const TOKENS: [&[u8]; 12] = [
 fn mutate_bytes(data: &[u8], rng: &mut Rng) -> Vec<u8> {
     let mut out = data.to_vec();
     if out.is_empty() {
-        let t: &[u8] = *rng.pick(&TOKENS[..]);
+        let t: &[u8] = rng.pick::<&[u8]>(&TOKENS);
         out.extend_from_slice(t);
         return out;
     }
@@ -268,7 +268,7 @@ fn mutate_bytes(data: &[u8], rng: &mut Rng) -> Vec<u8> {
         0 => out[i] ^= 1 << rng.below(8),
         1 => out[i] = rng.next() as u8,
         2 => {
-            let t: &[u8] = *rng.pick(&TOKENS[..]);
+            let t: &[u8] = rng.pick::<&[u8]>(&TOKENS);
             out.splice(i..i, t.iter().copied());
         }
         3 => {
@@ -291,7 +291,7 @@ fn mutate_glb(data: &[u8], rng: &mut Rng, donors: &[Vec<u8>]) -> Vec<u8> {
             let json = mutate_text(&data[20..20 + n], rng, donors);
             let rest = &data[20 + n..];
             let mut json = json;
-            while json.len() % 4 != 0 {
+            while !json.len().is_multiple_of(4) {
                 json.push(b' ');
             }
             let total = (20 + json.len() + rest.len()) as u32;
@@ -378,14 +378,20 @@ fn mutate_png(data: &[u8], rng: &mut Rng) -> Vec<u8> {
     out
 }
 
+/// A mutator: (input, generator, donor seeds) to a new input.
+type Mutator = fn(&[u8], &mut Rng, &[Vec<u8>]) -> Vec<u8>;
+
+/// A target's runner: loads the input file and drops the result (errors are fine, panics not).
+type Runner = fn(&Path);
+
 /// A fuzz target: its seeds, how to mutate its inputs, and how to run one input file.
 struct Target {
     name: &'static str,
     /// File name an input is written to before it runs (the extension selects the format).
     file: &'static str,
     seeds: Vec<Vec<u8>>,
-    mutate: fn(&[u8], &mut Rng, &[Vec<u8>]) -> Vec<u8>,
-    run: fn(&Path),
+    mutate: Mutator,
+    run: Runner,
     /// Run every seed unmutated first (off for scenes: the shipped ones are tested elsewhere and
     /// compiling all ten takes about the default budget).
     seeds_first: bool,
@@ -479,6 +485,10 @@ thread_local! {
     static LAST_PANIC: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
 }
 
+/// Where the last panic on any thread happened (a panic in a rayon worker is re-raised on the
+/// caller's thread without its location).
+static LAST_PANIC_ANY: Mutex<String> = Mutex::new(String::new());
+
 /// Installs (once) a panic hook that records the location instead of printing.
 fn quiet_panics() {
     static ONCE: Once = Once::new();
@@ -488,6 +498,9 @@ fn quiet_panics() {
                 .location()
                 .map(|l| format!("{}:{}", l.file(), l.line()))
                 .unwrap_or_default();
+            if let Ok(mut any) = LAST_PANIC_ANY.lock() {
+                any.clone_from(&at);
+            }
             LAST_PANIC.with(|p| *p.borrow_mut() = at);
         }));
     });
@@ -503,12 +516,36 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// Runs the input at `path`; on a panic returns "message at file:line".
-fn run_one(run: fn(&Path), path: &Path) -> Result<(), String> {
+fn run_one(run: Runner, path: &Path) -> Result<(), String> {
     quiet_panics();
+    LAST_PANIC.with(|p| p.borrow_mut().clear());
     panic::catch_unwind(AssertUnwindSafe(|| run(path))).map_err(|payload| {
-        let at = LAST_PANIC.with(|p| p.borrow().clone());
+        let mut at = LAST_PANIC.with(|p| p.borrow().clone());
+        if at.is_empty() {
+            at = LAST_PANIC_ANY.lock().map(|a| a.clone()).unwrap_or_default();
+        }
         format!("{} at {at}", panic_message(&*payload))
     })
+}
+
+/// Every (text seed, number in it, boundary value) triple, in an order shuffled by `rng`: one
+/// field at a time set to each of [`INTERESTING`], the mutation that found most range bugs
+/// (`size_m = 3.4e38`, `ir_fy_px = 1e-6`). About 2 700 for the scene seeds: a 60 s run covers
+/// most of them.
+fn point_mutations(seeds: &[Vec<u8>], rng: &mut Rng) -> Vec<(usize, (usize, usize), &'static str)> {
+    let mut out = Vec::new();
+    for (s, seed) in seeds.iter().enumerate() {
+        if seed.starts_with(b"glTF") || std::str::from_utf8(seed).is_err() {
+            continue;
+        }
+        for at in numbers(seed) {
+            out.extend(INTERESTING.iter().map(|v| (s, at, *v)));
+        }
+    }
+    for i in (1..out.len()).rev() {
+        out.swap(i, rng.below(i + 1));
+    }
+    out
 }
 
 /// Fuzzes `t` for the budget; panics (failing the test) listing every crashing input saved.
@@ -523,11 +560,15 @@ fn fuzz(t: Target) {
     let (mut runs, mut crashes) = (0u64, Vec::new());
     let mut slowest = (0.0f64, 0u64);
     let first = if t.seeds_first { t.seeds.len() } else { 0 };
+    let mut points = point_mutations(&t.seeds, &mut rng).into_iter();
     while runs < first as u64 || start.elapsed() < budget {
         let unmutated = t.seeds.get(runs as usize).filter(|_| runs < first as u64);
-        let data = match unmutated {
-            Some(seed) => seed.clone(),
-            None => {
+        // Even inputs walk the single-number sweep, odd ones are random mutation chains.
+        let point = if runs % 2 == 0 { points.next() } else { None };
+        let data = match (unmutated, point) {
+            (Some(seed), _) => seed.clone(),
+            (None, Some((s, at, value))) => splice(&t.seeds[s], at, value.as_bytes()),
+            (None, None) => {
                 let mut data = rng.pick(&t.seeds).clone();
                 for _ in 0..1 + rng.below(4) {
                     data = (t.mutate)(&data, &mut rng, &t.seeds);
@@ -630,7 +671,7 @@ fn fuzz_pattern_png() {
 #[test]
 fn regressions_replay() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz/regressions");
-    let targets: [(&str, fn(&Path)); 4] = [
+    let targets: [(&str, Runner); 4] = [
         ("scene", run_scene),
         ("sweep", run_sweep),
         ("gltf", run_gltf),

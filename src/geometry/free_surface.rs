@@ -531,9 +531,11 @@ mod tests {
 
     /// The liquid's boundary: the wetted container triangles plus the free surface.
     fn liquid_boundary(w: &Wetting) -> Mesh {
-        let mut wet = Mesh::default();
-        wet.positions = w.container.positions.clone();
-        wet.normals = w.container.normals.clone();
+        let mut wet = Mesh {
+            positions: w.container.positions.clone(),
+            normals: w.container.normals.clone(),
+            ..Mesh::default()
+        };
         for (i, t) in w.container.triangles.iter().enumerate() {
             if w.wetted[i] {
                 wet.triangles.push(*t);
