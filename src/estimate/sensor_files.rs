@@ -363,6 +363,16 @@ fn check_depth_values(path: &Path, depth: &[f32], width: usize, range: [f32; 2])
         range[0] * (1.0 - RANGE_SLACK),
         range[1] * (1.0 + RANGE_SLACK),
     );
+    let at = |i: usize| (i % width.max(1), i / width.max(1));
+    if let Some(i) = depth.iter().position(|z| !z.is_finite()) {
+        let count = depth.iter().filter(|z| !z.is_finite()).count();
+        bail!(
+            "{}: {count} depth readings are not finite (the first at pixel {:?}: {})",
+            path.display(),
+            at(i),
+            depth[i]
+        );
+    }
     let bad = |z: f32| !(z == 0.0 || (lo..=hi).contains(&z));
     if let Some(i) = depth.iter().position(|z| bad(*z)) {
         let count = depth.iter().filter(|z| bad(**z)).count();
@@ -430,6 +440,12 @@ mod tests {
         let e = format!("{e:#}");
         assert!(
             e.contains("2 depth readings") && e.contains("pixel (1, 0)"),
+            "{e}"
+        );
+        let e = check_depth_values(p, &[0.85, f32::NAN, 0.85, f32::INFINITY], 2, [0.5, 4.0]);
+        let e = format!("{:#}", e.unwrap_err());
+        assert!(
+            e.contains("2 depth readings are not finite (the first at pixel (1, 0): NaN)"),
             "{e}"
         );
     }

@@ -1,6 +1,8 @@
-//! One RGB-D view as a real sensor would give it: `rgb.png`, `depth.exr` (or `depth_mm.png`) and the
-//! cameras of `meta.json` (intrinsics and `T_world_camera`). Nothing else of `meta.json` is read:
-//! the liquid, the container and the fill height in it are ground truth.
+//! One RGB-D view as a real sensor would give it: `rgb.png`, `depth.exr` (or `depth_mm.png`), the
+//! cameras of `meta.json` (intrinsics and `T_world_camera`) and the sensor's depth range
+//! (`depth.min_range_m`, `depth.max_range_m`). Nothing else of `meta.json` is read: the liquid,
+//! the container and the fill height in it are ground truth. Every file is checked before it is
+//! used ([`crate::estimate::sensor_files`]): a broken view is an error naming the file.
 
 use crate::estimate::sensor_files::{
     camera, camera_pose, depth_range, read_depth, read_json, read_rgb_gray, read_text,
