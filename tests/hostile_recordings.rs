@@ -775,4 +775,20 @@ render = { width_px = 160, height_px = 120, spp = 1 }
             "{r}"
         );
     }
+    // The model eval trained passes the parameter checks of `estimate fill --model`.
+    let est: Value = serde_json::from_str(&expect_ok(&liquidsim(&[
+        "estimate",
+        "fill",
+        data.to_str().unwrap(),
+        "--run",
+        "0",
+        "--model",
+        out.join("model.json").to_str().unwrap(),
+        "--json",
+    ])))
+    .unwrap();
+    assert!(
+        est["estimate"]["rgb_depth_m"].as_f64().unwrap() > 0.02,
+        "{est}"
+    );
 }
