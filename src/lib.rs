@@ -64,6 +64,7 @@ pub mod gpu;
 pub mod gpu_types;
 pub mod optics;
 pub mod pipeline;
+pub mod records;
 pub mod rng;
 pub mod scene;
 pub mod sensor;

@@ -5,13 +5,20 @@ use crate::geometry::Label;
 use crate::gpu::rgb::GpuRgb;
 use crate::gpu::sensor::GpuSensor;
 use crate::gpu::{GpuContext, GpuError};
+use crate::records::meta::{
+    BackendMeta, CameraModel, CameraName, CameraRecord, Cameras, ContainerRecord, DepthModeName,
+    DepthRecord, LiquidRecord, OpticsRecord, PatternRecord, ProjectorRecord, RenderRecord,
+    SampleMeta,
+};
+use crate::records::sequence::{FrameTruth, ModeRecord, PushRecord, SequenceRecord};
+use crate::records::{tidy_json, FormatVersion};
 use crate::scene::Scene;
 use crate::sensor::rgb::{self, RayCounter};
 use crate::sensor::structured_light::SensorFrame;
 use crate::sensor::{Frame, PinholeCamera};
 use anyhow::{Context, Result};
 use rayon::prelude::*;
-use serde_json::{json, Value};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -174,13 +181,13 @@ fn write_sample_files(
 ) -> Result<()> {
     let (w, h) = (frame.width, frame.height);
     // Every file goes into the folder and into `meta.json`'s map of which camera it belongs to.
-    let mut files = serde_json::Map::new();
-    let mut put = |name: &str, camera: &str, write: &dyn Fn(&Path) -> Result<()>| {
+    let mut files = BTreeMap::new();
+    let mut put = |name: &str, camera: CameraName, write: &dyn Fn(&Path) -> Result<()>| {
         write(&file(name))?;
-        files.insert(name.to_string(), json!(camera));
+        files.insert(name.to_string(), Some(camera));
         Ok::<(), anyhow::Error>(())
     };
-    put("rgb.png", "rgb", &|p| {
+    put("rgb.png", CameraName::Rgb, &|p| {
         formats::write_rgb8(p, w, h, &frame.rgb)
     })?;
     match (sensor, scene.sensor.as_ref()) {
@@ -188,185 +195,202 @@ fn write_sample_files(
             let k = sl.rig.ir.intrinsics;
             let (iw, ih) = (k.width, k.height);
             let depth = &s.frame.depth;
-            put("rgb_depth_gt.exr", "rgb", &|p| {
+            put("rgb_depth_gt.exr", CameraName::Rgb, &|p| {
                 formats::write_depth_exr(p, w, h, &frame.depth_gt)
             })?;
-            put("rgb_labels.png", "rgb", &|p| {
+            put("rgb_labels.png", CameraName::Rgb, &|p| {
                 formats::write_gray8(p, w, h, &frame.labels)
             })?;
-            put("ir.png", "ir", &|p| {
+            put("ir.png", CameraName::Ir, &|p| {
                 formats::write_gray16(p, iw, ih, &s.frame.ir.to_u16())
             })?;
-            put("depth.exr", "ir", &|p| {
+            put("depth.exr", CameraName::Ir, &|p| {
                 formats::write_depth_exr(p, iw, ih, &depth.z)
             })?;
-            put("depth_mm.png", "ir", &|p| {
+            put("depth_mm.png", CameraName::Ir, &|p| {
                 formats::write_gray16(p, iw, ih, &depth.millimetres())
             })?;
-            put("depth_gt.exr", "ir", &|p| {
+            put("depth_gt.exr", CameraName::Ir, &|p| {
                 formats::write_depth_exr(p, iw, ih, &s.depth_gt)
             })?;
-            put("labels.png", "ir", &|p| {
+            put("labels.png", CameraName::Ir, &|p| {
                 formats::write_gray8(p, iw, ih, &s.labels)
             })?;
             if cloud {
-                put("cloud.ply", "ir", &|p| formats::write_ply(p, depth, &k))?;
+                put("cloud.ply", CameraName::Ir, &|p| {
+                    formats::write_ply(p, depth, &k)
+                })?;
             }
         }
         _ => {
-            put("depth_gt.exr", "rgb", &|p| {
+            put("depth_gt.exr", CameraName::Rgb, &|p| {
                 formats::write_depth_exr(p, w, h, &frame.depth_gt)
             })?;
-            put("labels.png", "rgb", &|p| {
+            put("labels.png", CameraName::Rgb, &|p| {
                 formats::write_gray8(p, w, h, &frame.labels)
             })?;
         }
     }
-    files.insert("meta.json".into(), Value::Null);
+    files.insert("meta.json".into(), None);
     let mut meta = meta(scene, scene_path);
-    meta["files"] = Value::Object(files);
-    meta["backend"] = json!({
-        "rgb": backend.rgb,
-        "sensor": backend.sensor,
-        "adapter": backend.adapter,
+    meta.files = files;
+    meta.backend = Some(BackendMeta {
+        rgb: Some(backend.rgb.to_string()),
+        sensor: backend.sensor.to_string(),
+        adapter: backend.adapter.clone(),
     });
-    if let (Some(s), Some(_)) = (sensor, scene.sensor.as_ref()) {
-        meta["depth"]["valid_fraction"] = json!(s.frame.depth.valid_fraction());
+    if let (Some(s), Some(depth)) = (sensor, meta.depth.as_mut()) {
+        depth.valid_fraction = Some(f64::from(s.frame.depth.valid_fraction()));
     }
-    shortest_floats(&mut meta);
-    formats::write_json(&file("meta.json"), &meta)
+    formats::write_json(&file("meta.json"), &tidy_json(&meta)?)
 }
 
-/// The `meta.json` record of a sample (schema in design.md). It holds no timings, so the same
-/// scene and seed give the same bytes.
-pub fn meta(scene: &Scene, scene_path: &Path) -> Value {
+/// The `meta.json` record of a sample (design.md; `docs/schema/meta.schema.json`) with no files
+/// and no backend yet (the writers add them). It holds no timings, so the same scene and seed
+/// give the same bytes.
+pub fn meta(scene: &Scene, scene_path: &Path) -> SampleMeta {
     let l = scene.liquid;
     let c = &scene.container;
     let f = &scene.fill;
-    let labels: serde_json::Map<String, Value> = Label::ALL
+    let labels = Label::ALL
         .iter()
-        .map(|l| ((*l as u8).to_string(), json!(l.name())))
+        .map(|l| ((*l as u8).to_string(), l.name().to_string()))
         .collect();
-    let mut cameras = serde_json::Map::new();
-    cameras.insert("rgb".into(), camera_json(&scene.camera));
-    let mut depth = Value::Null;
+    let mut cameras = Cameras {
+        rgb: camera_record(&scene.camera),
+        ir: None,
+        projector: None,
+    };
+    let mut depth = None;
     if let Some(sl) = &scene.sensor {
         let ir = &sl.rig.ir;
-        cameras.insert("ir".into(), camera_json(ir));
+        cameras.ir = Some(camera_record(ir));
         let mut proj = *ir;
         proj.position = sl.rig.projector;
-        cameras.insert(
-            "projector".into(),
-            json!({
-                "T_world_camera": proj.world_from_camera_row_major(),
-                "pattern": {
-                    "seed": sl.pattern_settings.seed,
-                    "dots": sl.pattern_settings.dots,
-                    "dot_sigma_px": sl.pattern_settings.dot_sigma_px,
-                    "centre_dot_gain": sl.pattern_settings.centre_gain,
-                    "pincushion": sl.pattern_settings.pincushion,
-                    "half_extent": sl.pattern_settings.half_extent,
-                    "png": scene.desc.sensor.as_ref().and_then(|d| d.pattern_png.clone()),
-                },
-            }),
-        );
-        let p = &sl.rig.params;
-        depth = json!({
-            "mode": match p.depth_mode {
-                crate::scene::desc::DepthMode::Ideal => "ideal",
-                crate::scene::desc::DepthMode::BlockMatching => "block_matching",
+        let ps = &sl.pattern_settings;
+        cameras.projector = Some(ProjectorRecord {
+            t_world_camera: proj.world_from_camera_row_major(),
+            pattern: PatternRecord {
+                seed: ps.seed,
+                dots: ps.dots,
+                dot_sigma_px: ps.dot_sigma_px,
+                centre_dot_gain: ps.centre_gain,
+                pincushion: ps.pincushion,
+                half_extent: ps.half_extent,
+                png: scene
+                    .desc
+                    .sensor
+                    .as_ref()
+                    .and_then(|d| d.pattern_png.clone()),
             },
-            "profile": p.profile,
-            "baseline_m": p.baseline_m,
-            "rgb_offset_m": p.rgb_offset_m,
-            "disparity_step_px": p.disparity_step_px,
-            "z_ref_m": p.z_ref_m,
-            "min_range_m": p.min_range_m,
-            "max_range_m": p.max_range_m,
-            "max_row_mismatch_px": p.max_row_mismatch_px,
-            "window_px": sl.matcher.window_px,
-            "min_correlation": sl.matcher.min_correlation,
-            "ir_spp": sl.ir.spp,
-            "ir_peak_at_1m": sl.ir.peak_at_1m,
-            "ir_ambient": sl.ir.ambient,
-            "ir_noise": sl.ir.noise,
-            "speckle_contrast": sl.ir.speckle_contrast,
+        });
+        let p = &sl.rig.params;
+        depth = Some(DepthRecord {
+            mode: match p.depth_mode {
+                crate::scene::desc::DepthMode::Ideal => DepthModeName::Ideal,
+                crate::scene::desc::DepthMode::BlockMatching => DepthModeName::BlockMatching,
+            },
+            profile: p.profile.to_string(),
+            baseline_m: p.baseline_m,
+            rgb_offset_m: p.rgb_offset_m,
+            disparity_step_px: p.disparity_step_px,
+            z_ref_m: p.z_ref_m,
+            min_range_m: p.min_range_m,
+            max_range_m: p.max_range_m,
+            max_row_mismatch_px: p.max_row_mismatch_px,
+            window_px: sl.matcher.window_px,
+            min_correlation: sl.matcher.min_correlation,
+            ir_spp: sl.ir.spp,
+            ir_peak_at_1m: sl.ir.peak_at_1m,
+            ir_ambient: sl.ir.ambient,
+            ir_noise: sl.ir.noise,
+            speckle_contrast: sl.ir.speckle_contrast,
+            valid_fraction: None,
         });
     }
-    json!({
-        "liquidsim_version": env!("CARGO_PKG_VERSION"),
-        "seed": scene.rgb.seed,
-        "frame": scene.rgb.frame,
-        "scene": scene_path.display().to_string(),
-        "cameras": cameras,
-        "depth": depth,
-        "liquid": {
-            "name": l.name,
-            "n_589nm": l.n_589nm,
-            "n_830nm": l.n_830nm,
-            "opaque_ir": l.opaque_ir(),
-            "opaque_visible": l.opaque_visible(),
-            "viscosity_cst": l.viscosity_cst,
-            "density_kg_m3": l.density_kg_m3,
-            "surface_tension_n_m": l.surface_tension_n_m,
-            "fill_height_m": f.fill_height_m,
-            "fill_fraction": f.fill_fraction,
-            "full_height_m": f.full_height_m,
-            "surface_z_m": f.surface_z_m,
-            "visible": l.visible,
-            "ir": l.ir,
+    SampleMeta {
+        format_version: FormatVersion,
+        liquidsim_version: env!("CARGO_PKG_VERSION").to_string(),
+        seed: scene.rgb.seed,
+        frame: scene.rgb.frame,
+        scene: scene_path.display().to_string(),
+        cameras,
+        depth,
+        liquid: LiquidRecord {
+            name: l.name.to_string(),
+            n_589nm: l.n_589nm,
+            n_830nm: l.n_830nm,
+            opaque_ir: l.opaque_ir(),
+            opaque_visible: l.opaque_visible(),
+            viscosity_cst: l.viscosity_cst,
+            density_kg_m3: l.density_kg_m3,
+            surface_tension_n_m: l.surface_tension_n_m,
+            fill_height_m: f.fill_height_m,
+            fill_fraction: f.fill_fraction,
+            full_height_m: f.full_height_m,
+            surface_z_m: f.surface_z_m,
+            visible: optics_record(&l.visible),
+            ir: optics_record(&l.ir),
         },
-        "container": {
-            "kind": c.kind,
-            "inner_bottom_z_m": c.inner_bottom_z_m,
-            "rim_z_m": c.rim_z_m,
-            "inner_radius_m": (f.fill_height_m > 0.0).then_some(f.surface_radius_m),
-            "triangles": c.mesh.triangle_count(),
-            "source": c.source.as_ref().map(|p| p.display().to_string()),
+        container: ContainerRecord {
+            kind: c.kind.to_string(),
+            inner_bottom_z_m: c.inner_bottom_z_m,
+            rim_z_m: c.rim_z_m,
+            inner_radius_m: (f.fill_height_m > 0.0).then_some(f.surface_radius_m),
+            triangles: c.mesh.triangle_count(),
+            source: c.source.as_ref().map(|p| p.display().to_string()),
         },
-        "labels": labels,
-        "files": {},
-        "render": {
-            "spp": scene.rgb.spp,
-            "max_bounces": scene.rgb.max_bounces,
-            "exposure": scene.rgb.exposure,
-            "noise_read_std": scene.rgb.noise_read_std,
-            "noise_shot_gain": scene.rgb.noise_shot_gain,
+        labels,
+        files: BTreeMap::new(),
+        render: RenderRecord {
+            spp: scene.rgb.spp,
+            max_bounces: scene.rgb.max_bounces,
+            exposure: scene.rgb.exposure,
+            noise_read_std: scene.rgb.noise_read_std,
+            noise_shot_gain: scene.rgb.noise_shot_gain,
         },
-    })
+        backend: None,
+        sequence: None,
+    }
 }
 
-/// Rewrites every number that came from an f32 with the shortest decimal that reads back as the
-/// same f32 (`1.3333`, not `1.333299994468689`).
-fn shortest_floats(v: &mut Value) {
-    match v {
-        Value::Number(n) if n.is_f64() => {
-            if let Some(x) = n.as_f64() {
-                let short: f64 = format!("{}", x as f32).parse().unwrap_or(x);
-                if let Some(m) = serde_json::Number::from_f64(short) {
-                    *n = m;
-                }
-            }
-        }
-        Value::Array(a) => a.iter_mut().for_each(shortest_floats),
-        Value::Object(o) => o.values_mut().for_each(shortest_floats),
-        _ => {}
+/// A liquid's optics in one band, as `meta.json` records them.
+fn optics_record(o: &crate::scene::liquids::Optics) -> OpticsRecord {
+    use crate::scene::liquids::Optics;
+    match *o {
+        Optics::Clear { n, sigma_a_per_m } => OpticsRecord::Clear { n, sigma_a_per_m },
+        Optics::Diffuse { n, albedo } => OpticsRecord::Diffuse { n, albedo },
     }
 }
 
 /// A pinhole camera's record in `meta.json`: intrinsics and row-major `T_world_camera`.
-fn camera_json(camera: &PinholeCamera) -> Value {
+fn camera_record(camera: &PinholeCamera) -> CameraRecord {
     let k = camera.intrinsics;
-    json!({
-        "width": k.width, "height": k.height,
-        "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
-        "T_world_camera": camera.world_from_camera_row_major(),
-        "model": "pinhole",
-    })
+    CameraRecord {
+        width: k.width,
+        height: k.height,
+        fx: k.fx,
+        fy: k.fy,
+        cx: k.cx,
+        cy: k.cy,
+        t_world_camera: camera.world_from_camera_row_major(),
+        model: CameraModel::Pinhole,
+    }
 }
 
 /// What a sequence writes per frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    clap::ValueEnum,
+    serde::Deserialize,
+    serde::Serialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum SequenceOutputs {
     /// Every file of a sample (design.md): RGB, IR, sensor depth, both cameras' truth.
@@ -669,58 +693,53 @@ pub fn render_sequence_into(
             t.surface_s += seconds;
             next = Some((world, surface));
         }
-        per_frame.push(json!({
-            "frame": k,
-            "t_s": time,
-            "container_displacement_m": plan.push.displacement(*time),
-            "container_offset_m": [offset.x, offset.y],
-            "modal_amplitudes_m": a,
-            "surface_variance_m2": plan.surface_variance(&a),
-        }));
+        per_frame.push(FrameTruth {
+            frame: k,
+            t_s: *time,
+            container_displacement_m: plan.push.displacement(*time),
+            container_offset_m: [offset.x, offset.y],
+            surface_variance_m2: plan.surface_variance(&a),
+            modal_amplitudes_m: a,
+        });
         on_frame();
     }
     let lap = Instant::now();
     if let Some(last) = pending.take() {
         last.write()?;
     }
-    let modes: Vec<Value> = plan
+    let modes: Vec<ModeRecord> = plan
         .driven
         .iter()
         .enumerate()
-        .map(|(i, d)| {
-            json!({
-                "lambda": plan.modes.lambdas[i],
-                "frequency_hz": d.omega / std::f64::consts::TAU,
-                "gamma_per_s": d.gamma,
-                "participation": d.participation,
-            })
+        .map(|(i, d)| ModeRecord {
+            lambda: plan.modes.lambdas[i],
+            frequency_hz: d.omega / std::f64::consts::TAU,
+            gamma_per_s: d.gamma,
+            participation: d.participation,
         })
         .collect();
-    let mut doc = json!({
-        "scene": scene_path.to_string_lossy(),
-        "fps": fps,
-        "frames": frames,
-        "outputs": match opts.outputs {
-            SequenceOutputs::All => "all",
-            SequenceOutputs::Depth => "depth",
+    let doc = tidy_json(&SequenceRecord {
+        format_version: FormatVersion,
+        scene: scene_path.to_string_lossy().into_owned(),
+        fps,
+        frames,
+        outputs: opts.outputs,
+        liquid: scene.liquid.name.to_string(),
+        viscosity_cst: scene.liquid.viscosity_cst,
+        oscillates: plan.oscillates,
+        push: PushRecord {
+            kind: format!("{:?}", desc.push).to_lowercase(),
+            distance_m: plan.distance_m(),
+            peak_fraction: desc.peak_fraction,
+            duration_s: plan.push.push().duration_s(),
+            back_and_forth: desc.back_and_forth,
+            direction_deg: desc.direction_deg,
+            surface_factor: desc.surface_factor,
         },
-        "liquid": scene.liquid.name,
-        "viscosity_cst": scene.liquid.viscosity_cst,
-        "oscillates": plan.oscillates,
-        "push": {
-            "kind": format!("{:?}", desc.push).to_lowercase(),
-            "distance_m": plan.distance_m(),
-            "peak_fraction": desc.peak_fraction,
-            "duration_s": plan.push.push().duration_s(),
-            "back_and_forth": desc.back_and_forth,
-            "direction_deg": desc.direction_deg,
-            "surface_factor": desc.surface_factor,
-        },
-        "surface_radius_m": plan.surface_radius_m,
-        "modes": modes,
-        "per_frame": per_frame,
-    });
-    shortest_floats(&mut doc);
+        surface_radius_m: plan.surface_radius_m,
+        modes,
+        per_frame,
+    })?;
     formats::write_json(&out.join("sequence.json"), &doc)?;
     t.write_s += lap.elapsed().as_secs_f64();
     t.total_s = start.elapsed().as_secs_f64();
@@ -732,14 +751,14 @@ pub fn render_sequence_into(
 struct DepthFrame {
     dir: PathBuf,
     depth: crate::depth::DepthImage,
-    meta: Value,
+    meta: SampleMeta,
 }
 
 impl DepthFrame {
     fn write(self) -> Result<()> {
         let d = &self.depth;
         formats::write_depth_exr(&self.dir.join("depth.exr"), d.width, d.height, &d.z)?;
-        formats::write_json(&self.dir.join("meta.json"), &self.meta)
+        formats::write_json(&self.dir.join("meta.json"), &tidy_json(&self.meta)?)
     }
 }
 
@@ -749,14 +768,19 @@ fn depth_frame_meta(
     scene_path: &Path,
     depth: &crate::depth::DepthImage,
     backend: &BackendRecord,
-) -> Value {
+) -> SampleMeta {
     let mut meta = meta(scene, scene_path);
-    meta["files"] = json!({ "depth.exr": "ir", "meta.json": null });
-    meta["backend"] = json!({ "sensor": backend.sensor });
-    if let Some(adapter) = &backend.adapter {
-        meta["backend"]["adapter"] = json!(adapter);
+    meta.files = BTreeMap::from([
+        ("depth.exr".to_string(), Some(CameraName::Ir)),
+        ("meta.json".to_string(), None),
+    ]);
+    meta.backend = Some(BackendMeta {
+        rgb: None,
+        sensor: backend.sensor.to_string(),
+        adapter: backend.adapter.clone(),
+    });
+    if let Some(d) = meta.depth.as_mut() {
+        d.valid_fraction = Some(f64::from(depth.valid_fraction()));
     }
-    meta["depth"]["valid_fraction"] = json!(depth.valid_fraction());
-    shortest_floats(&mut meta);
     meta
 }

@@ -16,9 +16,13 @@ use super::sweep::{SampleSpec, Sweep};
 use super::writer::SampleDir;
 use crate::gpu::GpuContext;
 use crate::pipeline::{self, BackendRecord};
+use crate::records::dataset::{DatasetRecord, ManifestLine, ManifestPush};
+use crate::records::meta::SequenceSummary;
+use crate::records::sequence::PushRecord;
+use crate::records::{tidy_json, FormatVersion};
 use crate::scene::{self, Overrides, Scene};
 use anyhow::{bail, Context, Result};
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -69,14 +73,17 @@ pub fn is_complete(dir: &Path) -> bool {
     dir.join("meta.json").is_file()
 }
 
-/// The identity record of a dataset folder.
+/// The identity record of a dataset folder (`dataset.json`, [`DatasetRecord`]), as JSON.
 fn identity(sweep: &Sweep) -> Value {
-    json!({
-        "liquidsim_version": env!("CARGO_PKG_VERSION"),
-        "sweep": sweep.desc.sweep.name,
-        "sweep_hash": sweep.hash,
-        "samples": sweep.len(),
-    })
+    let record = DatasetRecord {
+        format_version: FormatVersion,
+        liquidsim_version: env!("CARGO_PKG_VERSION").to_string(),
+        sweep: sweep.desc.sweep.name.clone(),
+        sweep_hash: sweep.hash.clone(),
+        samples: sweep.len(),
+    };
+    // Plain strings and integers: serialising cannot fail.
+    serde_json::to_value(record).unwrap_or_default()
 }
 
 /// Claims `out` for `sweep`: creates it with `dataset.json`, or checks that the one there
@@ -332,83 +339,132 @@ fn render_sample(
 /// `liquidsim inspect` checks them all).
 fn write_sequence_meta(scene: &Scene, root: &Path, opts: &pipeline::SequenceOptions) -> Result<()> {
     let mut meta = pipeline::meta(scene, Path::new("scene.toml"));
-    let mut files = serde_json::Map::new();
-    files.insert("scene.toml".into(), Value::Null);
-    files.insert("sequence.json".into(), Value::Null);
+    meta.files.insert("scene.toml".into(), None);
+    meta.files.insert("sequence.json".into(), None);
     let mut valid = Vec::new();
     for k in 0..opts.frames {
         let frame = format!("frames/{k:05}");
-        let fm: Value =
-            serde_json::from_str(&fs::read_to_string(root.join(&frame).join("meta.json"))?)?;
+        let path = root.join(&frame).join("meta.json");
+        let fm: Value = serde_json::from_str(
+            &fs::read_to_string(&path)
+                .with_context(|| format!("cannot read {}", path.display()))?,
+        )
+        .with_context(|| format!("{}: damaged", path.display()))?;
         if let Some(v) = fm["depth"]["valid_fraction"].as_f64() {
             valid.push(v);
         }
         for (name, camera) in fm["files"].as_object().into_iter().flatten() {
-            files.insert(format!("{frame}/{name}"), camera.clone());
+            let camera = serde_json::from_value(camera.clone())
+                .with_context(|| format!("{}: files.{name}: not a camera", path.display()))?;
+            meta.files.insert(format!("{frame}/{name}"), camera);
         }
     }
-    meta["files"] = Value::Object(files);
-    let rendered: Value = serde_json::from_str(&fs::read_to_string(root.join("sequence.json"))?)?;
-    meta["sequence"] = json!({
-        "frames": opts.frames,
-        "fps": opts.fps,
-        "outputs": match opts.outputs {
-            pipeline::SequenceOutputs::All => "all",
-            pipeline::SequenceOutputs::Depth => "depth",
-        },
-        // The push as rendered, `sequence.json`'s record (a `peak_fraction` resolved to its
-        // distance).
-        "push": rendered["push"].clone(),
+    let seq_path = root.join("sequence.json");
+    let rendered: Value = serde_json::from_str(
+        &fs::read_to_string(&seq_path)
+            .with_context(|| format!("cannot read {}", seq_path.display()))?,
+    )
+    .with_context(|| format!("{}: damaged", seq_path.display()))?;
+    // The push as rendered, `sequence.json`'s record (a `peak_fraction` resolved to its
+    // distance).
+    let push: PushRecord = serde_json::from_value(rendered["push"].clone())
+        .with_context(|| format!("{}: push", seq_path.display()))?;
+    meta.sequence = Some(SequenceSummary {
+        frames: opts.frames,
+        fps: opts.fps,
+        outputs: opts.outputs,
+        push,
     });
-    if !valid.is_empty() && meta["depth"].is_object() {
-        meta["depth"]["valid_fraction"] = json!(valid.iter().sum::<f64>() / valid.len() as f64);
+    if let Some(depth) = meta.depth.as_mut().filter(|_| !valid.is_empty()) {
+        depth.valid_fraction = Some(valid.iter().sum::<f64>() / valid.len() as f64);
     }
-    super::formats::write_json(&root.join("meta.json"), &meta)
+    super::formats::write_json(&root.join("meta.json"), &tidy_json(&meta)?)
 }
 
-/// An f32 as the f64 with the same shortest decimal form (0.7, not 0.699999988079071).
-fn short(x: f32) -> f64 {
-    x.to_string().parse().unwrap_or(x as f64)
-}
-
-/// The manifest line of sample `spec`, from its `meta.json`.
-fn manifest_line(sweep: &Sweep, spec: &SampleSpec, meta: &Value) -> Value {
-    let mut files: Vec<&String> = meta["files"]
+/// The manifest line of sample `spec`, from its `meta.json` (`meta_path`, named in errors).
+fn manifest_line(
+    sweep: &Sweep,
+    spec: &SampleSpec,
+    meta: &Value,
+    meta_path: &Path,
+) -> Result<ManifestLine> {
+    let number = |v: &Value, field: &str| {
+        v.as_f64()
+            .with_context(|| format!("{}: {field} is not a number (got {v})", meta_path.display()))
+    };
+    let flag = |v: &Value, field: &str| {
+        v.as_bool().with_context(|| {
+            format!(
+                "{}: {field} is not true or false (got {v})",
+                meta_path.display()
+            )
+        })
+    };
+    let liquid = &meta["liquid"];
+    let sequence = &meta["sequence"];
+    let mut files: Vec<String> = meta["files"]
         .as_object()
-        .map(|m| m.keys().collect())
+        .map(|m| m.keys().cloned().collect())
         .unwrap_or_default();
     files.sort();
-    json!({
-        "index": spec.index,
-        "path": sample_path(spec.index).to_string_lossy().replace('\\', "/"),
-        "container": container_kind(sweep, spec.container),
-        "container_index": spec.container,
-        "liquid": spec.liquid,
-        "fill_fraction": short(spec.fill_fraction),
-        "level": spec.level,
-        "fill_height_m": meta["liquid"]["fill_height_m"],
-        "opaque_ir": meta["liquid"]["opaque_ir"],
-        "opaque_visible": meta["liquid"]["opaque_visible"],
-        "n_830nm": meta["liquid"]["n_830nm"],
-        "lighting": spec.lighting,
-        "sensor_profile": spec.sensor_profile,
-        "run": spec.run_index,
-        "run_in_combination": spec.run,
-        "view": spec.view,
-        "seed": spec.seed,
-        "angle_from_vertical_deg": short(spec.angle_deg),
-        "azimuth_deg": short(spec.azimuth_deg),
-        "distance_m": short(spec.distance_m),
-        "valid_depth_fraction": meta["depth"]["valid_fraction"],
-        "viscosity_cst": meta["liquid"]["viscosity_cst"],
-        "push": spec.push.map(|p| json!({
-            "distance_m": meta["sequence"]["push"]["distance_m"],
-            "peak_fraction": p.peak_fraction.map(short),
-            "duration_s": meta["sequence"]["push"]["duration_s"],
-            "direction_deg": short(p.direction_deg),
-        })),
-        "frames": meta["sequence"]["frames"],
-        "files": if meta["sequence"].is_object() { json!(["meta.json", "scene.toml", "sequence.json", "frames/"]) } else { json!(files) },
+    if sequence.is_object() {
+        files = ["meta.json", "scene.toml", "sequence.json", "frames/"]
+            .map(String::from)
+            .to_vec();
+    }
+    let push = match spec.push {
+        Some(p) => Some(ManifestPush {
+            distance_m: number(&sequence["push"]["distance_m"], "sequence.push.distance_m")?,
+            peak_fraction: p.peak_fraction,
+            duration_s: number(&sequence["push"]["duration_s"], "sequence.push.duration_s")?,
+            direction_deg: p.direction_deg,
+        }),
+        None => None,
+    };
+    let frames = match &sequence["frames"] {
+        Value::Null => None,
+        v => Some(
+            v.as_u64()
+                .and_then(|n| u32::try_from(n).ok())
+                .with_context(|| {
+                    format!(
+                        "{}: sequence.frames is not a frame count (got {v})",
+                        meta_path.display()
+                    )
+                })?,
+        ),
+    };
+    let valid_depth_fraction = match &meta["depth"]["valid_fraction"] {
+        Value::Null => None,
+        v => Some(number(v, "depth.valid_fraction")?),
+    };
+    Ok(ManifestLine {
+        format_version: FormatVersion,
+        index: spec.index,
+        path: sample_path(spec.index).to_string_lossy().replace('\\', "/"),
+        container: container_kind(sweep, spec.container),
+        container_index: spec.container,
+        liquid: spec.liquid.clone(),
+        fill_fraction: spec.fill_fraction,
+        level: spec.level,
+        fill_height_m: number(&liquid["fill_height_m"], "liquid.fill_height_m")?,
+        opaque_ir: flag(&liquid["opaque_ir"], "liquid.opaque_ir")?,
+        opaque_visible: flag(&liquid["opaque_visible"], "liquid.opaque_visible")?,
+        n_830nm: number(&liquid["n_830nm"], "liquid.n_830nm")?,
+        lighting: spec.lighting.clone(),
+        sensor_profile: spec.sensor_profile.clone(),
+        run: spec.run_index,
+        run_in_combination: spec.run,
+        view: spec.view,
+        seed: spec.seed,
+        angle_from_vertical_deg: spec.angle_deg,
+        azimuth_deg: spec.azimuth_deg,
+        distance_m: spec.distance_m,
+        valid_depth_fraction,
+        viscosity_cst: number(&liquid["viscosity_cst"], "liquid.viscosity_cst")?,
+        push,
+        frames,
+        files,
     })
 }
 
@@ -423,7 +479,8 @@ pub fn write_manifest(sweep: &Sweep, out: &Path, shard: Shard) -> Result<()> {
         let meta_path = dir.join("meta.json");
         let meta: Value = serde_json::from_str(&fs::read_to_string(&meta_path)?)
             .with_context(|| format!("{}: damaged meta.json", meta_path.display()))?;
-        text += &serde_json::to_string(&manifest_line(sweep, &sweep.sample(k), &meta))?;
+        let line = manifest_line(sweep, &sweep.sample(k), &meta, &meta_path)?;
+        text += &serde_json::to_string(&tidy_json(&line)?)?;
         text.push('\n');
     }
     write_atomically(&out.join(shard.manifest_name()), &text)

@@ -71,7 +71,7 @@ pub const PAPER_TABLE_II: [(&str, [(f64, f64); 4]); 7] = [
 ];
 
 /// One run's truth, from the manifest and the samples' meta.json.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct RunTruth {
     /// The manifest's run id.
     pub run: u64,
@@ -94,7 +94,7 @@ pub struct RunTruth {
 }
 
 /// One evaluated run.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct RunResult {
     /// The truth.
     pub truth: RunTruth,
@@ -139,8 +139,10 @@ pub fn mean_std(v: &[f64]) -> (f64, f64) {
 pub type LevelTable = BTreeMap<String, BTreeMap<String, (f64, f64)>>;
 
 /// The evaluation's results.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct FillReport {
+    /// [`crate::records::FILL_REPORT_VERSION`].
+    pub format_version: crate::records::FormatVersion<{ crate::records::FILL_REPORT_VERSION }>,
     /// Evaluated dataset.
     pub dataset: PathBuf,
     /// Training dataset, or "two-fold cross-validation".
@@ -383,6 +385,7 @@ pub fn evaluate(
     };
     let runs: Vec<RunResult> = results.into_iter().flatten().collect();
     let mut report = FillReport {
+        format_version: crate::records::FormatVersion,
         model,
         dataset: dataset.to_path_buf(),
         training,

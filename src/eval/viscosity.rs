@@ -29,7 +29,7 @@ pub const PAPER_PARAMS: [(usize, usize, f64, f64); 2] =
 pub const PAPER_ROBOT: [(&str, f64); 3] = [("milk", 1.0), ("cream", 0.82), ("buttermilk", 0.0)];
 
 /// One sequence of a dataset with its truth.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct SequenceTruth {
     /// Folder.
     pub dir: PathBuf,
@@ -112,7 +112,7 @@ pub fn read_dataset(dir: &Path) -> Result<Vec<SequenceTruth>> {
 }
 
 /// One evaluated sequence.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct SequenceResult {
     /// Its truth.
     pub truth: SequenceTruth,
@@ -152,7 +152,7 @@ impl SequenceResult {
 }
 
 /// The results of one dataset.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct DatasetResults {
     /// Its folder.
     pub dataset: PathBuf,
@@ -204,8 +204,10 @@ impl DatasetResults {
 }
 
 /// The whole evaluation.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct ViscosityReport {
+    /// [`crate::records::VISCOSITY_REPORT_VERSION`].
+    pub format_version: crate::records::FormatVersion<{ crate::records::VISCOSITY_REPORT_VERSION }>,
     /// The training dataset's leave-one-out results.
     pub training: DatasetResults,
     /// E_NN and E_R (cSt) of the chosen parameters.
@@ -403,6 +405,7 @@ pub fn evaluate(
         });
     }
     let report = ViscosityReport {
+        format_version: crate::records::FormatVersion,
         e_nn: model.search.nn.best_error,
         // The chosen regression's E_R (the map's minimum only under the paper's rule).
         e_r_cst: (loo.iter().map(|e| e * e).sum::<f64>() / loo.len().max(1) as f64).sqrt(),

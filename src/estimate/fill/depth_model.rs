@@ -34,7 +34,7 @@ pub fn height_from_raw(h_r: f64, x: f64, n: f64) -> f64 {
 }
 
 /// The noise of Eq. 12: ν_r on the raw height and ν_α on cos α (standard deviations).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DepthNoise {
     /// Standard deviation of the raw height (m).
@@ -80,7 +80,7 @@ pub fn ln_normal(x: f64, mu: f64, var: f64) -> f64 {
 }
 
 /// The depth model's parameters: noise, the clear-liquid prior p(T = cl) and the index range.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DepthModel {
     /// Noise of Eq. 12.

@@ -21,7 +21,7 @@ pub const OUTLIER_WEIGHT: f64 = 0.02;
 pub const MIN_SIGMA_M: f64 = 0.0005;
 
 /// Which edge a detection lies on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EdgeKind {
     /// The liquid–cup edge at the true height.
@@ -33,7 +33,7 @@ pub enum EdgeKind {
 }
 
 /// One Gaussian of the mixture.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EdgeComponent {
     /// Its edge.
@@ -69,7 +69,7 @@ pub struct EdgeObservation {
 }
 
 /// The mixture of Eq. 7.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EdgeMixture {
     /// Its components (one to three).

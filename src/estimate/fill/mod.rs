@@ -117,9 +117,13 @@ pub fn run_features(dirs: &[PathBuf]) -> (Vec<ViewFeatures>, Vec<(PathBuf, Strin
 }
 
 /// A fill-level model: the cup calibration, the depth model and the RGB mixture.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FillModel {
+    /// [`crate::records::FILL_MODEL_VERSION`]; a model written before the field existed reads
+    /// as version 1 (its shape is version 1).
+    #[serde(default)]
+    pub format_version: crate::records::FormatVersion<{ crate::records::FILL_MODEL_VERSION }>,
     /// Inner bottom above the table (m): not visible from outside, so a per-cup calibration
     /// (untrained default: 7 mm, a usual ceramic mug).
     pub bottom_thickness_m: f64,
@@ -137,7 +141,7 @@ pub struct FillModel {
 }
 
 /// What a model was fitted on.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct TrainingSummary {
     /// Training views with a depth feature / with an edge feature.
     pub depth_views: usize,
@@ -150,6 +154,7 @@ pub struct TrainingSummary {
 impl Default for FillModel {
     fn default() -> Self {
         FillModel {
+            format_version: crate::records::FormatVersion,
             bottom_thickness_m: 0.007,
             full_below_rim_m: 0.02,
             height_step_m: 0.00025,
@@ -161,7 +166,7 @@ impl Default for FillModel {
 }
 
 /// Every method's answer for one run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FillEstimate {
     /// Views used.
     pub views: usize,

@@ -17,7 +17,7 @@ pub fn power_spectrum(x: &[f64]) -> Vec<f64> {
 }
 
 /// A principal-component basis: the mean and the leading eigenvectors of the covariance.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Pca {
     /// Mean of the training vectors.
     pub mean: Vec<f64>,
@@ -78,7 +78,7 @@ impl Pca {
 }
 
 /// What one sequence contributes before weighting: all projections kept by the bases, and k.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Projections {
     /// Projections of d_raw on the raw-signal components.
     pub raw: Vec<f64>,
@@ -89,7 +89,7 @@ pub struct Projections {
 }
 
 /// The parameter set p = (N_d, N_ft, λ_d, λ_ft).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FeatureParams {
     /// Raw-signal components used.
     pub n_d: usize,

@@ -88,7 +88,7 @@ pub fn trial(sigma: &[f64], theta: f64, rho: f64, n_raw: usize) -> Result<Trial>
 }
 
 /// A liquid class of the training set.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LiquidClass {
     /// Its name.
     pub name: String,
@@ -97,8 +97,12 @@ pub struct LiquidClass {
 }
 
 /// A trained model: everything `estimate viscosity` needs (`model.json`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ViscosityModel {
+    /// [`crate::records::VISCOSITY_MODEL_VERSION`]; a model written before the field existed
+    /// reads as version 1 (its shape is version 1).
+    #[serde(default)]
+    pub format_version: crate::records::FormatVersion<{ crate::records::VISCOSITY_MODEL_VERSION }>,
     /// The variance window n, frames.
     pub window: usize,
     /// N_raw, frames.
@@ -126,7 +130,7 @@ pub struct ViscosityModel {
 }
 
 /// The parameter search's record.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Search {
     /// c_d, c_ft of λ_d = c_d / N_d, λ_ft = c_ft / N_ft (Nelder–Mead).
     pub weights: (f64, f64),
@@ -310,6 +314,7 @@ impl ViscosityModel {
             PolyRegression::fit(&models::features_all(&proj, &regression_params), &targets);
         Ok((
             ViscosityModel {
+                format_version: crate::records::FormatVersion,
                 window,
                 n_raw,
                 theta_sigma,

@@ -35,7 +35,7 @@ pub fn nn_loo_error(features: &[Vec<f64>], labels: &[usize]) -> f64 {
 }
 
 /// Linear-and-squared polynomial regression y ≈ c₀ + Σ cᵢ xᵢ + Σ dᵢ xᵢ² on standardised inputs.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PolyRegression {
     /// Per input, (mean, standard deviation) of the training set.
     pub standardise: Vec<(f64, f64)>,
@@ -187,7 +187,7 @@ pub fn nelder_mead(
 }
 
 /// An exhaustive search's result: the error over the (N_d, N_ft) grid and its minimum.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SearchMap {
     /// `error[n_d − 1][n_ft − 1]` (`None` where the model cannot be fitted).
     pub error: Vec<Vec<Option<f64>>>,
@@ -242,7 +242,18 @@ pub fn grid_search(
 }
 
 /// How the regression's (N_d, N_ft) is chosen from its E_R map.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum RegressionSelection {
     /// Paper 2 (§V-C): the lowest E_R.

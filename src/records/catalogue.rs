@@ -1,0 +1,78 @@
+//! The published JSON Schemas (`docs/schema/`), generated from the record types: one per kind
+//! of file, JSON Schema draft 2020-12, describing what liquidsim writes. Objects allow further
+//! properties: later versions may add fields without changing `format_version`.
+
+use schemars::generate::SchemaSettings;
+use schemars::JsonSchema;
+use serde_json::Value;
+
+/// Every published schema: (file name under `docs/schema/`, the schema).
+pub fn schemas() -> Vec<(&'static str, Value)> {
+    use crate::estimate::{fill::FillModel, viscosity::ViscosityModel};
+    use crate::eval::{fill::FillReport, viscosity::ViscosityReport};
+    vec![
+        (
+            "meta.schema.json",
+            schema_of::<super::meta::SampleMeta>(false),
+        ),
+        (
+            "manifest-line.schema.json",
+            schema_of::<super::dataset::ManifestLine>(false),
+        ),
+        (
+            "dataset.schema.json",
+            schema_of::<super::dataset::DatasetRecord>(false),
+        ),
+        (
+            "sequence.schema.json",
+            schema_of::<super::sequence::SequenceRecord>(false),
+        ),
+        ("report-fill.schema.json", schema_of::<FillReport>(true)),
+        (
+            "report-viscosity.schema.json",
+            schema_of::<ViscosityReport>(true),
+        ),
+        ("model-fill.schema.json", schema_of::<FillModel>(false)),
+        (
+            "model-viscosity.schema.json",
+            schema_of::<ViscosityModel>(false),
+        ),
+    ]
+}
+
+/// The schema of what serialising a `T` writes. `statistics`: every number may also be null,
+/// as serde_json writes a NaN or an infinity (a report's mean over no runs, a failed fit).
+fn schema_of<T: JsonSchema>(statistics: bool) -> Value {
+    let schema = SchemaSettings::draft2020_12()
+        .for_serialize()
+        .into_generator()
+        .into_root_schema_for::<T>();
+    let mut v = schema.to_value();
+    if statistics {
+        nullable_numbers(&mut v);
+    }
+    v
+}
+
+/// Lets every `"type": "number"` of `v` be null too.
+fn nullable_numbers(v: &mut Value) {
+    match v {
+        Value::Object(o) => {
+            match o.get_mut("type") {
+                Some(t @ Value::String(_)) if t == "number" => {
+                    *t = serde_json::json!(["number", "null"]);
+                }
+                Some(Value::Array(types))
+                    if types.iter().any(|t| t == "number")
+                        && !types.iter().any(|t| t == "null") =>
+                {
+                    types.push(Value::from("null"));
+                }
+                _ => {}
+            }
+            o.values_mut().for_each(nullable_numbers);
+        }
+        Value::Array(a) => a.iter_mut().for_each(nullable_numbers),
+        _ => {}
+    }
+}

@@ -1,0 +1,70 @@
+//! The JSON records liquidsim writes, as typed serde structs with their JSON Schemas
+//! (`docs/schema/`, one file per record; [`catalogue::schemas`] generates them).
+//!
+//! ```text
+//! meta.json            meta::SampleMeta        a sample, a sequence frame, a sequence sample
+//! manifest.jsonl       dataset::ManifestLine   one line per sample of a dataset
+//! dataset.json         dataset::DatasetRecord  which sweep a dataset folder holds
+//! sequence.json        sequence::SequenceRecord a sequence's modal truth, frame by frame
+//! report.json          eval::fill::FillReport, eval::viscosity::ViscosityReport
+//! model.json           estimate::fill::FillModel, estimate::viscosity::ViscosityModel
+//! ```
+//!
+//! Every record carries a `format_version` ([`FormatVersion`]), an integer per kind of file,
+//! from the constants below: it goes up by one when a field is renamed, removed or changes its
+//! meaning or unit, never for an added field (readers ignore fields they do not know). Version 1
+//! is the shape written before the field existed, so a file without `format_version` is
+//! version 1.
+
+pub mod catalogue;
+pub mod dataset;
+pub mod meta;
+pub mod sequence;
+mod version;
+
+pub use version::FormatVersion;
+
+/// `meta.json` of a sample, a sequence frame and a sequence sample.
+pub const META_VERSION: u32 = 1;
+/// A line of `manifest.jsonl` (and of a shard's manifest).
+pub const MANIFEST_LINE_VERSION: u32 = 1;
+/// `dataset.json`.
+pub const DATASET_VERSION: u32 = 1;
+/// `sequence.json`.
+pub const SEQUENCE_VERSION: u32 = 1;
+/// `report.json` of `eval fill`.
+pub const FILL_REPORT_VERSION: u32 = 1;
+/// `report.json` of `eval viscosity`.
+pub const VISCOSITY_REPORT_VERSION: u32 = 1;
+/// `model.json` of `eval fill` (`estimate fill --model`).
+pub const FILL_MODEL_VERSION: u32 = 1;
+/// `model.json` of `eval viscosity` (`estimate viscosity --model`).
+pub const VISCOSITY_MODEL_VERSION: u32 = 1;
+
+/// Rewrites every number of `v` that came from an f32 with the shortest decimal that reads back
+/// as the same f32 (`1.3333`, not `1.333299994468689`); f64 numbers are written at f32
+/// precision too (7 significant digits, far finer than any quantity a record holds).
+pub fn shortest_floats(v: &mut serde_json::Value) {
+    use serde_json::Value;
+    match v {
+        Value::Number(n) if n.is_f64() => {
+            if let Some(x) = n.as_f64() {
+                let short: f64 = format!("{}", x as f32).parse().unwrap_or(x);
+                if let Some(m) = serde_json::Number::from_f64(short) {
+                    *n = m;
+                }
+            }
+        }
+        Value::Array(a) => a.iter_mut().for_each(shortest_floats),
+        Value::Object(o) => o.values_mut().for_each(shortest_floats),
+        _ => {}
+    }
+}
+
+/// `record` as a JSON value with [`shortest_floats`] applied: what `meta.json`, `sequence.json`
+/// and the manifest lines hold (keys sorted, so the same record gives the same bytes).
+pub fn tidy_json<T: serde::Serialize>(record: &T) -> serde_json::Result<serde_json::Value> {
+    let mut v = serde_json::to_value(record)?;
+    shortest_floats(&mut v);
+    Ok(v)
+}

@@ -1,0 +1,86 @@
+//! `sequence.json`: a rendered sequence's modal truth, frame by frame (the push, the modes and
+//! each frame's amplitudes), beside `frames/NNNNN/`.
+
+use super::{FormatVersion, SEQUENCE_VERSION};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// The `sequence.json` of a sequence.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+pub struct SequenceRecord {
+    /// [`SEQUENCE_VERSION`].
+    pub format_version: FormatVersion<SEQUENCE_VERSION>,
+    /// The scene file as given (`scene.toml` inside a dataset sample).
+    pub scene: String,
+    /// Frame rate, Hz.
+    pub fps: f64,
+    /// Frames rendered.
+    pub frames: u32,
+    /// What each frame holds.
+    pub outputs: crate::pipeline::SequenceOutputs,
+    /// Liquid name.
+    pub liquid: String,
+    /// Its kinematic viscosity, cSt.
+    pub viscosity_cst: f32,
+    /// Whether the modes oscillate (false: overdamped, every mode creeps back).
+    pub oscillates: bool,
+    /// The push.
+    pub push: PushRecord,
+    /// Radius of the mean free surface, metres.
+    pub surface_radius_m: f64,
+    /// The driven modes.
+    pub modes: Vec<ModeRecord>,
+    /// Every frame's truth, in order.
+    pub per_frame: Vec<FrameTruth>,
+}
+
+/// The push that excites the liquid, as rendered (a `peak_fraction` resolved to its distance).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct PushRecord {
+    /// `human` (near-ballistic) or `robot` (jerk-limited).
+    #[schemars(extend("enum" = ["human", "robot"]))]
+    pub kind: String,
+    /// Distance the container travels, metres.
+    pub distance_m: f64,
+    /// The fraction of the highest wall elevation the scene asked for, if it set the push that
+    /// way.
+    pub peak_fraction: Option<f32>,
+    /// Duration of the push, seconds.
+    pub duration_s: f64,
+    /// Whether the container comes back to its start.
+    pub back_and_forth: bool,
+    /// Direction, degrees from world +x.
+    pub direction_deg: f32,
+    /// Factor on the modal surface elevation (1: the linear model's).
+    pub surface_factor: f32,
+}
+
+/// One driven sloshing mode.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+pub struct ModeRecord {
+    /// λ = ω² R_s / g (dimensionless eigenvalue).
+    pub lambda: f64,
+    /// Natural frequency, Hz.
+    pub frequency_hz: f64,
+    /// Amplitude decay rate γ, 1/s.
+    pub gamma_per_s: f64,
+    /// Participation factor Γ (dimensionless).
+    pub participation: f64,
+}
+
+/// One frame's truth.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+pub struct FrameTruth {
+    /// Frame index (its folder `frames/NNNNN`).
+    pub frame: usize,
+    /// Time, seconds from the first frame.
+    pub t_s: f64,
+    /// Container displacement along the push, metres.
+    pub container_displacement_m: f64,
+    /// Container offset in the table plane (world x, y), metres.
+    pub container_offset_m: [f32; 2],
+    /// Each driven mode's amplitude at the wall, metres.
+    pub modal_amplitudes_m: Vec<f64>,
+    /// Variance of the free surface's height over its area, m².
+    pub surface_variance_m2: f64,
+}
