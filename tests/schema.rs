@@ -92,6 +92,15 @@ fn the_published_schemas_are_the_record_types_schemas() {
         // Each is a valid draft 2020-12 schema for the independent validator.
         jsonschema::draft202012::new(schema).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
+    // No schema of a record that no longer exists stays behind.
+    if !bless {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let name = e.unwrap().file_name().to_string_lossy().into_owned();
+            if name.ends_with(".schema.json") && !schemas.iter().any(|(n, _)| *n == name) {
+                stale.push(name);
+            }
+        }
+    }
     assert!(
         stale.is_empty(),
         "docs/schema/{{{}}} differ from the record types: regenerate with LIQUIDSIM_BLESS=1 cargo test --test schema",
@@ -363,6 +372,39 @@ fn datasets_write_valid_records() {
     for m in &frames {
         assert_valid("meta.schema.json", m);
     }
+}
+
+#[test]
+fn a_damaged_meta_json_is_named_when_the_manifest_is_written() {
+    // The manifest line is typed: a sample whose meta.json lost a number is refused by file and
+    // field (it used to become a `null` in the manifest).
+    let tmp = tempfile::tempdir().unwrap();
+    let still = dataset(STILL_SWEEP, tmp.path(), "still", &["--limit", "1"]);
+    let meta_path = still.join("samples/000000/meta.json");
+    let mut meta = read_json(&meta_path);
+    meta["liquid"]["fill_height_m"] = "deep".into();
+    std::fs::write(&meta_path, meta.to_string()).unwrap();
+    let sweep = tmp.path().join("still.toml");
+    let o = liquidsim(&[
+        "dataset",
+        sweep.to_str().unwrap(),
+        "--out",
+        still.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--limit",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("samples/000000/meta.json")
+            && err.contains("liquid.fill_height_m is not a number (got \"deep\")"),
+        "{err}"
+    );
+    let manifest = std::fs::read_to_string(still.join("manifest.jsonl")).unwrap();
+    assert_eq!(manifest.lines().count(), 1, "the earlier manifest stays");
 }
 
 /// A dataset a fill model can be trained on (a clear and an opaque liquid, four views at
