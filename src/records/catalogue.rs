@@ -48,10 +48,28 @@ fn schema_of<T: JsonSchema>(statistics: bool) -> Value {
         .into_generator()
         .into_root_schema_for::<T>();
     let mut v = schema.to_value();
+    drop_rust_formats(&mut v);
     if statistics {
         nullable_numbers(&mut v);
     }
     v
+}
+
+/// Removes schemars' Rust-type `format`s (`uint32`, `float`, `double`, ...): they are no JSON
+/// Schema formats, and strict validators (ajv) refuse a schema with unknown ones. An unsigned
+/// integer keeps its `"minimum": 0`.
+fn drop_rust_formats(v: &mut Value) {
+    match v {
+        Value::Object(o) => {
+            // A property *named* `format` holds a schema (an object), never a string.
+            if o.get("format").is_some_and(Value::is_string) {
+                o.remove("format");
+            }
+            o.values_mut().for_each(drop_rust_formats);
+        }
+        Value::Array(a) => a.iter_mut().for_each(drop_rust_formats),
+        _ => {}
+    }
 }
 
 /// Lets every `"type": "number"` of `v` be null too.
