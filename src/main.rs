@@ -312,7 +312,6 @@ fn percent(f: f64) -> String {
     }
 }
 
-
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Estimate {

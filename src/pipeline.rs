@@ -507,7 +507,10 @@ pub fn plan_sequence(
     let desc = scene.desc.slosh.clone().ok_or_else(|| {
         anyhow::anyhow!("{}: the scene has no [slosh] table", scene_path.display())
     })?;
-    if frames == 0 || frames > MAX_SEQUENCE_FRAMES || !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+    if frames == 0
+        || frames > MAX_SEQUENCE_FRAMES
+        || !(fps.is_finite() && fps > 0.0 && fps <= 1000.0)
+    {
         anyhow::bail!("a sequence needs 1 to {MAX_SEQUENCE_FRAMES} frames and a frame rate in (0, 1000] (got {frames} at {fps})");
     }
     if opts.outputs == SequenceOutputs::Depth && scene.sensor.is_none() {

@@ -285,7 +285,10 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
         &["sample 0", "container.height_m"],
     );
     // A per-sample error points at the sweep file's own line, not at the generated scene's.
-    let line = 1 + RESUMABLE.lines().position(|l| l.starts_with("containers")).unwrap();
+    let line = 1 + RESUMABLE
+        .lines()
+        .position(|l| l.starts_with("containers"))
+        .unwrap();
     refused(
         &good.replace(
             "containers = [{ kind = \"mug\" }]",

@@ -667,7 +667,8 @@ fn fuzz_pattern_png() {
 }
 
 /// Replays every saved input under `tests/fuzz/regressions/<target>/`: none may panic. A file
-/// `NAME.expect` beside an input holds text its error must contain (checked for glTF inputs).
+/// `NAME.expect` beside an input holds text its error must contain (checked for glTF and scene
+/// inputs).
 #[test]
 fn regressions_replay() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz/regressions");
@@ -693,18 +694,25 @@ fn regressions_replay() {
                 continue;
             }
             let expect = path.with_extension("expect");
-            if name == "gltf" && expect.exists() {
-                let want = std::fs::read_to_string(&expect).unwrap();
-                let got = gltf::import(&path, &gltf::ImportOptions::default());
-                match got {
-                    Err(e) if e.to_string().contains(want.trim()) => {}
-                    other => failures.push(format!(
-                        "{}: expected an error containing {:?}, got {:?}",
-                        path.display(),
-                        want.trim(),
-                        other.map(|m| m.triangle_count())
-                    )),
-                }
+            if !expect.exists() {
+                continue;
+            }
+            let want = std::fs::read_to_string(&expect).unwrap();
+            let error = match name {
+                "gltf" => gltf::import(&path, &gltf::ImportOptions::default())
+                    .err()
+                    .map(|e| e.to_string()),
+                "scene" => scene::load(&path, &Overrides::default())
+                    .err()
+                    .map(|e| e.to_string()),
+                _ => continue,
+            };
+            if !error.as_ref().is_some_and(|e| e.contains(want.trim())) {
+                failures.push(format!(
+                    "{}: expected an error containing {:?}, got {error:?}",
+                    path.display(),
+                    want.trim(),
+                ));
             }
         }
     }
