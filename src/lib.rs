@@ -38,6 +38,9 @@
 //!   shardably, and inspects the result.
 //! - [`estimate`] holds the papers' estimators, which see only what a sensor gives; [`eval`] runs
 //!   them over datasets and reports against the ground truth.
+//! - [`records`] are the typed, versioned JSON files every command writes; [`schema`] publishes
+//!   their JSON Schemas (`docs/schema/`). Output folders are claimed and replaced only under the
+//!   ownership rules of [`dataset::writer`].
 
 //! ## Example
 //!
@@ -67,6 +70,7 @@ pub mod pipeline;
 pub mod records;
 pub mod rng;
 pub mod scene;
+pub mod schema;
 pub mod sensor;
 pub mod slosh;
 pub mod trace;

@@ -380,28 +380,7 @@ fn camera_record(camera: &PinholeCamera) -> CameraRecord {
     }
 }
 
-/// What a sequence writes per frame.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    clap::ValueEnum,
-    serde::Deserialize,
-    serde::Serialize,
-    schemars::JsonSchema,
-)]
-#[serde(rename_all = "snake_case")]
-pub enum SequenceOutputs {
-    /// Every file of a sample (design.md): RGB, IR, sensor depth, both cameras' truth.
-    #[default]
-    All,
-    /// Sensor depth only (`depth.exr` and `meta.json`): what paper 2's estimator reads; the RGB
-    /// camera and the IR image are not rendered, and in ideal mode neither is the pattern.
-    Depth,
-}
+pub use crate::records::sequence::SequenceOutputs;
 
 /// How to render a sequence.
 #[derive(Clone, Copy, Debug, PartialEq)]

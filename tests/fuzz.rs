@@ -717,6 +717,9 @@ fn regressions_replay() {
         }
     }
     println!("fuzz regressions: {replayed} inputs replayed");
+    for f in &failures {
+        println!("failed: {f}");
+    }
     assert!(
         replayed > 0,
         "no regression inputs under {}",

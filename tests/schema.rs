@@ -78,7 +78,7 @@ fn the_published_schemas_are_the_record_types_schemas() {
     let dir = schema_dir();
     let bless = std::env::var_os("LIQUIDSIM_BLESS").is_some_and(|v| v == "1");
     let mut stale = Vec::new();
-    let schemas = liquidsim::records::catalogue::schemas();
+    let schemas = liquidsim::schema::schemas();
     assert_eq!(schemas.len(), 8);
     for (name, schema) in &schemas {
         let text = serde_json::to_string_pretty(schema).unwrap() + "\n";

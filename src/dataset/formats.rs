@@ -54,9 +54,48 @@ pub fn write_depth_exr(path: &Path, width: u32, height: u32, z: &[f32]) -> Resul
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// Reads the `Z` channel of an EXR written by [`write_depth_exr`]: (width, height, values).
+/// Most channels [`read_depth_exr`] decodes (it decodes all of them; liquidsim writes `Z` alone).
+pub const MAX_EXR_CHANNELS: usize = 4;
+
+/// Reads the `Z` channel of an EXR written by [`write_depth_exr`]: (width, height, values). The
+/// header is checked before any pixel is decoded: one flat layer of at most
+/// [`crate::scene::build::MAX_PIXELS`] pixels and [`MAX_EXR_CHANNELS`] channels, with a float `Z`.
 pub fn read_depth_exr(path: &Path) -> Result<(u32, u32, Vec<f32>)> {
     use exr::prelude::*;
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .with_context(|| format!("reading {}", path.display()))?;
+    let header = meta
+        .headers
+        .first()
+        .with_context(|| format!("{}: an EXR file without a layer", path.display()))?;
+    let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
+    let max = crate::scene::build::MAX_PIXELS;
+    anyhow::ensure!(
+        w > 0 && h > 0 && w.saturating_mul(h) <= max,
+        "{}: a {w}x{h} EXR; depth images have 1 to {max} pixels",
+        path.display()
+    );
+    anyhow::ensure!(
+        !header.deep,
+        "{}: deep EXR data, not a depth image",
+        path.display()
+    );
+    let channels = &header.channels.list;
+    anyhow::ensure!(
+        channels.len() <= MAX_EXR_CHANNELS,
+        "{}: {} channels; at most {MAX_EXR_CHANNELS} are read (liquidsim writes Z alone)",
+        path.display(),
+        channels.len()
+    );
+    let z = channels
+        .iter()
+        .find(|c| c.name.eq("Z"))
+        .with_context(|| format!("{}: no channel Z", path.display()))?;
+    anyhow::ensure!(
+        z.sample_type != exr::meta::attribute::SampleType::U32,
+        "{}: channel Z holds 32-bit integers, not float metres",
+        path.display()
+    );
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -76,7 +115,7 @@ pub fn read_depth_exr(path: &Path) -> Result<(u32, u32, Vec<f32>)> {
     let values = match &channel.sample_data {
         FlatSamples::F32(v) => v.clone(),
         FlatSamples::F16(v) => v.iter().map(|x| x.to_f32()).collect(),
-        FlatSamples::U32(v) => v.iter().map(|x| *x as f32).collect(),
+        FlatSamples::U32(_) => anyhow::bail!("{}: channel Z holds integers", path.display()),
     };
     Ok((size.0 as u32, size.1 as u32, values))
 }
@@ -119,4 +158,53 @@ pub fn write_ply(
     }
     f.flush()
         .with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Writes an EXR with the given channels (name, u32 samples?) of `w` x `h` pixels.
+    fn exr_with(path: &Path, w: usize, h: usize, channels: &[(&str, bool)]) {
+        use exr::prelude::*;
+        let list = channels
+            .iter()
+            .map(|(name, int)| {
+                let data = if *int {
+                    FlatSamples::U32(vec![1; w * h])
+                } else {
+                    FlatSamples::F32(vec![1.0; w * h])
+                };
+                AnyChannel::new(*name, data)
+            })
+            .collect();
+        let layer = Layer::new(
+            (w, h),
+            LayerAttributes::named("depth"),
+            Encoding::SMALL_LOSSLESS,
+            AnyChannels::sort(list),
+        );
+        Image::from_layer(layer).write().to_file(path).unwrap();
+    }
+
+    #[test]
+    fn a_depth_exr_is_checked_from_its_header() {
+        let tmp = tempfile::tempdir().unwrap();
+        let p = tmp.path().join("d.exr");
+        write_depth_exr(&p, 3, 2, &[0.5; 6]).unwrap();
+        assert_eq!(read_depth_exr(&p).unwrap(), (3, 2, vec![0.5; 6]));
+        // Integer depth is not metres (it used to be read as metres).
+        exr_with(&p, 3, 2, &[("Z", true)]);
+        let e = read_depth_exr(&p).unwrap_err().to_string();
+        assert!(e.contains("32-bit integers"), "{e}");
+        // Many channels are refused before the decoder allocates them all.
+        let many: Vec<(String, bool)> = (0..5).map(|i| (format!("C{i}"), false)).collect();
+        let many: Vec<(&str, bool)> = many.iter().map(|(n, i)| (n.as_str(), *i)).collect();
+        exr_with(&p, 3, 2, &many);
+        let e = read_depth_exr(&p).unwrap_err().to_string();
+        assert!(e.contains("5 channels"), "{e}");
+        exr_with(&p, 3, 2, &[("Y", false)]);
+        let e = read_depth_exr(&p).unwrap_err().to_string();
+        assert!(e.contains("no channel Z"), "{e}");
+    }
 }

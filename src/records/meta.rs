@@ -292,7 +292,7 @@ pub struct SequenceSummary {
     /// Frame rate, Hz.
     pub fps: f64,
     /// What each frame holds.
-    pub outputs: crate::pipeline::SequenceOutputs,
+    pub outputs: super::sequence::SequenceOutputs,
     /// The push as rendered (`sequence.json`'s `push`).
     pub push: super::sequence::PushRecord,
 }

@@ -1,5 +1,5 @@
 //! The JSON records liquidsim writes, as typed serde structs with their JSON Schemas
-//! (`docs/schema/`, one file per record; [`catalogue::schemas`] generates them).
+//! (`docs/schema/`, one file per record; [`crate::schema::schemas`] generates them).
 //!
 //! ```text
 //! meta.json            meta::SampleMeta        a sample, a sequence frame, a sequence sample
@@ -16,7 +16,6 @@
 //! is the shape written before the field existed, so a file without `format_version` is
 //! version 1.
 
-pub mod catalogue;
 pub mod dataset;
 pub mod meta;
 pub mod sequence;

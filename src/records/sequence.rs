@@ -17,7 +17,7 @@ pub struct SequenceRecord {
     /// Frames rendered.
     pub frames: u32,
     /// What each frame holds.
-    pub outputs: crate::pipeline::SequenceOutputs,
+    pub outputs: SequenceOutputs,
     /// Liquid name.
     pub liquid: String,
     /// Its kinematic viscosity, cSt.
@@ -83,4 +83,27 @@ pub struct FrameTruth {
     pub modal_amplitudes_m: Vec<f64>,
     /// Variance of the free surface's height over its area, m².
     pub surface_variance_m2: f64,
+}
+
+/// What a sequence writes per frame.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    clap::ValueEnum,
+    serde::Deserialize,
+    serde::Serialize,
+    schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum SequenceOutputs {
+    /// Every file of a sample (design.md): RGB, IR, sensor depth, both cameras' truth.
+    #[default]
+    All,
+    /// Sensor depth only (`depth.exr` and `meta.json`): what paper 2's estimator reads; the RGB
+    /// camera and the IR image are not rendered, and in ideal mode neither is the pattern.
+    Depth,
 }

@@ -1,4 +1,5 @@
-//! The published JSON Schemas (`docs/schema/`), generated from the record types: one per kind
+//! The published JSON Schemas (`docs/schema/`), generated from the record types ([`crate::records`]
+//! and the estimators' models and reports, hence a module above all of them): one per kind
 //! of file, JSON Schema draft 2020-12, describing what liquidsim writes. Objects allow further
 //! properties: later versions may add fields without changing `format_version`.
 
@@ -13,19 +14,19 @@ pub fn schemas() -> Vec<(&'static str, Value)> {
     vec![
         (
             "meta.schema.json",
-            schema_of::<super::meta::SampleMeta>(false),
+            schema_of::<crate::records::meta::SampleMeta>(false),
         ),
         (
             "manifest-line.schema.json",
-            schema_of::<super::dataset::ManifestLine>(false),
+            schema_of::<crate::records::dataset::ManifestLine>(false),
         ),
         (
             "dataset.schema.json",
-            schema_of::<super::dataset::DatasetRecord>(false),
+            schema_of::<crate::records::dataset::DatasetRecord>(false),
         ),
         (
             "sequence.schema.json",
-            schema_of::<super::sequence::SequenceRecord>(false),
+            schema_of::<crate::records::sequence::SequenceRecord>(false),
         ),
         ("report-fill.schema.json", schema_of::<FillReport>(true)),
         (
