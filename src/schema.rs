@@ -38,6 +38,10 @@ pub fn schemas() -> Vec<(&'static str, Value)> {
             "model-viscosity.schema.json",
             schema_of::<ViscosityModel>(false),
         ),
+        (
+            "output-marker.schema.json",
+            schema_of::<crate::dataset::writer::Marker>(false),
+        ),
     ]
 }
 

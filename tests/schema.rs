@@ -79,7 +79,7 @@ fn the_published_schemas_are_the_record_types_schemas() {
     let bless = std::env::var_os("LIQUIDSIM_BLESS").is_some_and(|v| v == "1");
     let mut stale = Vec::new();
     let schemas = liquidsim::schema::schemas();
-    assert_eq!(schemas.len(), 8);
+    assert_eq!(schemas.len(), 9);
     for (name, schema) in &schemas {
         let text = serde_json::to_string_pretty(schema).unwrap() + "\n";
         let path = dir.join(name);
@@ -192,6 +192,11 @@ fn renders_with_and_without_a_sensor_write_valid_meta() {
         let out = tmp.path().join(name);
         ok(&render(&scene, &out));
         let meta = assert_valid("meta.schema.json", &out.join("meta.json"));
+        let marker = assert_valid(
+            "output-marker.schema.json",
+            &out.join(".liquidsim-output.json"),
+        );
+        assert_eq!(marker["kind"], "sample");
         // The shape design.md documents is kept.
         assert_eq!(meta["liquid"]["name"], "water");
         assert_eq!(meta["cameras"]["rgb"]["width"], 32);
@@ -243,6 +248,11 @@ fn sequences_write_valid_records_for_every_frame() {
             "--quiet",
         ]));
         let seq = assert_valid("sequence.schema.json", &out.join("sequence.json"));
+        let marker = assert_valid(
+            "output-marker.schema.json",
+            &out.join(".liquidsim-output.json"),
+        );
+        assert_eq!(marker["kind"], "sequence");
         assert_eq!(seq["frames"], 2);
         assert_eq!(seq["outputs"], outputs);
         assert_eq!(seq["per_frame"].as_array().unwrap().len(), 2);
@@ -324,6 +334,9 @@ fn datasets_write_valid_records() {
     let tmp = tempfile::tempdir().unwrap();
     let still = dataset(STILL_SWEEP, tmp.path(), "still", &["--limit", "2"]);
     let id = assert_valid("dataset.schema.json", &still.join("dataset.json"));
+    for marker in find(&still.join("samples"), ".liquidsim-output.json") {
+        assert_valid("output-marker.schema.json", &marker);
+    }
     assert_eq!(
         (id["sweep"].as_str(), id["samples"].as_u64()),
         (Some("schema_still"), Some(4))
@@ -444,6 +457,11 @@ fn eval_fill_writes_a_valid_report_and_model() {
         "--quiet",
     ]));
     let report = assert_valid("report-fill.schema.json", &out.join("report.json"));
+    let marker = assert_valid(
+        "output-marker.schema.json",
+        &out.join(".liquidsim-output.json"),
+    );
+    assert_eq!(marker["kind"], "eval_fill");
     assert_eq!(report["runs"].as_array().unwrap().len(), 2);
     let model = assert_valid("model-fill.schema.json", &out.join("model.json"));
     assert_eq!(report["model"], model);

@@ -32,7 +32,7 @@ pub const OUTPUT_FORMAT_VERSION: u32 = 1;
 const NAMED_FOREIGN: usize = 3;
 
 /// What an output folder holds (a closed set: the marker records it).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum OutputKind {
     /// One rendered sample (`render`, or a dataset's `samples/NNNNNN`).
@@ -60,8 +60,8 @@ impl OutputKind {
     }
 }
 
-/// The marker's content.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// The marker's content (`docs/schema/output-marker.schema.json`).
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Marker {
     /// What the folder is.
