@@ -105,7 +105,8 @@ enum Command {
         /// Sweep file (TOML), e.g. scenes/sweeps/quick.toml.
         #[arg(required = true)]
         sweep: Option<PathBuf>,
-        /// Dataset folder (created; a re-run skips the samples already there).
+        /// Dataset folder: created, or an empty folder, or this sweep's dataset (a re-run skips
+        /// the samples already there). Any other folder is refused and left untouched.
         #[arg(long, required = true)]
         out: Option<PathBuf>,
         /// Render only shard i of N (sample k belongs to shard k mod N).
@@ -163,7 +164,8 @@ enum Command {
     Preview {
         /// Sample folder (e.g. DIR/samples/000000).
         sample: PathBuf,
-        /// Output PNG (default: SAMPLE/preview.png).
+        /// Output PNG (default: SAMPLE/preview.png); an existing file is replaced only when it is
+        /// an earlier contact sheet.
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -227,7 +229,7 @@ enum EvalWhat {
         /// Training dataset; default: two-fold cross-validation over the runs of DATASET.
         #[arg(long)]
         train: Option<PathBuf>,
-        /// Report folder (default: DATASET/eval_fill).
+        /// Report folder (default: DATASET/eval_fill); the same rules as `render --out`.
         #[arg(long)]
         out: Option<PathBuf>,
         /// No progress bar.
@@ -243,7 +245,7 @@ enum EvalWhat {
         /// Test datasets (unseen containers, liquids, fills, robot pushes); repeatable.
         #[arg(long)]
         test: Vec<PathBuf>,
-        /// Report folder (default: DATASET/eval_viscosity).
+        /// Report folder (default: DATASET/eval_viscosity); the same rules as `render --out`.
         #[arg(long)]
         out: Option<PathBuf>,
         /// How the regression's (N_d, N_ft) is chosen from its leave-one-out RMSE map:
