@@ -289,10 +289,10 @@ pub fn wet(container: &Mesh, surface: &FreeSurface) -> Option<Wetting> {
 /// Most wedges of a free surface meshed as a fan from its centre. A fan of n wedges is n slivers
 /// whose bounding boxes overlap over most of the surface: obvhs' PLOC build over them grows like
 /// n² (measured, test profile: 12 000 wedges 0.5 s, 24 000 wedges 2.0 s) and a ray tests O(n) of
-/// them. A longer contact line (a glTF cup of more than 512 facets) is meshed by [`ring_mesh`].
+/// them. A longer contact line (a glTF cup of more than 512 facets) is meshed by `ring_mesh`.
 pub const FAN_MAX_WEDGES: usize = 1024;
 
-/// Vertices [`ring_mesh`] decimates a long contact line down to before fanning the rest: 64
+/// Vertices `ring_mesh` decimates a long contact line down to before fanning the rest: 64
 /// wedges of 5.6° each, so a point of the surface lies in the bounding boxes of about 10 of them.
 pub const RING_MIN_VERTICES: usize = 64;
 
