@@ -403,7 +403,7 @@ pub struct SequenceBench {
 /// the CPU and (when `backend` selects one) on the GPU.
 pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<SequenceBench> {
     use crate::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
-    let text = scene::input::read_text_limited(scene_path, scene::MAX_SCENE_BYTES)
+    let text = crate::input::read_text_limited(scene_path, scene::MAX_SCENE_BYTES)
         .map_err(|e| anyhow::anyhow!("{}: {e}", scene_path.display()))?;
     let dir = scene_path.parent().unwrap_or(Path::new("."));
     let load = |text: &str| {

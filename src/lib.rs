@@ -65,6 +65,7 @@ pub mod eval;
 pub mod geometry;
 pub mod gpu;
 pub mod gpu_types;
+pub mod input;
 pub mod optics;
 pub mod pipeline;
 pub mod records;

@@ -143,7 +143,7 @@ fn describe(sweep: &Sweep, s: &SampleSpec) -> String {
         "{} (sample {}: {} {} at {:.2} of full, run {}, view {})",
         sweep.path.display(),
         s.index,
-        crate::scene::input::user_text(&container_kind(sweep, s.container)),
+        crate::input::user_text(&container_kind(sweep, s.container)),
         s.liquid,
         s.fill_fraction,
         s.run,

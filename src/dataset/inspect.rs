@@ -40,6 +40,12 @@ pub struct Inspection {
     pub stray: Vec<(PathBuf, String)>,
 }
 
+/// Largest manifest read, bytes (a 16 800-sample dataset's is about 10 MB).
+const MAX_MANIFEST_BYTES: u64 = 256 << 20;
+
+/// Largest `meta.json` read, bytes (a 700-frame sequence sample lists every frame's files).
+const MAX_META_BYTES: u64 = 64 << 20;
+
 /// Manifest problems and stray entries named in the report (the rest are counted).
 const LISTED: usize = 20;
 
@@ -128,7 +134,7 @@ fn check_manifests(dir: &Path, expected: u64) -> Result<Vec<String>> {
         if name != "manifest.jsonl" && Shard::from_manifest_name(&name).is_none() {
             continue;
         }
-        let text = match fs::read(entry.path()) {
+        let text = match crate::input::read_limited(&entry.path(), MAX_MANIFEST_BYTES) {
             Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
             Err(e) => {
                 bad.push(format!("{name}: cannot read: {e}"));
@@ -210,8 +216,11 @@ fn stray_entries(dir: &Path, expected: u64) -> Result<Vec<(PathBuf, String)>> {
 /// Reads a sample's `meta.json` and checks every file it lists: present, non-empty, and (PNG,
 /// EXR) decodable at the size of its camera. Returns the metadata and the folder's size.
 fn check_sample(dir: &Path) -> Result<(Value, u64)> {
-    let meta: Value = serde_json::from_str(&fs::read_to_string(dir.join("meta.json"))?)
-        .context("meta.json does not parse")?;
+    let meta: Value = serde_json::from_str(&crate::input::read_text_limited(
+        &dir.join("meta.json"),
+        MAX_META_BYTES,
+    )?)
+    .context("meta.json does not parse")?;
     let files = meta["files"]
         .as_object()
         .context("meta.json lists no files")?;

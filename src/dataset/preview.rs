@@ -87,13 +87,11 @@ pub fn preview(dir: &Path, out: &Path) -> Result<()> {
     let name = out.file_name().map(|n| n.to_string_lossy().into_owned());
     let name = name.unwrap_or_default();
     let tmp = folder.join(format!(".{name}.partial-{}", std::process::id()));
-    let written = write_marked_png(&tmp, &sheet).and_then(|()| {
-        std::fs::rename(&tmp, out).with_context(|| format!("cannot write {}", out.display()))
-    });
-    if written.is_err() {
-        std::fs::remove_file(&tmp).ok();
+    write_marked_png(&tmp, &sheet)?;
+    if let Err(e) = std::fs::rename(&tmp, out) {
+        std::fs::remove_file(&tmp).ok(); // made by write_marked_png above
+        return Err(e).with_context(|| format!("cannot write {}", out.display()));
     }
-    written?;
     writer::adopt_file(folder, &name)
 }
 
@@ -133,10 +131,22 @@ fn is_contact_sheet(path: &Path) -> bool {
         .any(|t| t.keyword == SOFTWARE.0 && t.text == SOFTWARE.1)
 }
 
-/// Writes an 8-bit RGB PNG with liquidsim's text chunk.
+/// Writes an 8-bit RGB PNG with liquidsim's text chunk into the new file `path` (an existing file
+/// of that name is never truncated); on failure the file is removed again.
 fn write_marked_png(path: &Path, img: &RgbImage) -> Result<()> {
-    let file =
-        std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    let written = encode_marked_png(file, path, img);
+    if written.is_err() {
+        std::fs::remove_file(path).ok(); // created just above
+    }
+    written
+}
+
+fn encode_marked_png(file: std::fs::File, path: &Path, img: &RgbImage) -> Result<()> {
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), img.width(), img.height());
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);

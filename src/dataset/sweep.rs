@@ -50,8 +50,8 @@
 // Input reaches these modules: no panicking shortcuts outside tests (issue 23).
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
+use crate::input::{read_text_limited, sanitize_message, user_text};
 use crate::rng::{pcg_hash, SampleRng};
-use crate::scene::input::{read_text_limited, sanitize_message, user_text};
 use crate::scene::{line_col, KeyIndex};
 use anyhow::Result;
 use serde::Deserialize;
@@ -255,7 +255,7 @@ impl<'de> Deserialize<'de> for FillAxis {
                         }
                         _ => {
                             return Err(serde::de::Error::unknown_field(
-                                &crate::scene::input::user_text(&key),
+                                &crate::input::user_text(&key),
                                 FIELDS,
                             ))
                         }

@@ -383,6 +383,13 @@ impl OutputDir {
                         made.push(p.to_path_buf());
                     }
                 }
+                // rename() would replace a file that appeared since the check: never a user's.
+                if fs::symlink_metadata(&to).is_ok() {
+                    bail!(
+                        "{} appeared during the render; nothing of it was changed",
+                        to.display()
+                    );
+                }
                 fs::rename(self.temp.join(f), &to)
                     .with_context(|| format!("cannot move the output into {}", to.display()))?;
                 moved.push(to);

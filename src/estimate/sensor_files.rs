@@ -8,7 +8,6 @@ use anyhow::{bail, Context, Result};
 use glam::{Mat3, Mat4};
 use image::{ColorType, ImageDecoder};
 use serde_json::Value;
-use std::io::Read;
 use std::path::Path;
 
 /// The cameras' model: a pinhole in the OpenCV convention (shared with the renderer).
@@ -43,19 +42,14 @@ const RANGE_SLACK: f32 = 0.005;
 /// Reads the text file `path`, refusing files over `max_bytes` (devices and pipes included:
 /// nothing beyond the limit is read).
 pub fn read_text(path: &Path, max_bytes: u64) -> Result<String> {
-    let file =
-        std::fs::File::open(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    let mut bytes = Vec::new();
-    file.take(max_bytes + 1)
-        .read_to_end(&mut bytes)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    if bytes.len() as u64 > max_bytes {
-        bail!(
+    use crate::input::{read_text_limited, ReadError};
+    read_text_limited(path, max_bytes).map_err(|e| match e {
+        ReadError::TooLarge { .. } => anyhow::anyhow!(
             "{}: larger than {max_bytes} bytes, not a file liquidsim writes",
             path.display()
-        );
-    }
-    String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))
+        ),
+        e => anyhow::anyhow!("{}: {e}", path.display()),
+    })
 }
 
 /// Reads the JSON file `path` (at most `max_bytes`).

@@ -11,7 +11,7 @@
 
 use std::borrow::Cow;
 use std::fs;
-use std::io::{self, Read, Write};
+use std::io::{self, Write};
 use std::path::{Component, Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -157,28 +157,23 @@ fn asset_dir(path: &Path) -> PathBuf {
     }
 }
 
-/// Reads a whole file after checking its size, bytes, against `max` (from the metadata, first).
+/// [`crate::input::read_limited`] with glTF messages: `what` names the file, `max` is the
+/// `max_file_bytes` limit.
 fn read_limited(path: &Path, max: u64, what: &str) -> Res<Vec<u8>> {
-    let file = fs::File::open(path).map_err(|e| format!("cannot open {what}: {e}"))?;
-    let len = file
-        .metadata()
-        .map_err(|e| format!("cannot stat {what}: {e}"))?
-        .len();
-    if len > max {
-        return Err(format!(
-            "{what} is {len} bytes, more than max_file_bytes = {max}"
-        ));
-    }
-    let mut buf = Vec::with_capacity(usize::try_from(len).unwrap_or(0));
-    file.take(max.saturating_add(1))
-        .read_to_end(&mut buf)
-        .map_err(|e| format!("cannot read {what}: {e}"))?;
-    if buf.len() as u64 > max {
-        return Err(format!(
-            "{what} grew past max_file_bytes = {max} while being read"
-        ));
-    }
-    Ok(buf)
+    use crate::input::ReadError;
+    crate::input::read_limited(path, max).map_err(|e| match e {
+        ReadError::TooLarge { .. } => match fs::metadata(path) {
+            Ok(m) if m.is_file() && m.len() > max => {
+                format!(
+                    "{what} is {} bytes, more than max_file_bytes = {max}",
+                    m.len()
+                )
+            }
+            _ => format!("{what} grew past max_file_bytes = {max} while being read"),
+        },
+        ReadError::Io(e) => format!("cannot read {what}: {e}"),
+        e => format!("{what}: {e}"),
+    })
 }
 
 /// Splits the file into its JSON text and the GLB BIN chunk, by content (the GLB magic).

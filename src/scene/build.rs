@@ -333,7 +333,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
             "liquid.name",
             format!(
                 "unknown liquid `{}`; the library has: {}",
-                super::input::user_text(&desc.liquid.name),
+                crate::input::user_text(&desc.liquid.name),
                 liquids::names().join(", ")
             ),
         )
@@ -489,7 +489,7 @@ fn container_mesh(desc: &ContainerDesc, dir: &Path) -> Result<ContainerParts, In
             let mesh = gltf::import(&path, &opts).map_err(|e| {
                 Invalid::new(
                     "container.path",
-                    super::input::sanitize_message(&e.to_string()),
+                    crate::input::sanitize_message(&e.to_string()),
                 )
             })?;
             (mesh, g.glaze.clone(), "gltf", Some(path))

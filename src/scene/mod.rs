@@ -8,7 +8,6 @@
 
 pub mod build;
 pub mod desc;
-pub mod input;
 pub mod liquids;
 pub mod strict;
 
@@ -83,7 +82,7 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
         field,
         message,
     };
-    let text = input::read_text_limited(path, MAX_SCENE_BYTES)
+    let text = crate::input::read_text_limited(path, MAX_SCENE_BYTES)
         .map_err(|e| fail(None, None, String::new(), e.to_string()))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     load_text(&text, path, dir, overrides)
@@ -108,7 +107,7 @@ pub fn load_text(
     let keys = KeyIndex::new(&text);
     let desc: SceneDesc = toml::from_str(&text).map_err(|e| {
         let raw = e.message().trim();
-        let message = input::sanitize_message(raw);
+        let message = crate::input::sanitize_message(raw);
         let (line, col, field) = match (keys.unknown_key(raw, e.span()), e.span()) {
             (Some((path, offset)), _) => {
                 let (l, c) = line_col(&text, offset);

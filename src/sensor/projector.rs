@@ -139,7 +139,7 @@ impl Pattern {
     /// Loads a 8- or 16-bit grey PNG spanning the field `half_extent`; the image's width must be
     /// at least the IR image width (one pattern pixel per IR pixel or finer).
     pub fn from_png(path: &Path, half_extent: [f32; 2], min_width: u32) -> Result<Pattern, String> {
-        let bytes = crate::scene::input::read_limited(path, MAX_PATTERN_PNG_BYTES)
+        let bytes = crate::input::read_limited(path, MAX_PATTERN_PNG_BYTES)
             .map_err(|e| format!("{}: {e}", path.display()))?;
         let reader = || {
             image::ImageReader::new(std::io::Cursor::new(&bytes))
@@ -274,29 +274,25 @@ impl Pattern {
 mod tests {
     use super::*;
 
-    fn small_pattern() -> Pattern {
-        let s = PatternSettings {
+    fn small_settings() -> PatternSettings {
+        PatternSettings {
             seed: 3,
             dots: 900,
             dot_sigma_px: 0.76,
             centre_gain: 2.0,
             pincushion: 0.0,
             half_extent: [0.2, 0.15],
-        };
-        Pattern::generate(&s, 580.0)
+        }
+    }
+
+    fn small_pattern() -> Pattern {
+        Pattern::generate(&small_settings(), 580.0)
     }
 
     #[test]
     fn the_size_checked_before_generating_is_the_size_generated() {
         let p = small_pattern();
-        let s = PatternSettings {
-            seed: 3,
-            dots: 900,
-            dot_sigma_px: 0.76,
-            centre_gain: 2.0,
-            pincushion: 0.0,
-            half_extent: [0.2, 0.15],
-        };
+        let s = small_settings();
         let (w, h) = Pattern::generated_size(&s, 580.0);
         // 2 · 0.2 · 1160 = 464, 2 · 0.15 · 1160 = 348 (up to f32 rounding of the ceiling).
         assert!(

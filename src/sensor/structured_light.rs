@@ -148,10 +148,7 @@ impl StructuredLight {
         }
         let pattern = match &desc.pattern_png {
             Some(p) => Pattern::from_png(&dir.join(p), half_extent, k.width).map_err(|e| {
-                Invalid::new(
-                    "sensor.pattern_png",
-                    crate::scene::input::sanitize_message(&e),
-                )
+                Invalid::new("sensor.pattern_png", crate::input::sanitize_message(&e))
             })?,
             None => Pattern::generate(&pattern_settings, k.fx),
         };

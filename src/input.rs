@@ -1,8 +1,10 @@
 //! Reading what users hand us, safely: files (including pipes, devices and standard input)
 //! read through a byte limit, and user text echoed in messages shortened and made harmless.
 //!
-//! [`read_limited`] is the one reader of scene files, sweep files and the projector's pattern
-//! PNG; [`user_text`] is the one way messages quote a user's string.
+//! [`read_limited`] is the one bounded reader of every file a user hands liquidsim (scene and
+//! sweep files, the projector's pattern PNG, glTF files and buffers, recordings read by the
+//! estimators); [`user_text`] is the one way messages quote a user's string. A leaf module: it
+//! depends on nothing in the crate, so every layer may use it.
 
 use std::fmt;
 use std::io::Read;
