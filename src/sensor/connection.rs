@@ -22,8 +22,9 @@ pub struct Connection {
     pub dir_from_source: Vec3,
     /// Fresnel transmission and absorption along the path.
     pub transmittance: f32,
-    /// Length of the path, metres (source to X to P); the falloff uses it.
-    pub path_m: f32,
+    /// Cross-section of the ray tube at P per unit solid angle at the source, m²/sr
+    /// ([`ray_tube_section`]): the squared distance in air, narrowed by refraction.
+    pub tube_section_m2_sr: f32,
     /// Unit direction the light arrives at P with.
     pub dir_at_p: Vec3,
     /// Where the path crosses the free surface, if it does.
@@ -83,6 +84,98 @@ pub fn refraction_point(surface: &FreeSurface, p: Vec3, source: Vec3, n: f32) ->
     None
 }
 
+/// Step of the central differences that give the surface's curvature for [`ray_tube_section`],
+/// metres: above the sloshing surface's radial table spacing (~0.1 mm), so the differences see the
+/// tabulated shape's mean curvature rather than its kinks, and far below a wavelength (centimetres).
+pub const CURVATURE_STEP_M: f64 = 1e-4;
+
+/// The cross-section of the source's ray tube where it meets P, per unit solid angle at the
+/// source, m²/sr: the irradiance at P from a point source of intensity I is
+/// E = I · T · cos θ_P / section, with θ_P the arrival angle at P. In air the section is d² (the
+/// inverse-square law); through the free surface refraction narrows the tube, e.g. to
+/// (d_air + d_liquid/n)² for paraxial light under a flat surface.
+///
+/// `x` is the refraction point ([`refraction_point`]) through which light from `source` reaches
+/// `p` (unit normal `normal`, either side) in the liquid of index `n`. The map from P to the
+/// source direction w comes from Fermat's condition G(q; P) = ∇_q L = 0, L = n|X − P| + |X − S|,
+/// X = (q, h(q)), by the implicit function theorem: dq/dP = H⁻¹ J_Xᵀ n(I − û ûᵀ)/|X − P|, with H
+/// the Hessian of L in q and û = (X − P)/|X − P|; then dw/dP = (I − w wᵀ) J_X dq/dP / |X − S|.
+/// The solid angle per unit area of P's tangent plane is J = |w · (dw/dt₁ × dw/dt₂)| and the
+/// section is |cos θ_P| / J (docs/radiometry.md derives it). Never below [`MIN_TUBE_SECTION_M2_SR`]
+/// (on a caustic, H singular, the tube closes and a point source's irradiance diverges; a pixel
+/// sees it saturate), +∞ where J = 0 (no light arrives).
+pub fn ray_tube_section(
+    surface: &FreeSurface,
+    p: Vec3,
+    normal: Vec3,
+    x: Vec3,
+    source: Vec3,
+    n: f32,
+) -> f32 {
+    let (p, x, s, n) = (p.as_dvec3(), x.as_dvec3(), source.as_dvec3(), n as f64);
+    let (a, b) = (x - p, x - s);
+    let (la, lb) = (a.length(), b.length());
+    let (u, w) = (a / la, b / lb);
+    let slope = |q: DVec2| {
+        let (hx, hy) = surface.gradient_at(q.x as f32, q.y as f32);
+        DVec2::new(hx as f64, hy as f64)
+    };
+    let q = x.truncate();
+    let h1 = slope(q);
+    // The surface's tangents (the columns of J_X) and its height Hessian (central differences
+    // of the slope; zero for a flat surface).
+    let (e1, e2) = (DVec3::new(1.0, 0.0, h1.x), DVec3::new(0.0, 1.0, h1.y));
+    let curvature = match surface {
+        FreeSurface::Flat { .. } => [DVec2::ZERO, DVec2::ZERO],
+        FreeSurface::Waves { .. } => {
+            let dx = DVec2::X * CURVATURE_STEP_M;
+            let dy = DVec2::Y * CURVATURE_STEP_M;
+            [
+                (slope(q + dx) - slope(q - dx)) / (2.0 * CURVATURE_STEP_M),
+                (slope(q + dy) - slope(q - dy)) / (2.0 * CURVATURE_STEP_M),
+            ]
+        }
+    };
+    // ∂²L/∂X² = n(I − û ûᵀ)/|X − P| + (I − w wᵀ)/|X − S|, applied to a vector.
+    let liquid = |v: DVec3| (v - u * u.dot(v)) * (n / la);
+    let air = |v: DVec3| (v - w * w.dot(v)) / lb;
+    let g_z = n * u.z + w.z;
+    let m = |v: DVec3| liquid(v) + air(v);
+    let (m1, m2) = (m(e1), m(e2));
+    let h = [
+        [
+            e1.dot(m1) + g_z * curvature[0].x,
+            e1.dot(m2) + g_z * curvature[1].x,
+        ],
+        [
+            e2.dot(m1) + g_z * curvature[0].y,
+            e2.dot(m2) + g_z * curvature[1].y,
+        ],
+    ];
+    let det = h[0][0] * h[1][1] - h[0][1] * h[1][0];
+    if !det.is_finite() || det == 0.0 {
+        return MIN_TUBE_SECTION_M2_SR;
+    }
+    // dw for a step t of P: dq = H⁻¹ (e1·K t, e2·K t) with K = n(I − û ûᵀ)/|X − P|.
+    let dw = |t: DVec3| {
+        let kt = liquid(t);
+        let r = DVec2::new(e1.dot(kt), e2.dot(kt));
+        let dq = DVec2::new(
+            (h[1][1] * r.x - h[0][1] * r.y) / det,
+            (h[0][0] * r.y - h[1][0] * r.x) / det,
+        );
+        air(e1 * dq.x + e2 * dq.y)
+    };
+    let nrm = normal.as_dvec3();
+    let (t1, t2) = nrm.any_orthonormal_pair();
+    let jacobian = w.dot(dw(t1).cross(dw(t2))).abs();
+    ((nrm.dot(u).abs() / jacobian) as f32).max(MIN_TUBE_SECTION_M2_SR)
+}
+
+/// Smallest ray-tube section, m²/sr: a source 1 mm away, a million times the irradiance at 1 m,
+/// which saturates any sensor pixel. Keeps the light finite on caustics.
+pub const MIN_TUBE_SECTION_M2_SR: f32 = 1e-6;
+
 /// Connects diffuse point `p` to the point source `source`. `in_liquid` says whether P lies
 /// under the free surface. Returns `None` where the source cannot light P (a projector shadow).
 pub fn connect(
@@ -105,7 +198,7 @@ pub fn connect(
         return Some(Connection {
             dir_from_source: -d / len,
             transmittance: 1.0,
-            path_m: len,
+            tube_section_m2_sr: len * len,
             dir_at_p: -d / len,
             refraction_point: None,
         });
@@ -137,7 +230,7 @@ pub fn connect(
     Some(Connection {
         dir_from_source: dir,
         transmittance: (1.0 - f) * absorb,
-        path_m: len_air + len_liquid,
+        tube_section_m2_sr: ray_tube_section(surface, p, normal, x, source, n_liquid),
         dir_at_p: to_p / len_liquid,
         refraction_point: Some(x),
     })
@@ -163,6 +256,55 @@ mod tests {
                 let sin_out = (p - x).normalize().truncate().length();
                 assert!((sin_in - n * sin_out).abs() < 1e-4, "{deg}° {depth}");
             }
+        }
+    }
+
+    #[test]
+    fn the_tube_under_a_flat_surface_has_the_closed_form_of_the_snell_map() {
+        // Source at height b over the surface z = 0, horizontal bottom at depth a. By symmetry
+        // about the vertical through S, dω/dA = sin θ_a dθ_a / (ρ dρ) with
+        // ρ = b tan θ_a + a tan θ_w, sin θ_a = n sin θ_w (a different route from the implicit
+        // function theorem of `ray_tube_section`).
+        let (b, a, n) = (0.65f64, 0.05f64, 1.3281f64);
+        let surface = FreeSurface::Flat { z_m: 0.0 };
+        let source = Vec3::new(0.0, 0.0, b as f32);
+        for deg in [0.5f64, 5.0, 20.0, 40.0, 60.0, 75.0] {
+            let ta = deg.to_radians();
+            let tw = (ta.sin() / n).asin();
+            let rho = b * ta.tan() + a * tw.tan();
+            let drho = b / ta.cos().powi(2) + a / tw.cos().powi(2) * ta.cos() / (n * tw.cos());
+            let j = ta.sin() / (rho * drho);
+            let expected = tw.cos() / j;
+            let phi = 0.7f64;
+            let p = Vec3::new((rho * phi.cos()) as f32, (rho * phi.sin()) as f32, -a as f32);
+            let x = refraction_point(&surface, p, source, n as f32).unwrap();
+            let section = ray_tube_section(&surface, p, Vec3::Z, x, source, n as f32) as f64;
+            assert!(
+                (section / expected - 1.0).abs() < 1e-4,
+                "{deg}°: {section} vs {expected}"
+            );
+        }
+        // Paraxial: (b + a/n)²; the path-length model (b + a)² is 9 % off here.
+        let p = Vec3::new(1e-4, 0.0, -a as f32);
+        let x = refraction_point(&surface, p, source, n as f32).unwrap();
+        let section = ray_tube_section(&surface, p, Vec3::Z, x, source, n as f32) as f64;
+        assert!(((section / (b + a / n).powi(2)) - 1.0).abs() < 1e-5, "{section}");
+    }
+
+    #[test]
+    fn without_refraction_the_tube_is_the_inverse_square_law_for_any_receiver() {
+        // n = 1: the path is straight and the section is d² whatever the receiver's tilt.
+        let surface = FreeSurface::Flat { z_m: 0.07 };
+        let source = Vec3::new(0.1, -0.05, 0.8);
+        for (p, normal) in [
+            (Vec3::new(0.02, 0.01, 0.03), Vec3::Z),
+            (Vec3::new(-0.03, 0.02, 0.01), Vec3::new(0.3, -0.2, 0.9).normalize()),
+            (Vec3::new(0.04, -0.03, 0.05), Vec3::new(-0.8, 0.1, 0.2).normalize()),
+        ] {
+            let x = refraction_point(&surface, p, source, 1.0).unwrap();
+            let section = ray_tube_section(&surface, p, normal, x, source, 1.0);
+            let d2 = (source - p).length_squared();
+            assert!((section / d2 - 1.0).abs() < 1e-5, "{section} vs {d2}");
         }
     }
 

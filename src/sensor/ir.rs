@@ -204,7 +204,7 @@ pub fn radiance_along(
             };
             let cos = path.end.hit.normal.dot(-light.dir_at_p).max(0.0);
             value += settings.peak_at_1m * p * light.transmittance * t_cam * albedo * cos
-                / (light.path_m * light.path_m);
+                / light.tube_section_m2_sr;
         }
     }
     value

@@ -286,7 +286,9 @@ pub struct ChainEnd {
     pub hit: Hit,
     /// Direction of the last segment.
     pub dir: Vec3,
-    /// Beer–Lambert and Fresnel transmittance accumulated along the chain.
+    /// Radiance throughput of the chain: Beer–Lambert and Fresnel transmittance, times
+    /// (n_start/n_end)² when the chain ends in a medium of another index than it started in
+    /// (L/n² is invariant along a ray: radiance leaving water into air is divided by n²).
     pub throughput: Vec3,
     /// Number of clear interfaces crossed (or reflected off under TIR).
     pub interfaces: u32,
@@ -303,10 +305,18 @@ pub fn specular_chain(
     max_interfaces: u32,
 ) -> Option<ChainEnd> {
     let mut throughput = Vec3::ONE;
+    let mut n_start = None;
     for interfaces in 0..=max_interfaces {
         let hit = world.intersect(origin, dir, f32::INFINITY)?;
-        throughput *= world.absorb(hit.incoming_medium(world), hit.t, band);
+        let medium = hit.incoming_medium(world);
+        throughput *= world.absorb(medium, hit.t, band);
+        let n_here = world.ior(medium, band);
+        let n_start = *n_start.get_or_insert(n_here);
         if !world.is_clear_interface(&hit, band) {
+            if n_here != n_start {
+                let ratio = n_start / n_here;
+                throughput *= ratio * ratio;
+            }
             return Some(ChainEnd {
                 hit,
                 dir,
