@@ -144,12 +144,14 @@ fn optical_path(q: vec2<f32>, p: vec3<f32>, s: vec3<f32>, n: f32) -> f32 {
 // of X with a finite-difference Hessian and a backtracking line search, from the same start.
 // In f32: the Hessian's step is 0.1 mm (the gradient is good to ~1e-7), the line search
 // tolerates 1 µm of optical path (rounding; an overshoot costs millimetres) and convergence is
-// a step under 0.1 µm. w = 1 when it converged.
+// a step under 0.1 µm, or a step that undoes the last one (a kink, below). w = 1 when it
+// converged.
 fn refraction_point_waves(p: vec3<f32>, s: vec3<f32>, n: f32) -> vec4<f32> {
     let z0 = surface_height(p.xy);
     let t = clamp((z0 - p.z) / (s.z - p.z), 0.0, 1.0);
     var q = (p + (s - p) * t).xy;
     let hstep = 1e-4;
+    var last = vec2<f32>(0.0);
     for (var k = 0; k < 64; k++) {
         let g = fermat_gradient(q, p, s, n);
         let gx = (fermat_gradient(q + vec2<f32>(hstep, 0.0), p, s, n)
@@ -174,15 +176,104 @@ fn refraction_point_waves(p: vec3<f32>, s: vec3<f32>, n: f32) -> vec4<f32> {
         if length(moved) < 1e-7 {
             return vec4<f32>(q, surface_height(q), 1.0);
         }
+        // B(r) is linear between table entries, so the slope jumps at each entry's radius; where
+        // Fermat's point sits on such a kink ∇L has no root and Newton bounces across it by
+        // microns for ever (the CPU's line search stops there in f64). The kink is the minimum:
+        // take the midpoint of the bounce (within ~1 µm).
+        if length(moved) < 1e-5 && length(moved + last) < 0.1 * length(moved) {
+            let mid = q - moved * 0.5;
+            return vec4<f32>(mid, surface_height(mid), 1.0);
+        }
+        last = moved;
     }
     return vec4<f32>(0.0);
+}
+
+// connection::CURVATURE_STEP_M: central-difference step of the surface's curvature, metres.
+const CURVATURE_STEP_M: f32 = 1e-4;
+// connection::MIN_TUBE_SECTION_M2_SR: the ray tube's section never closes below this (caustics).
+const MIN_TUBE_SECTION_M2_SR: f32 = 1e-6;
+
+// Projection of v off the unit vector d, scaled by k: k(I − d dᵀ)v, one term of ∂²L/∂X².
+fn transverse(v: vec3<f32>, d: vec3<f32>, k: f32) -> vec3<f32> {
+    return (v - d * dot(d, v)) * k;
+}
+
+// connection::ray_tube_section in f32: the cross-section of the projector's ray tube at p per
+// unit solid angle at the source, m²/sr, for light refracted at x into the liquid of index n
+// (implicit-function Jacobian of Fermat's condition; the height Hessian by central differences
+// of surface_gradient on the sloshing surface, zero on the flat one). The light at p is
+// E = I · T · cos θ_P / section.
+fn ray_tube_section(p: vec3<f32>, normal: vec3<f32>, x: vec3<f32>, s: vec3<f32>, n: f32) -> f32 {
+    let a = x - p;
+    let b = x - s;
+    let la = length(a);
+    let lb = length(b);
+    let u = a / la;
+    let w = b / lb;
+    let q = x.xy;
+    let h1 = surface_gradient(q);
+    let e1 = vec3<f32>(1.0, 0.0, h1.x);
+    let e2 = vec3<f32>(0.0, 1.0, h1.y);
+    var cx = vec2<f32>(0.0);
+    var cy = vec2<f32>(0.0);
+    if params.wave_samples != 0u {
+        let dx = vec2<f32>(CURVATURE_STEP_M, 0.0);
+        let dy = vec2<f32>(0.0, CURVATURE_STEP_M);
+        cx = (surface_gradient(q + dx) - surface_gradient(q - dx)) / (2.0 * CURVATURE_STEP_M);
+        cy = (surface_gradient(q + dy) - surface_gradient(q - dy)) / (2.0 * CURVATURE_STEP_M);
+    }
+    // ∂²L/∂X² = n(I − û ûᵀ)/|X − P| + (I − w wᵀ)/|X − S| on the tangents.
+    let kl = n / la;
+    let ka = 1.0 / lb;
+    let g_z = n * u.z + w.z;
+    let m1 = transverse(e1, u, kl) + transverse(e1, w, ka);
+    let m2 = transverse(e2, u, kl) + transverse(e2, w, ka);
+    let h00 = dot(e1, m1) + g_z * cx.x;
+    let h01 = dot(e1, m2) + g_z * cy.x;
+    let h10 = dot(e2, m1) + g_z * cx.y;
+    let h11 = dot(e2, m2) + g_z * cy.y;
+    let det = h00 * h11 - h01 * h10;
+    if !(abs(det) > 0.0 && abs(det) < INF) {
+        return MIN_TUBE_SECTION_M2_SR;
+    }
+    // The tangent frame of P (glam's any_orthonormal_pair; the Jacobian does not depend on it).
+    let sgn = select(-1.0, 1.0, normal.z >= 0.0);
+    let c = -1.0 / (sgn + normal.z);
+    let d = normal.x * normal.y * c;
+    let t1 = vec3<f32>(1.0 + sgn * normal.x * normal.x * c, sgn * d, -sgn * normal.x);
+    let t2 = vec3<f32>(d, sgn + normal.y * normal.y * c, -normal.y);
+    let dw1 = tube_direction_step(t1, u, kl, e1, e2, vec4<f32>(h00, h01, h10, h11), det, w, ka);
+    let dw2 = tube_direction_step(t2, u, kl, e1, e2, vec4<f32>(h00, h01, h10, h11), det, w, ka);
+    let jacobian = abs(dot(w, cross(dw1, dw2)));
+    return max(abs(dot(normal, u)) / jacobian, MIN_TUBE_SECTION_M2_SR);
+}
+
+// dw/dP · t of ray_tube_section: dq = H⁻¹ (e1·Kt, e2·Kt) with K = n(I − û ûᵀ)/|X − P|, then
+// dw = (I − w wᵀ)(e1 dq.x + e2 dq.y)/|X − S|. `h` is H row by row.
+fn tube_direction_step(
+    t: vec3<f32>,
+    u: vec3<f32>,
+    kl: f32,
+    e1: vec3<f32>,
+    e2: vec3<f32>,
+    h: vec4<f32>,
+    det: f32,
+    w: vec3<f32>,
+    ka: f32,
+) -> vec3<f32> {
+    let kt = transverse(t, u, kl);
+    let r = vec2<f32>(dot(e1, kt), dot(e2, kt));
+    let dq = vec2<f32>((h.w * r.x - h.y * r.y) / det, (h.x * r.y - h.z * r.x) / det);
+    return transverse(e1 * dq.x + e2 * dq.y, w, ka);
 }
 
 struct Connection {
     found: bool,
     dir_from_source: vec3<f32>,
     transmittance: f32,
-    path_m: f32,
+    // Ray tube's cross-section at P per unit solid angle at the source, m²/sr (d² in air).
+    tube_section_m2_sr: f32,
     dir_at_p: vec3<f32>,
 }
 
@@ -202,7 +293,7 @@ fn connect(p: vec3<f32>, normal: vec3<f32>, in_liquid: bool) -> Connection {
         if any_hit(start, d / len, len) {
             return no_connection();
         }
-        return Connection(true, -d / len, 1.0, len, -d / len);
+        return Connection(true, -d / len, 1.0, len * len, -d / len);
     }
     if params.has_surface == 0u {
         return no_connection();
@@ -233,7 +324,8 @@ fn connect(p: vec3<f32>, normal: vec3<f32>, in_liquid: bool) -> Connection {
     }
     let f = fresnel_dielectric(-dot(dir, hit.normal), 1.0 / n_liquid);
     let absorb = absorb_ir(MEDIUM_LIQUID, len_liquid);
-    return Connection(true, dir, (1.0 - f) * absorb, len_air + len_liquid, to_p / len_liquid);
+    let section = ray_tube_section(p, normal, x, source, n_liquid);
+    return Connection(true, dir, (1.0 - f) * absorb, section, to_p / len_liquid);
 }
 
 struct PixelPath {
@@ -287,7 +379,7 @@ fn ir_radiance(u: f32, v: f32) -> f32 {
             let p = pattern_sample(d.x / d.z, d.y / d.z);
             let cos = max(dot(path.end.hit.normal, -path.light.dir_at_p), 0.0);
             value += params.peak_at_1m * p * path.light.transmittance * t_cam * albedo * cos
-                / (path.light.path_m * path.light.path_m);
+                / path.light.tube_section_m2_sr;
         }
     }
     return value;

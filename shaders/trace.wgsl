@@ -241,13 +241,25 @@ fn specular_chain_ir(origin_in: vec3<f32>, dir_in: vec3<f32>, max_interfaces: u3
     var origin = origin_in;
     var dir = dir_in;
     var throughput = 1.0;
+    var n_start = 0.0;
     for (var k = 0u; k <= max_interfaces; k++) {
         let hit = intersect(origin, dir, INF);
         if !hit.found {
             break;
         }
-        throughput *= absorb_ir(incoming_medium(hit), hit.t);
+        let medium = incoming_medium(hit);
+        throughput *= absorb_ir(medium, hit.t);
+        let n_here = media[medium].n_ir;
+        if k == 0u {
+            n_start = n_here;
+        }
         if !is_clear_interface_ir(hit) {
+            // The n² law (L/n² is invariant along a ray), only where the chain ends in a medium
+            // of another index than it started in: dry pixels keep their value bit for bit.
+            if n_here != n_start {
+                let ratio = n_start / n_here;
+                throughput *= ratio * ratio;
+            }
             return ChainEnd(true, hit, dir, throughput);
         }
         let eta = media[incoming_medium(hit)].n_ir / media[outgoing_medium(hit)].n_ir;

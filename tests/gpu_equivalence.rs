@@ -428,3 +428,239 @@ fn a_sloshing_water_sequence_renders_alike_on_both_backends() {
     assert!(equal as f64 >= 0.99 * either as f64, "{equal} of {either}");
     assert!(moved > 100, "the surface moved only {moved} depths");
 }
+
+/// IR images of `scene` in `ideal` mode under a uniform projector (every texel 1), without noise
+/// or ambient light, one sample at each pixel's centre: an IR pixel is then exactly the
+/// radiometric chain of its diffuse point, peak · T_projector · T_camera · albedo · cos θ_P /
+/// ray-tube section.
+struct UniformLight {
+    scene: Scene,
+    cpu: Vec<f32>,
+    gpu: Vec<f32>,
+    /// Pixels that see the horizontal inside bottom through the liquid, lit by the projector,
+    /// with their 3 × 3 neighbourhood (no sample near the bottom's edge or a wall); with the IR
+    /// albedo there.
+    bottom: Vec<(u32, u32, f32)>,
+}
+
+fn uniform_light(ctx: &GpuContext, mut scene: Scene) -> UniformLight {
+    use liquidsim::depth::ideal::trace_pixel;
+    use liquidsim::geometry::Label;
+    use liquidsim::sensor::ir::ir_albedo;
+    use liquidsim::sensor::projector::Pattern;
+    let sl = scene.sensor.as_mut().unwrap();
+    let k = sl.rig.ir.intrinsics;
+    let half = sl.pattern.half_extent();
+    let (w, h) = (k.width, (k.width as f32 * half[1] / half[0]).round() as u32);
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("uniform.png");
+    image::GrayImage::from_pixel(w, h, image::Luma([255]))
+        .save(&png)
+        .unwrap();
+    sl.pattern = Pattern::from_png(&png, half, k.width).unwrap();
+    sl.ir.noise = false;
+    sl.ir.ambient = 0.0;
+    sl.ir.spp = 1;
+    // Below saturation (1023) everywhere on the bottom at ~0.75 m.
+    sl.ir.peak_at_1m = 200.0;
+    let sl = scene.sensor.as_ref().unwrap();
+    let cpu = sl.capture(&scene.world, scene.surface.as_ref()).ir.values;
+    let gpu = GpuSensor::new(ctx, &scene.world, sl, scene.surface.as_ref())
+        .unwrap()
+        .capture(0)
+        .unwrap()
+        .frame
+        .ir
+        .values;
+    let albedo: Vec<Option<f32>> = (0..k.height)
+        .flat_map(|v| (0..k.width).map(move |u| (u, v)))
+        .map(|(u, v)| {
+            let (u, v) = (u as f32, v as f32);
+            let first = ground_truth(&scene.world, &sl.rig.ir, u, v).1;
+            let path = trace_pixel(&scene.world, scene.surface.as_ref(), &sl.rig, u, v)?;
+            let wet_bottom = first == Label::LiquidSurface as u8
+                && scene.world.label(path.end.hit.prim) == Label::InnerBottom
+                && path.end.hit.normal.z > 0.99999
+                && path.light.is_some();
+            wet_bottom.then(|| ir_albedo(&scene.world, &path.end.hit))
+        })
+        .collect();
+    let mut bottom = Vec::new();
+    for v in 1..k.height - 1 {
+        for u in 1..k.width - 1 {
+            let inside = (v - 1..=v + 1)
+                .all(|y| (u - 1..=u + 1).all(|x| albedo[(y * k.width + x) as usize].is_some()));
+            if inside {
+                bottom.push((u, v, albedo[(v * k.width + u) as usize].unwrap()));
+            }
+        }
+    }
+    UniformLight {
+        scene,
+        cpu,
+        gpu,
+        bottom,
+    }
+}
+
+/// Unpolarised Fresnel reflectance from the incidence and refraction angles by Fresnel's sine
+/// and tangent laws (normal incidence: ((n − 1)/(n + 1))²).
+fn fresnel_sine_tangent(theta_i: f64, theta_t: f64, n: f64) -> f64 {
+    if theta_i < 1e-4 {
+        return ((n - 1.0) / (n + 1.0)).powi(2);
+    }
+    let rs = (theta_i - theta_t).sin() / (theta_i + theta_t).sin();
+    let rp = (theta_i - theta_t).tan() / (theta_i + theta_t).tan();
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// The IR value of pixel (u, v) seeing a horizontal bottom at height `z_bottom` through flat
+/// liquid (index n, absorption σ) up to `z_surface`, in closed form (f64, no mesh, no Newton):
+/// the camera ray refracts at the plane by Snell's law to P; the projector at S lights P with
+/// E = I · (1 − F) e^(−σ ℓ) · dω/dA, where by the symmetry about the vertical through S the Snell
+/// map's Jacobian is dω/dA = sin θ_a / (ρ dρ/dθ_a), ρ = b tan θ_a + a tan θ_w; the camera sees
+/// (1 − F) e^(−σ ℓ) / n² of the bottom's radiance.
+fn flat_water_closed_form(scene: &Scene, u: u32, v: u32, albedo: f64) -> f64 {
+    use glam::{DVec2, DVec3};
+    let sl = scene.sensor.as_ref().unwrap();
+    let liquid = scene.world.media[liquidsim::gpu_types::MEDIUM_LIQUID as usize];
+    let (n, sigma) = (liquid.n_ir as f64, liquid.sigma_a_ir as f64);
+    let z_surface = scene.fill.surface_z_m as f64;
+    let z_bottom = scene.container.inner_bottom_z_m as f64;
+    let snell = |theta_a: f64| (theta_a.sin() / n).asin();
+    // Camera side.
+    let c = sl.rig.ir.position.as_dvec3();
+    let d = sl
+        .rig
+        .ir
+        .ray_direction(u as f32, v as f32)
+        .as_dvec3()
+        .normalize();
+    let x_cam = c + d * ((z_surface - c.z) / d.z);
+    let theta_i = (-d.z).acos();
+    let theta_t = snell(theta_i);
+    let across = DVec2::new(d.x, d.y).normalize();
+    let l_cam = (z_surface - z_bottom) / theta_t.cos();
+    let p = x_cam
+        + DVec3::new(
+            across.x * theta_t.sin(),
+            across.y * theta_t.sin(),
+            -theta_t.cos(),
+        ) * l_cam;
+    let t_cam =
+        (1.0 - fresnel_sine_tangent(theta_i, theta_t, n)) * (-sigma * l_cam).exp() / (n * n);
+    // Projector side: θ_a from ρ by bisection (ρ grows with θ_a).
+    let s = sl.rig.projector.as_dvec3();
+    let rho = (s.truncate() - p.truncate()).length();
+    let (b, a) = (s.z - z_surface, z_surface - z_bottom);
+    let rho_of = |ta: f64| b * ta.tan() + a * snell(ta).tan();
+    let (mut lo, mut hi) = (0.0f64, 1.5f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if rho_of(mid) < rho {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let ta = 0.5 * (lo + hi);
+    let tw = snell(ta);
+    let drho = b / ta.cos().powi(2) + a / tw.cos().powi(2) * ta.cos() / (n * tw.cos());
+    let per_area = ta.sin() / (rho * drho);
+    let t_proj = (1.0 - fresnel_sine_tangent(ta, tw, n)) * (-sigma * a / tw.cos()).exp();
+    sl.ir.peak_at_1m as f64 * t_proj * t_cam * albedo * per_area
+}
+
+/// max, mean and 99th percentile of the relative differences `pairs` (value, reference).
+fn relative_spread(pairs: impl Iterator<Item = (f64, f64)>) -> (f64, f64, f64) {
+    let mut rel: Vec<f64> = pairs.map(|(x, r)| (x - r).abs() / r).collect();
+    rel.sort_by(f64::total_cmp);
+    let mean = rel.iter().sum::<f64>() / rel.len() as f64;
+    let p99 = rel[(rel.len() * 99) / 100];
+    (*rel.last().unwrap(), mean, p99)
+}
+
+#[test]
+fn gpu_ir_under_flat_water_is_the_ray_tube_irradiance_times_fresnel_over_n_squared() {
+    let Some(ctx) = gpu() else { return };
+    let lit = uniform_light(&ctx, shipped_with_sensor("kinect_mug_water.toml", "ideal"));
+    let at = |(u, v, _): &(u32, u32, f32)| {
+        (v * lit.scene.sensor.as_ref().unwrap().rig.ir.intrinsics.width + u) as usize
+    };
+    let expected: Vec<f64> = lit
+        .bottom
+        .iter()
+        .map(|&(u, v, albedo)| flat_water_closed_form(&lit.scene, u, v, albedo as f64))
+        .collect();
+    let (gpu_max, gpu_mean, gpu_p99) = relative_spread(
+        lit.bottom
+            .iter()
+            .zip(&expected)
+            .map(|(b, &e)| (lit.gpu[at(b)] as f64, e)),
+    );
+    let (cpu_max, cpu_mean, _) = relative_spread(
+        lit.bottom
+            .iter()
+            .zip(&expected)
+            .map(|(b, &e)| (lit.cpu[at(b)] as f64, e)),
+    );
+    let (eq_max, eq_mean, _) = relative_spread(
+        lit.bottom
+            .iter()
+            .map(|b| (lit.gpu[at(b)] as f64, lit.cpu[at(b)] as f64)),
+    );
+    let mean_value = expected.iter().sum::<f64>() / expected.len() as f64;
+    eprintln!(
+        "flat water, {} bottom pixels (closed form mean {mean_value:.2}): GPU vs closed form max {gpu_max:.2e} mean {gpu_mean:.2e} p99 {gpu_p99:.2e}; CPU vs closed form max {cpu_max:.2e} mean {cpu_mean:.2e}; GPU vs CPU max {eq_max:.2e} mean {eq_mean:.2e}",
+        lit.bottom.len()
+    );
+    assert!(lit.bottom.len() >= 200, "only {} pixels", lit.bottom.len());
+    // The criterion is 2 %. The GPU's f32 chain (Snell, Fresnel, the Jacobian of
+    // Fermat's condition, exp) rounds at a few 1e-6 per step and the surface mesh's µm shifts
+    // of P move the value by ~1e-5, so 1e-3 (measured ~1e-4) still catches any wrong factor: a
+    // missing 1/n² is 43 %, the old path-length falloff 9 %, one extra Fresnel 2 %.
+    assert!(gpu_max <= 1e-3, "GPU vs closed form: max {gpu_max}");
+    assert!(gpu_mean <= 2e-4, "GPU vs closed form: mean {gpu_mean}");
+    assert!(cpu_max <= 2e-2, "CPU vs closed form: max {cpu_max}");
+    // f32 against the CPU's f64 Jacobian: within 0.5 %.
+    assert!(eq_max <= 5e-3, "GPU vs CPU: max {eq_max}");
+}
+
+#[test]
+fn gpu_ir_under_sloshing_water_matches_the_cpu() {
+    let Some(ctx) = gpu() else { return };
+    let scene = sloshing(
+        shipped_with_sensor("kinect_mug_water.toml", "ideal"),
+        4.0,
+        0.7,
+    );
+    let lit = uniform_light(&ctx, scene);
+    let width = lit.scene.sensor.as_ref().unwrap().rig.ir.intrinsics.width;
+    let pairs = || {
+        lit.bottom.iter().map(|&(u, v, _)| {
+            let i = (v * width + u) as usize;
+            (lit.gpu[i] as f64, lit.cpu[i] as f64)
+        })
+    };
+    let (max, mean, p99) = relative_spread(pairs());
+    let within = pairs().filter(|(g, c)| (g - c).abs() <= 1e-4 * c).count();
+    eprintln!(
+        "sloshing water, {} bottom pixels: GPU vs CPU max {max:.2e} mean {mean:.2e} p99 {p99:.2e}, {within} within 1e-4",
+        lit.bottom.len()
+    );
+    assert!(lit.bottom.len() >= 200, "only {} pixels", lit.bottom.len());
+    // Most pixels agree as under flat water. The others differ by one jump of the CPU's section:
+    // its curvature, central differences of the slope 0.1 mm apart, jumps by up to 0.8 % where a
+    // difference point crosses an entry of the B(r) table (B is linear between entries, so the
+    // slope jumps there), and the CPU's Fermat point can stop up to ~6 µm short of the root (its
+    // line search cannot see a decrease of the optical path below the f32 height's rounding),
+    // so the two backends can sit on either side of a jump. Bounds: most pixels to 1e-4, one
+    // jump's worth at worst, and a mean well under 0.1 %.
+    assert!(
+        within * 100 >= 90 * lit.bottom.len(),
+        "{within} of {} within 1e-4",
+        lit.bottom.len()
+    );
+    assert!(max <= 1.5e-2, "max {max}");
+    assert!(mean <= 5e-4, "mean {mean}");
+}
