@@ -1,7 +1,9 @@
 //! The GPU backend against the CPU oracle on the shipped scenes, each seen by the Kinect v1
 //! profile in both depth modes: ground-truth depth within 1e-4 m and labels equal on ≥ 99.9 % of
 //! pixels, sensor depth equal on ≥ 99 % of the pixels either backend finds valid, and the IR
-//! images within a stated mean absolute error.
+//! images within a stated mean absolute error. The IR radiometry under water (ray-tube section,
+//! Fresnel, the n² law) against a closed form under flat water and against the CPU under a
+//! sloshing surface.
 //!
 //! Needs a GPU adapter: in CI (`LIQUIDSIM_CI` set by `.ci/run`, which installs lavapipe and sets
 //! `WGPU_BACKEND=vulkan`) a missing adapter fails the test; elsewhere the test prints a notice and
@@ -35,6 +37,11 @@ fn gpu() -> Option<GpuContext> {
 
 /// A shipped scene with the Kinect v1 added (if it has no sensor) in `mode`.
 fn shipped_with_sensor(name: &str, mode: &str) -> Scene {
+    shipped_with_sensor_keys(name, mode, "")
+}
+
+/// [`shipped_with_sensor`] with more `[sensor]` keys (TOML lines).
+fn shipped_with_sensor_keys(name: &str, mode: &str, keys: &str) -> Scene {
     let root = common::root();
     let mut text = std::fs::read_to_string(root.join("scenes").join(name)).unwrap();
     // Absolute asset paths: the scene is loaded from a temporary folder.
@@ -44,9 +51,12 @@ fn shipped_with_sensor(name: &str, mode: &str) -> Scene {
     );
     if text.contains("[sensor]") {
         text = text.replace("depth_mode = \"block_matching\"", "");
-        text = text.replace("[sensor]", &format!("[sensor]\ndepth_mode = \"{mode}\""));
+        text = text.replace(
+            "[sensor]",
+            &format!("[sensor]\ndepth_mode = \"{mode}\"\n{keys}"),
+        );
     } else {
-        text += &format!("\n[sensor]\ndepth_mode = \"{mode}\"\n");
+        text += &format!("\n[sensor]\ndepth_mode = \"{mode}\"\n{keys}\n");
     }
     common::load_text(&text, 64, 48, 1)
 }
@@ -443,6 +453,17 @@ struct UniformLight {
     bottom: Vec<(u32, u32, f32)>,
 }
 
+/// The full water mug in `ideal` mode, IR image cropped to its central 320 × 240 pixels (the
+/// focal length stays, so the crop still holds the whole bottom at full resolution): llvmpipe
+/// traces it 4× faster than the VGA frame.
+fn kinect_mug_water_qvga() -> Scene {
+    shipped_with_sensor_keys(
+        "kinect_mug_water.toml",
+        "ideal",
+        "ir_width_px = 320\nir_height_px = 240",
+    )
+}
+
 fn uniform_light(ctx: &GpuContext, mut scene: Scene) -> UniformLight {
     use liquidsim::depth::ideal::trace_pixel;
     use liquidsim::geometry::Label;
@@ -465,16 +486,18 @@ fn uniform_light(ctx: &GpuContext, mut scene: Scene) -> UniformLight {
     sl.ir.peak_at_1m = 200.0;
     let sl = scene.sensor.as_ref().unwrap();
     let cpu = sl.capture(&scene.world, scene.surface.as_ref()).ir.values;
-    let gpu = GpuSensor::new(ctx, &scene.world, sl, scene.surface.as_ref())
+    let capture = GpuSensor::new(ctx, &scene.world, sl, scene.surface.as_ref())
         .unwrap()
         .capture(0)
-        .unwrap()
-        .frame
-        .ir
-        .values;
+        .unwrap();
+    // Traced on the CPU only where the GPU's ground truth sees the liquid (a few % of pixels).
     let albedo: Vec<Option<f32>> = (0..k.height)
         .flat_map(|v| (0..k.width).map(move |u| (u, v)))
-        .map(|(u, v)| {
+        .zip(&capture.labels)
+        .map(|((u, v), &label)| {
+            if label != Label::LiquidSurface as u8 {
+                return None;
+            }
             let (u, v) = (u as f32, v as f32);
             let first = ground_truth(&scene.world, &sl.rig.ir, u, v).1;
             let path = trace_pixel(&scene.world, scene.surface.as_ref(), &sl.rig, u, v)?;
@@ -498,7 +521,7 @@ fn uniform_light(ctx: &GpuContext, mut scene: Scene) -> UniformLight {
     UniformLight {
         scene,
         cpu,
-        gpu,
+        gpu: capture.frame.ir.values,
         bottom,
     }
 }
@@ -583,7 +606,7 @@ fn relative_spread(pairs: impl Iterator<Item = (f64, f64)>) -> (f64, f64, f64) {
 #[test]
 fn gpu_ir_under_flat_water_is_the_ray_tube_irradiance_times_fresnel_over_n_squared() {
     let Some(ctx) = gpu() else { return };
-    let lit = uniform_light(&ctx, shipped_with_sensor("kinect_mug_water.toml", "ideal"));
+    let lit = uniform_light(&ctx, kinect_mug_water_qvga());
     let at = |(u, v, _): &(u32, u32, f32)| {
         (v * lit.scene.sensor.as_ref().unwrap().rig.ir.intrinsics.width + u) as usize
     };
@@ -629,12 +652,8 @@ fn gpu_ir_under_flat_water_is_the_ray_tube_irradiance_times_fresnel_over_n_squar
 #[test]
 fn gpu_ir_under_sloshing_water_matches_the_cpu() {
     let Some(ctx) = gpu() else { return };
-    let scene = sloshing(
-        shipped_with_sensor("kinect_mug_water.toml", "ideal"),
-        4.0,
-        0.7,
-    );
-    let lit = uniform_light(&ctx, scene);
+    // The m = 1 mode 4 mm high at the wall: slopes to ~0.1 and curvatures of a few 1/m.
+    let lit = uniform_light(&ctx, sloshing(kinect_mug_water_qvga(), 4.0, 0.7));
     let width = lit.scene.sensor.as_ref().unwrap().rig.ir.intrinsics.width;
     let pairs = || {
         lit.bottom.iter().map(|&(u, v, _)| {
