@@ -3,9 +3,12 @@
 //! Per IR pixel and sub-pixel sample: the camera ray is followed through clear interfaces to the
 //! diffuse point P it sees, P is connected to the projector explicitly (through the free surface
 //! where P is under the liquid), and the pixel value is
-//! `peak · pattern(x_p, y_p) · T_projector · T_camera · albedo · cos θ_P / d²  +  ambient · albedo · T_camera`,
-//! with Landau, Choo & Beling's (2016) noise: each projected dot's light is scaled by one factor
-//! (their simulator does the same; a factor per camera pixel would also deform the dots) whose
+//! `peak · pattern(x_p, y_p) · T_projector · T_camera · albedo · cos θ_P / A_tube  +  ambient · albedo · T_camera`,
+//! where A_tube is the projector's ray-tube cross-section at P per steradian (d² in air, narrowed
+//! or stretched by refraction through the surface: [`super::connection::ray_tube_section`]) and
+//! T_camera includes the n² law of radiance leaving the liquid (docs/radiometry.md), with Landau,
+//! Choo & Beling's (2016) noise: each projected dot's light is scaled by one factor (their
+//! simulator does the same; a factor per camera pixel would also deform the dots) whose
 //! spread is Landau's Gamma(4.54, 0.196), and detector noise ~ N(−0.126, 10.4) is added per
 //! pixel. Ambient light is incoherent and carries no speckle. Values are 10-bit units (0–1023)
 //! as floats.
