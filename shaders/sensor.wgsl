@@ -190,7 +190,7 @@ fn refraction_point_waves(p: vec3<f32>, s: vec3<f32>, n: f32) -> vec4<f32> {
 }
 
 // connection::CURVATURE_STEP_M: central-difference step of the surface's curvature, metres.
-const CURVATURE_STEP_M: f32 = 1e-4;
+const CURVATURE_STEP_M: f32 = 3e-4;
 // connection::MIN_TUBE_SECTION_M2_SR: the ray tube's section never closes below this (caustics).
 const MIN_TUBE_SECTION_M2_SR: f32 = 1e-6;
 

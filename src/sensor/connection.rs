@@ -72,22 +72,33 @@ pub fn refraction_point(surface: &FreeSurface, p: Vec3, source: Vec3, n: f32) ->
         }
         let here = path(q);
         let mut step = 1.0;
-        while path(q + delta * step) > here && step > 1e-12 {
+        while path(q + delta * step) > here + PATH_NOISE_M && step > 1e-12 {
             step *= 0.5;
         }
         let moved = delta * step;
         q += moved;
-        if moved.length() < 1e-10 {
+        if moved.length() < CONVERGED_STEP_M {
             return Some(point(q).as_vec3());
         }
     }
     None
 }
 
+/// Optical-path noise of [`refraction_point`]'s line search, metres: the surface's heights are
+/// f32 (rounding ~4 nm at 0.07 m), so a strict decrease test cannot see the last nanometres of
+/// descent and would stall microns short of the root on a sloshing surface.
+const PATH_NOISE_M: f64 = 1e-8;
+
+/// Newton has converged when its step is below this, metres: the f32 heights make steps of a few
+/// nanometres noise, and X is then exact far beyond any use (the GPU stops at 0.1 µm).
+const CONVERGED_STEP_M: f64 = 1e-8;
+
 /// Step of the central differences that give the surface's curvature for [`ray_tube_section`],
-/// metres: above the sloshing surface's radial table spacing (~0.1 mm), so the differences see the
-/// tabulated shape's mean curvature rather than its kinks, and far below a wavelength (centimetres).
-pub const CURVATURE_STEP_M: f64 = 1e-4;
+/// metres: about four of the sloshing surface's radial table spacings (~0.08 mm), where its slope,
+/// linear between entries, jumps: the section jumps by ≤ 0.3 % as a difference point crosses an
+/// entry (0.25–0.8 % at 0.1 mm; the jump falls as 1/step). The truncation error is
+/// (k·step)²/6 ≤ 0.07 % for the shortest m = 1 wave of a 4 cm cup (k = 8.54/R).
+pub const CURVATURE_STEP_M: f64 = 3e-4;
 
 /// The cross-section of the source's ray tube where it meets P, per unit solid angle at the
 /// source, m²/sr: the irradiance at P from a point source of intensity I is
@@ -276,7 +287,11 @@ mod tests {
             let j = ta.sin() / (rho * drho);
             let expected = tw.cos() / j;
             let phi = 0.7f64;
-            let p = Vec3::new((rho * phi.cos()) as f32, (rho * phi.sin()) as f32, -a as f32);
+            let p = Vec3::new(
+                (rho * phi.cos()) as f32,
+                (rho * phi.sin()) as f32,
+                -a as f32,
+            );
             let x = refraction_point(&surface, p, source, n as f32).unwrap();
             let section = ray_tube_section(&surface, p, Vec3::Z, x, source, n as f32) as f64;
             assert!(
@@ -288,7 +303,10 @@ mod tests {
         let p = Vec3::new(1e-4, 0.0, -a as f32);
         let x = refraction_point(&surface, p, source, n as f32).unwrap();
         let section = ray_tube_section(&surface, p, Vec3::Z, x, source, n as f32) as f64;
-        assert!(((section / (b + a / n).powi(2)) - 1.0).abs() < 1e-5, "{section}");
+        assert!(
+            ((section / (b + a / n).powi(2)) - 1.0).abs() < 1e-5,
+            "{section}"
+        );
     }
 
     #[test]
@@ -298,8 +316,14 @@ mod tests {
         let source = Vec3::new(0.1, -0.05, 0.8);
         for (p, normal) in [
             (Vec3::new(0.02, 0.01, 0.03), Vec3::Z),
-            (Vec3::new(-0.03, 0.02, 0.01), Vec3::new(0.3, -0.2, 0.9).normalize()),
-            (Vec3::new(0.04, -0.03, 0.05), Vec3::new(-0.8, 0.1, 0.2).normalize()),
+            (
+                Vec3::new(-0.03, 0.02, 0.01),
+                Vec3::new(0.3, -0.2, 0.9).normalize(),
+            ),
+            (
+                Vec3::new(0.04, -0.03, 0.05),
+                Vec3::new(-0.8, 0.1, 0.2).normalize(),
+            ),
         ] {
             let x = refraction_point(&surface, p, source, 1.0).unwrap();
             let section = ray_tube_section(&surface, p, normal, x, source, 1.0);
