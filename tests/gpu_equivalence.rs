@@ -668,18 +668,14 @@ fn gpu_ir_under_sloshing_water_matches_the_cpu() {
         lit.bottom.len()
     );
     assert!(lit.bottom.len() >= 200, "only {} pixels", lit.bottom.len());
-    // Most pixels agree as under flat water. The others differ by one jump of the CPU's section:
-    // its curvature, central differences of the slope 0.1 mm apart, jumps by up to 0.8 % where a
-    // difference point crosses an entry of the B(r) table (B is linear between entries, so the
-    // slope jumps there), and the CPU's Fermat point can stop up to ~6 µm short of the root (its
-    // line search cannot see a decrease of the optical path below the f32 height's rounding),
-    // so the two backends can sit on either side of a jump. Bounds: most pixels to 1e-4, one
-    // jump's worth at worst, and a mean well under 0.1 %.
+    // As under flat water: f32 against f64 (measured: max 3.9e-6, mean 3.6e-7). Before the
+    // CPU's Fermat point stopped at the f32 heights' path noise and the curvature step spanned
+    // four table entries, single pixels differed by up to 0.56 %.
     assert!(
-        within * 100 >= 90 * lit.bottom.len(),
+        within * 100 >= 99 * lit.bottom.len(),
         "{within} of {} within 1e-4",
         lit.bottom.len()
     );
-    assert!(max <= 1.5e-2, "max {max}");
-    assert!(mean <= 5e-4, "mean {mean}");
+    assert!(max <= 1e-3, "max {max}");
+    assert!(mean <= 1e-4, "mean {mean}");
 }
