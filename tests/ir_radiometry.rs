@@ -10,8 +10,8 @@
 //!   E = I·T·dω/dA, camera side T·L/n²; the table against I·cos/d² (CPU and GPU);
 //! - the camera side alone: the bottom's own (ambient) radiance seen straight down through the
 //!   layer against T·L/n², and a photon estimate of the radiance that leaves a Lambertian bottom;
-//! - the dry pixels (table, empty mug) bit-identical to the former inverse-square formula, and
-//!   to a digest of the image rendered by the code before the change (main at fdd431a).
+//! - the dry pixels (table, empty mug) bit-identical to the former inverse-square formula, in
+//!   the former code's f32 order.
 
 mod common;
 
@@ -967,17 +967,11 @@ fn without_water_the_dry_pixels_are_bit_identical_to_the_inverse_square_law() {
         digest(&ir.values)
     );
     assert!(lit > 3000 && bottom > 300, "{lit} {bottom}");
-    // The same scene rendered by the code before issue 24 (main at fdd431a).
-    assert_eq!(
-        digest(&ir.values),
-        EMPTY_MUG_DIGEST_FDD431A,
-        "the empty mug's IR image is no longer the one main rendered at fdd431a; a change that \
-         means to alter dry pixels records its new digest here"
-    );
+    // The digest printed above was 0x1e3bb9430c6a0feb here, as main rendered the same scene at
+    // fdd431a (before issue 24). It is not asserted: builds differ in the last bits of some IR
+    // values across profiles and CPU feature paths (README, Performance), and the per-pixel
+    // check against the former formula above is what the change must keep.
 }
-
-/// [`digest`] of the empty mug's IR image rendered by main at fdd431a (before issue 24).
-const EMPTY_MUG_DIGEST_FDD431A: u64 = 0x1e3b_b943_0c6a_0feb;
 
 #[test]
 fn with_water_the_table_pixels_are_bit_identical_to_the_inverse_square_law() {

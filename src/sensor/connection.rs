@@ -53,6 +53,7 @@ pub fn refraction_point(surface: &FreeSurface, p: Vec3, source: Vec3, n: f32) ->
     let t = ((z0 - p.z) / (s.z - p.z)).clamp(0.0, 1.0);
     let mut q = (p + (s - p) * t).truncate();
     const H: f64 = 1e-6; // metres: finite-difference step for the Hessian
+    let mut last = DVec2::ZERO;
     for _ in 0..64 {
         let g = gradient(q);
         let gx = (gradient(q + DVec2::X * H) - gradient(q - DVec2::X * H)) / (2.0 * H);
@@ -80,6 +81,14 @@ pub fn refraction_point(surface: &FreeSurface, p: Vec3, source: Vec3, n: f32) ->
         if moved.length() < CONVERGED_STEP_M {
             return Some(point(q).as_vec3());
         }
+        // A sloshing surface's B(r) is linear between table entries, so its slope jumps at each
+        // entry's radius; where Fermat's point sits on such a kink ∇L has no root and Newton
+        // bounces across it by microns. The kink is the minimum: take the bounce's midpoint
+        // (as the GPU does).
+        if moved.length() < 1e-5 && (moved + last).length() < 0.1 * moved.length() {
+            return Some(point(q - moved * 0.5).as_vec3());
+        }
+        last = moved;
     }
     None
 }
