@@ -241,8 +241,15 @@ fn light_term(h: Hit, s: Surface, p: vec3<f32>, wo: vec3<f32>, f_view: f32, to: 
     return f * e;
 }
 
-// rgb::shade_diffuse.
-fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, count: u32, rng: ptr<function, SampleRng>) -> vec3<f32> {
+// shade_diffuse's (direct, environment) pair.
+struct Shading {
+    direct: vec3<f32>,
+    environment: vec3<f32>,
+}
+
+// rgb::shade_diffuse with straight shadow rays (rgb::render): the kernel has no free surface to
+// connect through.
+fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, count: u32, rng: ptr<function, SampleRng>) -> Shading {
     let p = h.point + h.normal * RAY_EPSILON_M;
     var l_out = vec3<f32>(0.0);
     for (var li = 0u; li < rgb.light_count; li++) {
@@ -271,22 +278,25 @@ fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, cou
             }
         }
     }
+    // The environment term carries no index ratio: see rgb::shade_diffuse.
     let uv = stratum_cell(index, count, 0u, 1u, 23u, rng);
     let wi = cosine_sample(s.ns, uv.x, uv.y);
+    var environment = vec3<f32>(0.0);
     if dot(wi, h.normal) > 0.0 {
         let t = transmittance_rgb(p, p + wi * 1.0e3);
         var coat = 1.0;
         if s.has_coat {
             coat = 1.0 - fresnel_dielectric(dot(s.ns, wi), 1.0 / s.coat_ior);
         }
-        l_out += s.albedo * rgb.environment.xyz * t * coat * (1.0 - f_view);
+        environment = s.albedo * rgb.environment.xyz * t * coat * (1.0 - f_view);
     }
-    return l_out;
+    return Shading(l_out, environment);
 }
 
 // rgb::trace_branch. Structured control flow only (no `continue`, no return inside the loop):
 // Mesa 22's llvmpipe miscompiles divergent `continue` in this loop.
-fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>, stack: ptr<function, BranchStack>, stack_len: ptr<function, u32>) -> vec3<f32> {
+// `n_camera`: the index of the camera's medium, set at the first hit (0 until then).
+fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>, stack: ptr<function, BranchStack>, stack_len: ptr<function, u32>, n_camera: ptr<function, f32>) -> vec3<f32> {
     let env = rgb.environment.xyz;
     var origin = b.origin;
     var dir = b.dir;
@@ -299,7 +309,12 @@ fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>
             radiance += throughput * env;
             alive = false;
         } else {
-            throughput *= absorb_rgb(incoming_medium(hit), hit.t);
+            let medium = incoming_medium(hit);
+            throughput *= absorb_rgb(medium, hit.t);
+            let n_here = media[medium].n_rgb;
+            if *n_camera == 0.0 {
+                *n_camera = n_here;
+            }
             if is_clear_interface_rgb(hit) {
                 let eta = media[incoming_medium(hit)].n_rgb / media[outgoing_medium(hit)].n_rgb;
                 let f = fresnel_dielectric(-dot(dir, hit.normal), eta);
@@ -333,7 +348,14 @@ fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>
                 if surface.has_coat {
                     f_view = fresnel_dielectric(dot(surface.ns, wo), 1.0 / surface.coat_ior);
                 }
-                radiance += throughput * shade_diffuse(hit, surface, wo, f_view, index, count, rng);
+                let shading = shade_diffuse(hit, surface, wo, f_view, index, count, rng);
+                // The n² law of radiance (rgb::trace_branch).
+                var direct = shading.direct;
+                if n_here != *n_camera {
+                    let ratio = *n_camera / n_here;
+                    direct *= ratio * ratio;
+                }
+                radiance += throughput * (direct + shading.environment);
                 throughput *= f_view;
                 if max3(throughput) < MIN_THROUGHPUT {
                     alive = false;
@@ -356,11 +378,12 @@ fn radiance(origin: vec3<f32>, dir: vec3<f32>, index: u32, count: u32, rng: ptr<
     var stack: BranchStack;
     stack[0] = Branch(origin, dir, vec3<f32>(1.0), 0u);
     var stack_len = 1u;
+    var n_camera = 0.0;
     var l = vec3<f32>(0.0);
     while stack_len > 0u {
         stack_len -= 1u;
         let b = stack[stack_len];
-        l += trace_branch(b, index, count, rng, &stack, &stack_len);
+        l += trace_branch(b, index, count, rng, &stack, &stack_len, &n_camera);
     }
     return l;
 }

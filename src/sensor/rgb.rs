@@ -3,13 +3,24 @@
 //! Light transport, per camera path: specular chains through clear interfaces (Fresnel-weighted
 //! choice of reflection or refraction, Beer–Lambert absorption in the liquid) up to
 //! `max_bounces`; at the first diffuse or glazed surface, direct light from every light with shadow
-//! rays (attenuated, not bent, by clear liquids), an environment term by one cosine-weighted ray,
-//! and a Fresnel-chosen mirror reflection off glazes and opaque liquid surfaces. Lights are not
-//! seen directly. The output is 8-bit sRGB with optional Poisson–Gaussian sensor noise.
+//! rays, an environment term by one cosine-weighted ray, and a Fresnel-chosen mirror reflection
+//! off glazes and opaque liquid surfaces. Lights are not seen directly. The output is 8-bit sRGB
+//! with optional Poisson–Gaussian sensor noise.
+//!
+//! Radiometry through a clear liquid (docs/radiometry_rgb_draft.md): L/n² is invariant along a
+//! ray, so light shaded at a point in a medium of index n₁ reaches a camera in a medium of index
+//! n₀ times (n₀/n₁)² besides Fresnel and absorption. Direct light reaches a point under the free
+//! surface along the refracted path when the surface is known ([`render_through`]): Fermat's
+//! refraction point, the Fresnel transmittance at its true incidence and the ray tube's
+//! section ([`ray_tube_section`]) in place of d². Without it ([`render`], and the GPU kernel),
+//! shadow rays run straight, attenuated but not bent. The environment ray runs straight in
+//! both: under a flat surface and a uniform sky that is exact once the (n₀/n₁)² is left off it.
 
 use super::camera::PinholeCamera;
+use super::connection::{ray_tube_section, refraction_point};
 use super::Frame;
-use crate::gpu_types::{light_kind, material_kind};
+use crate::geometry::{FreeSurface, Label};
+use crate::gpu_types::{light_kind, material_kind, MEDIUM_LIQUID};
 use crate::optics::{fresnel_dielectric, reflect};
 use crate::rng::{stream, SampleRng};
 use crate::trace::cpu::{scatter_interface, Band, Hit, RAY_EPSILON_M};
@@ -59,10 +70,24 @@ impl RayCounter {
 /// One finished image row: colour, ground-truth depth, labels.
 type Row = (Vec<[u8; 3]>, Vec<f32>, Vec<u8>);
 
-/// Renders the RGB image and its ground truth (first-surface depth and labels at pixel centres).
-/// `on_row` is called once per finished row (for progress bars).
+/// Renders the RGB image and its ground truth (first-surface depth and labels at pixel centres)
+/// with straight shadow rays (as the GPU kernel does). `on_row` is called once per finished row
+/// (for progress bars).
 pub fn render(
     world: &World,
+    camera: &PinholeCamera,
+    settings: &RgbSettings,
+    rays: &RayCounter,
+    on_row: &(dyn Fn() + Sync),
+) -> Frame {
+    render_through(world, None, camera, settings, rays, on_row)
+}
+
+/// [`render`] with the liquid's free surface: direct light reaches points under it along the
+/// refracted path (specular connection) instead of the straight shadow ray.
+pub fn render_through(
+    world: &World,
+    surface: Option<&FreeSurface>,
     camera: &PinholeCamera,
     settings: &RgbSettings,
     rays: &RayCounter,
@@ -90,6 +115,7 @@ pub fn render(
                     };
                     sum += radiance(
                         world,
+                        surface,
                         camera.position,
                         dir,
                         settings,
@@ -193,12 +219,15 @@ const MAX_BRANCHES: usize = 8;
 /// Pending branches, stored inline (no allocation, no initialisation of unused slots).
 type Branches = smallvec::SmallVec<[Branch; MAX_BRANCHES]>;
 
-/// Radiance arriving at `origin` from direction `-dir`, linear RGB.
+/// Radiance arriving at `origin` from direction `-dir`, linear RGB. With `surface`, direct light
+/// reaches points under the liquid's free surface along the refracted path.
 ///
 /// At clear interfaces the path splits: the refracted part goes on and the reflected part
 /// (Fresnel weight) is traced as its own branch, so calm liquid surfaces show no speckle.
+#[allow(clippy::too_many_arguments)]
 pub fn radiance(
     world: &World,
+    surface: Option<&FreeSurface>,
     origin: Vec3,
     dir: Vec3,
     settings: &RgbSettings,
@@ -214,8 +243,21 @@ pub fn radiance(
         bounces: 0,
     });
     let mut radiance = Vec3::ZERO;
+    // Index of the medium the camera sits in: the one the first ray travels through (every
+    // branch starts on that ray's side of the first interface).
+    let mut n_camera = None;
     while let Some(b) = stack.pop() {
-        radiance += trace_branch(world, b, settings, stratum, rng, rays, &mut stack);
+        radiance += trace_branch(
+            world,
+            surface,
+            b,
+            settings,
+            stratum,
+            rng,
+            rays,
+            &mut stack,
+            &mut n_camera,
+        );
     }
     radiance
 }
@@ -223,12 +265,14 @@ pub fn radiance(
 #[allow(clippy::too_many_arguments)]
 fn trace_branch(
     world: &World,
+    liquid_surface: Option<&FreeSurface>,
     b: Branch,
     settings: &RgbSettings,
     stratum: Stratum,
     rng: &mut SampleRng,
     rays: &mut u64,
     stack: &mut Branches,
+    n_camera: &mut Option<f32>,
 ) -> Vec3 {
     let env = Vec3::new(
         world.environment[0],
@@ -247,7 +291,10 @@ fn trace_branch(
         let Some(hit) = world.intersect(origin, dir, f32::INFINITY) else {
             return radiance + throughput * env;
         };
-        throughput *= world.absorb(hit.incoming_medium(world), hit.t, Band::Rgb);
+        let medium = hit.incoming_medium(world);
+        throughput *= world.absorb(medium, hit.t, Band::Rgb);
+        let n_here = world.ior(medium, Band::Rgb);
+        let n_camera = *n_camera.get_or_insert(n_here);
         if world.is_clear_interface(&hit, Band::Rgb) {
             let eta = world.ior(hit.incoming_medium(world), Band::Rgb)
                 / world.ior(hit.outgoing_medium(world), Band::Rgb);
@@ -280,8 +327,26 @@ fn trace_branch(
         let f_view = surface
             .coat_ior
             .map_or(0.0, |n| fresnel_dielectric(surface.ns.dot(wo), 1.0 / n));
-        radiance +=
-            throughput * shade_diffuse(world, &hit, &surface, wo, f_view, stratum, rng, rays);
+        let (mut direct, environment) = shade_diffuse(
+            world,
+            liquid_surface,
+            &hit,
+            &surface,
+            wo,
+            f_view,
+            stratum,
+            rng,
+            rays,
+        );
+        // L/n² is invariant along the camera path: light shaded in a medium of another index
+        // than the camera's reaches it times (n_camera/n_here)² (1/n² out of water into air).
+        // Not applied to the environment term, whose straight ray carries (n_here/n_far)² as
+        // well (shade_diffuse): the two cancel, the camera and the far field being in air.
+        if n_here != n_camera {
+            let ratio = n_camera / n_here;
+            direct *= ratio * ratio;
+        }
+        radiance += throughput * (direct + environment);
         // The glossy coat's mirror reflection carries the rest (weight F), traced deterministically:
         // a stochastic choice would speckle glazes at low spp.
         throughput *= f_view;
@@ -357,11 +422,17 @@ impl Surface {
     }
 }
 
-/// Direct light plus environment at a diffuse (possibly coated) point: the diffuse base seen
-/// through the coat (weight 1 − `f_view`) and the coat's glossy highlights of the lights.
+/// Direct light and environment at a diffuse (possibly coated) point, returned apart (radiance
+/// leaving the point, linear RGB): the diffuse base seen through the coat (weight 1 − `f_view`)
+/// and the coat's glossy highlights of the lights.
+///
+/// With `liquid_surface` and the point in the liquid, each light point reaches it along the
+/// refracted path ([`connected_light`]); otherwise along the straight shadow ray, attenuated by
+/// Fresnel and absorption but not bent.
 #[allow(clippy::too_many_arguments)]
 fn shade_diffuse(
     world: &World,
+    liquid_surface: Option<&FreeSurface>,
     hit: &Hit,
     s: &Surface,
     wo: Vec3,
@@ -369,35 +440,47 @@ fn shade_diffuse(
     stratum: Stratum,
     rng: &mut SampleRng,
     rays: &mut u64,
-) -> Vec3 {
+) -> (Vec3, Vec3) {
     let p = hit.point + hit.normal * RAY_EPSILON_M;
+    let through = liquid_surface.filter(|_| hit.incoming_medium(world) == MEDIUM_LIQUID);
     let mut l_out = Vec3::ZERO;
-    let mut add_light = |to: Vec3, irradiance_at_normal_incidence: Vec3, rays: &mut u64| {
-        let wi = (to - p).normalize();
-        let cos_l = s.ns.dot(wi);
-        if cos_l <= 0.0 || hit.normal.dot(wi) <= 0.0 {
-            return;
-        }
-        *rays += 1;
-        let t = world.transmittance(p, to, Band::Rgb);
-        if t == Vec3::ZERO {
-            return;
-        }
-        let e = irradiance_at_normal_incidence * t * cos_l;
+    // Radiance leaving towards `wo` for irradiance `e` (W/m², at the surface) arriving from `wi`.
+    let brdf_times = |wi: Vec3, cos_l: f32, e: Vec3| {
         let mut f = s.albedo * FRAC_1_PI;
         if let Some(n) = s.coat_ior {
             f *= 1.0 - fresnel_dielectric(cos_l, 1.0 / n);
             f *= 1.0 - f_view;
             f += Vec3::splat(ggx_specular(s.ns, wo, wi, s.roughness, n));
         }
-        l_out += f * e;
+        f * e
+    };
+    let add_light = |to: Vec3, irradiance_at_normal_incidence: Vec3, rays: &mut u64| {
+        let wi = (to - p).normalize();
+        let cos_l = s.ns.dot(wi);
+        if cos_l <= 0.0 || hit.normal.dot(wi) <= 0.0 {
+            return Vec3::ZERO;
+        }
+        *rays += 1;
+        let t = world.transmittance(p, to, Band::Rgb);
+        if t == Vec3::ZERO {
+            return Vec3::ZERO;
+        }
+        let e = irradiance_at_normal_incidence * t * cos_l;
+        brdf_times(wi, cos_l, e)
     };
     for light in &world.lights {
         match light.kind {
             light_kind::POINT => {
                 let pos = Vec3::from(light.position);
+                let intensity = Vec3::from(light.intensity);
+                if let Some(surface) = through {
+                    if let Some(c) = connected_light(world, surface, hit, p, s.ns, pos, rays) {
+                        l_out += brdf_times(c.wi, c.cos_l, intensity * c.gain);
+                    }
+                    continue;
+                }
                 let d2 = (pos - p).length_squared();
-                add_light(pos, Vec3::from(light.intensity) / d2, rays);
+                l_out += add_light(pos, intensity / d2, rays);
             }
             _ => {
                 let (eu, ev) = (Vec3::from(light.edge_u), Vec3::from(light.edge_v));
@@ -408,20 +491,36 @@ fn shade_diffuse(
                 for k in 0..n {
                     let (a, b) = stratum.cell(k, n, 29, rng);
                     let q = Vec3::from(light.position) + a * eu + b * ev;
+                    if let Some(surface) = through {
+                        // The patch's intensity towards the refraction point: L · cos · dA.
+                        if let Some(c) = connected_light(world, surface, hit, p, s.ns, q, rays) {
+                            let cos_light = nl.dot(c.dir_from_light);
+                            if cos_light > 0.0 {
+                                let i = Vec3::from(light.intensity) * cos_light * area / n as f32;
+                                l_out += brdf_times(c.wi, c.cos_l, i * c.gain);
+                            }
+                        }
+                        continue;
+                    }
                     let d = q - p;
                     let d2 = d.length_squared();
                     let cos_light = -nl.dot(d) / d2.sqrt();
                     if cos_light > 0.0 {
                         let e = Vec3::from(light.intensity) * cos_light * area / (d2 * n as f32);
-                        add_light(q, e, rays);
+                        l_out += add_light(q, e, rays);
                     }
                 }
             }
         }
     }
-    // Environment: one cosine-weighted direction; the estimator is albedo · L_env · T.
+    // Environment: one cosine-weighted direction; the estimator is albedo · L_env · T. From a
+    // point in the liquid the straight ray stands for the refracted one; by étendue
+    // (n² cos θ dω is conserved) the radiance in the liquid is (n_here/n_far)² times the sky's,
+    // which the caller's (n_camera/n_here)² cancels exactly: neither is applied. Under a flat
+    // surface and a uniform sky this is exact (tests/rgb_radiometry.rs).
     let (u1, u2) = stratum.cell(0, 1, 23, rng);
     let wi = cosine_sample(s.ns, u1, u2);
+    let mut environment = Vec3::ZERO;
     if wi.dot(hit.normal) > 0.0 {
         *rays += 1;
         let t = world.transmittance_to_infinity(p, wi, Band::Rgb);
@@ -433,9 +532,70 @@ fn shade_diffuse(
         let coat = s
             .coat_ior
             .map_or(1.0, |n| 1.0 - fresnel_dielectric(s.ns.dot(wi), 1.0 / n));
-        l_out += s.albedo * env * t * coat * (1.0 - f_view);
+        environment = s.albedo * env * t * coat * (1.0 - f_view);
     }
-    l_out
+    (l_out, environment)
+}
+
+/// A light point's connection to a point in the liquid through the free surface.
+struct LightConnection {
+    /// Unit direction from P towards the refraction point (the light arrives along −wi).
+    wi: Vec3,
+    /// Cosine between the shading normal and `wi`.
+    cos_l: f32,
+    /// Unit direction the light leaves its point with (towards the refraction point).
+    dir_from_light: Vec3,
+    /// Irradiance at P per unit radiant intensity, 1/m² per channel: Fresnel transmittance at
+    /// the refraction point, absorption in the liquid and anything in the air, times
+    /// cos θ_P over the ray tube's section (its cross-section per solid angle, d² in air).
+    gain: Vec3,
+}
+
+/// Connects the light point `q` (in air) to `p` (in the liquid, shading normal `ns`) through
+/// `surface` by Fermat's refraction point (physics.md §1): `None` where no path exists or the
+/// wall, the bottom or anything opaque in the air blocks it.
+fn connected_light(
+    world: &World,
+    surface: &FreeSurface,
+    hit: &Hit,
+    p: Vec3,
+    ns: Vec3,
+    q: Vec3,
+    rays: &mut u64,
+) -> Option<LightConnection> {
+    let n_liquid = world.ior(MEDIUM_LIQUID, Band::Rgb);
+    let x = refraction_point(surface, p, q, n_liquid)?;
+    let to_x = x - p;
+    let len_liquid = to_x.length();
+    let wi = to_x / len_liquid;
+    let cos_l = ns.dot(wi);
+    if cos_l <= 0.0 || hit.normal.dot(wi) <= 0.0 {
+        return None;
+    }
+    // P must see X through the liquid: the first surface along P → X is the free surface, at X
+    // (within 0.1 mm: the mesh against the analytic heightfield).
+    *rays += 1;
+    let at = world.intersect(p, wi, len_liquid + 1e-3)?;
+    if world.label(at.prim) != Label::LiquidSurface || (at.point - x).length() > 1e-4 {
+        return None;
+    }
+    // ... and X must see the light through the air (`at.normal` faces P: step to the other side).
+    *rays += 1;
+    let air = world.transmittance(at.point - at.normal * RAY_EPSILON_M, q, Band::Rgb);
+    if air == Vec3::ZERO {
+        return None;
+    }
+    let dir_from_light = (x - q).normalize();
+    let up = surface.normal_at(x.x, x.y);
+    let fresnel = 1.0 - fresnel_dielectric(-dir_from_light.dot(up), 1.0 / n_liquid);
+    let absorb = world.absorb(MEDIUM_LIQUID, len_liquid, Band::Rgb);
+    let section = ray_tube_section(surface, p, ns, x, q, n_liquid);
+    Some(LightConnection {
+        wi,
+        cos_l,
+        dir_from_light,
+        gain: air * absorb * (fresnel * cos_l / section),
+    })
 }
 
 /// GGX (Trowbridge–Reitz) microfacet BRDF value with Smith shadowing and exact Fresnel.

@@ -1,0 +1,608 @@
+//! The RGB camera's radiometry through clear liquids against independent oracles: closed forms
+//! for a Lambertian bottom under a flat layer (the n² law of radiance, the Snell window), a
+//! brute-force photon shoot for the ray-tube Jacobian of a point light seen through a flat
+//! surface, and the old code's output for dry scenes (bit-identical).
+//!
+//! Derivations and the measured figures: docs/radiometry_rgb_draft.md.
+
+mod common;
+
+use glam::{DVec2, DVec3, Vec3};
+use liquidsim::geometry::FreeSurface;
+use liquidsim::geometry::{Label, Mesh};
+use liquidsim::gpu_types::{
+    light_kind, material_kind, GpuLight, GpuMaterial, GpuMedium, MEDIUM_LIQUID,
+};
+use liquidsim::optics::fresnel_dielectric;
+use liquidsim::rng::SampleRng;
+use liquidsim::sensor::connection::{ray_tube_section, refraction_point};
+use liquidsim::sensor::rgb::{self, RayCounter, RgbSettings, Stratum};
+use liquidsim::trace::Band;
+use liquidsim::world::{World, WorldPart};
+
+/// Fresnel reflectance of unpolarised light from the textbook s and p amplitudes (the oracle's
+/// own copy, independent of `optics`): incidence cosine `cos_i` in the medium of index `n1`.
+fn fresnel_textbook(cos_i: f64, n1: f64, n2: f64) -> f64 {
+    let sin_t = n1 / n2 * (1.0 - cos_i * cos_i).max(0.0).sqrt();
+    if sin_t >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin_t * sin_t).sqrt();
+    let rs = (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t);
+    let rp = (n2 * cos_i - n1 * cos_t) / (n2 * cos_i + n1 * cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// The exact path from a point light S above the flat surface z = `zs` to P below it.
+struct FlatPath {
+    /// Refraction point.
+    x: DVec3,
+    /// Cosine of incidence in air at X.
+    cos_air: f64,
+    /// Ray-tube Jacobian dω/dA at P for the receiver normal given, sr/m².
+    j: f64,
+    /// Unit direction of the light in the liquid (X → P).
+    dir_liquid: DVec3,
+}
+
+/// Snell's law in the plane of incidence, solved by bisection (sin θ_air − n sin θ_liquid grows
+/// monotonically with the refraction point's distance from S's foot), and the tube Jacobian from
+/// r(θ) = b tan θ_air + a tan θ_liquid: for a horizontal receiver dω/dA = sin θ dθ/(r dr)
+/// (→ 1/(b + a/n)² on the axis), then the receiver's tilt by the beam's cosine.
+fn flat_path(s: DVec3, p: DVec3, normal: DVec3, zs: f64, n: f64) -> FlatPath {
+    let (b, a) = (s.z - zs, zs - p.z);
+    let d = (s - p).truncate();
+    let r = d.length();
+    let f = |x: f64| x / (x * x + b * b).sqrt() - n * (r - x) / ((r - x).powi(2) + a * a).sqrt();
+    let (mut lo, mut hi) = (0.0, r);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let xd = 0.5 * (lo + hi); // horizontal distance S' → X
+    let u = if r > 0.0 { d / r } else { DVec2::X }; // horizontal unit P → S
+    let xy = s.truncate() - u * xd;
+    let x = DVec3::new(xy.x, xy.y, zs);
+    let (ha, hw) = ((xd * xd + b * b).sqrt(), ((r - xd).powi(2) + a * a).sqrt());
+    let (sin_a, cos_a, cos_w) = (xd / ha, b / ha, a / hw);
+    let dr = b / (cos_a * cos_a) + a / (cos_w * cos_w) * cos_a / (n * cos_w);
+    let j_h = if r > 1e-12 {
+        sin_a / (r * dr)
+    } else {
+        1.0 / (dr * dr)
+    };
+    let dir_liquid = (p - x).normalize();
+    FlatPath {
+        x,
+        cos_air: cos_a,
+        j: j_h * normal.dot(-dir_liquid).max(0.0) / cos_w,
+        dir_liquid,
+    }
+}
+
+#[test]
+fn the_flat_surface_tube_jacobian_matches_a_photon_shoot() {
+    // Point light 0.5 m above water (n = 1.333), bottom 0.06 m below the surface. Photons leave S
+    // uniformly in solid angle within 40° of the nadir, refract (Snell), land on the bottom; the
+    // count per annulus is N/Ω · ∫ J dA. Deterministic low-discrepancy directions (a Fibonacci
+    // lattice in (cos θ, φ)) would hide nothing: the photon count's Poisson σ = √count bounds it.
+    let (zs, b, a, n) = (0.06, 0.5, 0.06, 1.333);
+    let s = DVec3::new(0.0, 0.0, zs + b);
+    let cos_max = 40f64.to_radians().cos();
+    let omega = std::f64::consts::TAU * (1.0 - cos_max);
+    let count = 2_000_000u64;
+    let edges: Vec<f64> = (0..=8).map(|k| 0.05 * k as f64).collect(); // m; the cone lands within 0.46 m
+    let mut bins = vec![0u64; edges.len() - 1];
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut uniform = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..count {
+        let c = 1.0 - uniform() * (1.0 - cos_max);
+        let phi = std::f64::consts::TAU * uniform();
+        let sn = (1.0 - c * c).sqrt();
+        let w = DVec3::new(sn * phi.cos(), sn * phi.sin(), -c);
+        let x = s + w * (b / c);
+        // Snell: the horizontal part of the direction shrinks by 1/n.
+        let h = w.truncate() / n;
+        let wl = DVec3::new(h.x, h.y, -(1.0 - h.length_squared()).sqrt());
+        let land = x + wl * (a / -wl.z);
+        let r = land.truncate().length();
+        if let Some(k) = edges.windows(2).position(|e| r >= e[0] && r < e[1]) {
+            bins[k] += 1;
+        }
+    }
+    for (k, e) in edges.windows(2).enumerate() {
+        // ∫ J dA over the annulus by the midpoint rule on 400 rings.
+        let rings = 400;
+        let expected: f64 = (0..rings)
+            .map(|i| {
+                let r = e[0] + (e[1] - e[0]) * (i as f64 + 0.5) / rings as f64;
+                let p = DVec3::new(r, 0.0, zs - a);
+                let j = flat_path(s, p, DVec3::Z, zs, n).j;
+                j * std::f64::consts::TAU * r * (e[1] - e[0]) / rings as f64
+            })
+            .sum::<f64>()
+            * count as f64
+            / omega;
+        let got = bins[k] as f64;
+        let sigma = expected.sqrt();
+        eprintln!(
+            "annulus {:.2}–{:.2} m: {got} photons, J predicts {expected:.0} (ratio {:.4}, 4σ = {:.4})",
+            e[0],
+            e[1],
+            got / expected,
+            4.0 * sigma / expected
+        );
+        assert!(
+            (got - expected).abs() <= 4.0 * sigma + 1e-4 * expected,
+            "annulus {k}: {got} vs {expected}"
+        );
+    }
+}
+
+/// Direct irradiance at P from one light (W/m² per channel), two ways.
+#[derive(Default, Clone, Copy)]
+struct Direct {
+    /// The shipped shadow ray: straight line, cos/d², Fresnel at the straight ray's angle.
+    straight: Vec3,
+    /// The exact refracted path: I · T · J · absorption, visibility of both segments.
+    exact: Vec3,
+}
+
+/// Direct irradiance at P (on the wetted bottom, normal `normal`) from a point of a light at `q`
+/// with intensity `intensity(dir_leaving)` (W/sr), straight and exact.
+fn direct_from_point(
+    world: &World,
+    p: Vec3,
+    normal: Vec3,
+    q: Vec3,
+    zs: f32,
+    intensity: &dyn Fn(Vec3) -> Vec3,
+) -> Direct {
+    let n = world.ior(MEDIUM_LIQUID, Band::Rgb);
+    let start = p + normal * 1e-5;
+    // Straight, exactly as the renderer's shadow ray (World::transmittance).
+    let d = q - start;
+    let wi = d.normalize();
+    let straight = if normal.dot(wi) > 0.0 {
+        intensity(-wi) * world.transmittance(start, q, Band::Rgb) * normal.dot(wi)
+            / d.length_squared()
+    } else {
+        Vec3::ZERO
+    };
+    // Exact.
+    let path = flat_path(
+        q.as_dvec3(),
+        p.as_dvec3(),
+        normal.as_dvec3(),
+        zs as f64,
+        n as f64,
+    );
+    let x = path.x.as_vec3();
+    let below = x - Vec3::Z * 1e-5;
+    let to_x = below - start;
+    let blocked_liquid = world
+        .intersect(start, to_x.normalize(), to_x.length())
+        .is_some();
+    let air = world.transmittance(x + Vec3::Z * 1e-5, q, Band::Rgb);
+    let exact = if blocked_liquid || path.j <= 0.0 {
+        Vec3::ZERO
+    } else {
+        let t = 1.0 - fresnel_dielectric(path.cos_air as f32, 1.0 / n);
+        let absorb = world.absorb(MEDIUM_LIQUID, (x - p).length(), Band::Rgb);
+        let leaving = (x - q).normalize();
+        intensity(leaving) * air * absorb * t * path.j as f32
+    };
+    // The renderer's connection (connection::refraction_point, ray_tube_section) against the
+    // oracle: the same refraction point and J.
+    if !blocked_liquid && path.j > 1e-3 {
+        let xr = refraction_point(&FreeSurface::Flat { z_m: zs }, start, q, n).unwrap();
+        let section = ray_tube_section(&FreeSurface::Flat { z_m: zs }, start, normal, xr, q, n);
+        let path = flat_path(
+            q.as_dvec3(),
+            start.as_dvec3(),
+            normal.as_dvec3(),
+            zs as f64,
+            n as f64,
+        );
+        assert!(
+            (xr.as_dvec3() - path.x).length() < 1e-6,
+            "X {xr} vs {}",
+            path.x
+        );
+        // The section is the tube's cross-section per solid angle: J = |cos θ_P| / section.
+        let cos_p = path.dir_liquid.dot(-normal.as_dvec3()).abs();
+        let ratio = path.j * section as f64 / cos_p;
+        assert!(
+            (ratio - 1.0).abs() < 1e-3,
+            "J · section / cos {ratio} at {p}"
+        );
+    }
+    Direct { straight, exact }
+}
+
+/// Direct irradiance from light `light` at P, both models (area lights on a 12 × 12 grid).
+fn direct(world: &World, light: &GpuLight, p: Vec3, normal: Vec3, zs: f32) -> Direct {
+    let pos = Vec3::from(light.position);
+    if light.kind == light_kind::POINT {
+        let i = Vec3::from(light.intensity);
+        return direct_from_point(world, p, normal, pos, zs, &|_| i);
+    }
+    let (eu, ev) = (Vec3::from(light.edge_u), Vec3::from(light.edge_v));
+    let nl = eu.cross(ev);
+    let area = nl.length();
+    let nl = nl / area;
+    let grid = 12;
+    let da = area / (grid * grid) as f32;
+    let radiance = Vec3::from(light.intensity);
+    let mut sum = Direct::default();
+    for i in 0..grid {
+        for k in 0..grid {
+            let q =
+                pos + eu * ((i as f32 + 0.5) / grid as f32) + ev * ((k as f32 + 0.5) / grid as f32);
+            // A patch of a one-sided Lambertian emitter: I(w) = L · cos · dA on its front side.
+            let intensity = |w: Vec3| radiance * nl.dot(w).max(0.0) * da;
+            let d = direct_from_point(world, p, normal, q, zs, &intensity);
+            sum.straight += d.straight;
+            sum.exact += d.exact;
+        }
+    }
+    sum
+}
+
+/// Straight-line shadow rays against the exact refracted connection over the wetted bottom of
+/// the shipped clear-liquid scenes: per light, over points that both models light, the mean and
+/// largest relative error of the direct irradiance; the fraction of points lit by only one of
+/// them (the straight line's shadow of the mug wall falls elsewhere); and the error of the
+/// irradiance summed over the bottom.
+#[test]
+fn straight_shadow_rays_against_the_refracted_connection_on_the_shipped_scenes() {
+    let root = common::root();
+    for name in [
+        "mug_water.toml",
+        "kinect_mug_water.toml",
+        "gltf_mug_water.toml",
+        "mug_cola.toml",
+        "mug_olive_oil.toml",
+    ] {
+        let scene = common::load(&root.join("scenes").join(name), 16, 12, 1);
+        let world = &scene.world;
+        let zs = scene.fill.surface_z_m;
+        let radius = scene.fill.surface_radius_m;
+        let steps = 24;
+        let mut points = Vec::new();
+        for i in -steps..=steps {
+            for k in -steps..=steps {
+                let xy = glam::Vec2::new(i as f32, k as f32) * (radius / steps as f32);
+                let o = Vec3::new(xy.x, xy.y, zs - 1e-4);
+                if let Some(hit) = world.intersect(o, -Vec3::Z, 1.0) {
+                    let label = world.label(hit.prim);
+                    if label == Label::InnerBottom || label == Label::InnerWall {
+                        points.push((hit.point, hit.normal));
+                    }
+                }
+            }
+        }
+        for (li, light) in world.lights.iter().enumerate() {
+            let (mut both, mut one, mut sum_rel, mut max_rel) = (0usize, 0usize, 0.0f64, 0.0f64);
+            let (mut at, mut total_s, mut total_e) = (Vec3::ZERO, 0.0f64, 0.0f64);
+            for &(p, normal) in &points {
+                let d = direct(world, light, p, normal, zs);
+                let (s, e) = (d.straight.y as f64, d.exact.y as f64);
+                total_s += s;
+                total_e += e;
+                if s > 0.0 && e > 0.0 {
+                    both += 1;
+                    let rel = (s / e - 1.0).abs();
+                    sum_rel += rel;
+                    if rel > max_rel {
+                        max_rel = rel;
+                        at = p;
+                    }
+                } else if s > 0.0 || e > 0.0 {
+                    one += 1;
+                }
+            }
+            eprintln!(
+                "{name} light {li} (n {:.4}, surface {:.4} m, {} points): lit by both {both}: mean |err| {:.4}, max {:.4} at ({:.4}, {:.4}, {:.4}); lit by one only {:.4}; bottom total {:.4}",
+                world.ior(MEDIUM_LIQUID, Band::Rgb),
+                zs,
+                points.len(),
+                sum_rel / both.max(1) as f64,
+                max_rel,
+                at.x,
+                at.y,
+                at.z,
+                one as f64 / points.len() as f64,
+                total_s / total_e - 1.0
+            );
+        }
+    }
+}
+
+/// A horizontal square of half-width `half_m` at height `z`, normal +z.
+fn square(z: f32, half_m: f32, label: Label) -> Mesh {
+    let h = half_m;
+    Mesh {
+        positions: vec![
+            Vec3::new(-h, -h, z),
+            Vec3::new(h, -h, z),
+            Vec3::new(h, h, z),
+            Vec3::new(-h, h, z),
+        ],
+        normals: vec![Vec3::Z; 4],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        labels: vec![label; 2],
+    }
+}
+
+/// A wide pool: a Lambertian bottom (albedo `albedo`) at z = 0 under a flat clear layer of index
+/// `n` (no absorption) whose surface is at `zs`, 4 m across so that no ray the tests trace
+/// misses it; `lights` and a uniform sky of radiance `sky`.
+fn pool(n: f32, zs: f32, albedo: f32, lights: Vec<GpuLight>, sky: f32) -> World {
+    let bottom = square(0.0, 2.0, Label::InnerBottom);
+    let surface = square(zs, 2.0, Label::LiquidSurface);
+    let diffuse = GpuMaterial {
+        kind: material_kind::DIFFUSE,
+        roughness: 1.0,
+        coat_ior: 1.0,
+        albedo_rgb: [albedo; 3],
+        albedo_ir: albedo,
+        albedo2_rgb: [albedo; 3],
+        albedo2_ir: albedo,
+        ..Default::default()
+    };
+    let interface = GpuMaterial {
+        kind: material_kind::INTERFACE,
+        roughness: rgb::LIQUID_SURFACE_ROUGHNESS,
+        coat_ior: 1.0,
+        ..Default::default()
+    };
+    let air = GpuMedium {
+        n_rgb: 1.0,
+        n_ir: 1.0,
+        ..Default::default()
+    };
+    let liquid = GpuMedium {
+        n_rgb: n,
+        n_ir: n,
+        ..Default::default()
+    };
+    World::build(
+        &[
+            // The bottom faces up into the liquid; the surface has air above, liquid below.
+            WorldPart::uniform(&bottom, 0, MEDIUM_LIQUID, 0),
+            WorldPart::uniform(&surface, 1, 0, MEDIUM_LIQUID),
+        ],
+        vec![diffuse, interface],
+        vec![air, liquid],
+        lights,
+        [sky, sky, sky, 0.0],
+    )
+}
+
+fn point_light(position: Vec3, intensity: f32) -> GpuLight {
+    GpuLight {
+        kind: light_kind::POINT,
+        samples: 1,
+        position: position.to_array(),
+        intensity: [intensity; 3],
+        ..Default::default()
+    }
+}
+
+fn settings(spp: u32) -> RgbSettings {
+    RgbSettings {
+        spp,
+        seed: 7,
+        frame: 0,
+        max_bounces: 8,
+        exposure: 1.0,
+        noise_read_std: 0.0,
+        noise_shot_gain: 0.0,
+    }
+}
+
+/// Radiance of one camera ray, sample `index` of `count`.
+fn sample(
+    world: &World,
+    surface: Option<&FreeSurface>,
+    origin: Vec3,
+    dir: Vec3,
+    index: u32,
+    count: u32,
+) -> Vec3 {
+    let mut rng = SampleRng::new(7, 0, 0, index);
+    let mut rays = 0;
+    rgb::radiance(
+        world,
+        surface,
+        origin,
+        dir,
+        &settings(count),
+        Stratum { index, count },
+        &mut rng,
+        &mut rays,
+    )
+}
+
+#[test]
+fn a_bottom_under_water_lit_by_a_point_light_reads_the_ray_tube_irradiance_over_n_squared() {
+    // Point light b = 0.6 m above water (n = 1.333), bottom a = 0.05 m below the surface, albedo
+    // 0.5, no sky; camera rays straight down onto P at 0–0.6 m from the light's foot (incidence
+    // 0–45° in air). Closed form: L = T(0) · (1/n²) · ρ/π · I · T(θ_air) · J with J from the
+    // bisection oracle (photon-checked above), on axis J = 1/(b + a/n)². The camera ray's
+    // reflected branch sees the black sky. Deterministic (no random choice on this path): the
+    // bound covers f32 rounding and the 1e-5 m ray offsets (≲ 3e-5 relative).
+    let (n, zs, b, rho, intensity) = (1.333f32, 0.05f32, 0.6f32, 0.5f32, 2.0f32);
+    let light = Vec3::new(0.0, 0.0, zs + b);
+    let world = pool(n, zs, rho, vec![point_light(light, intensity)], 0.0);
+    let surface = FreeSurface::Flat { z_m: zs };
+    let t0 = 1.0 - fresnel_textbook(1.0, 1.0, n as f64);
+    for r in [0.0f32, 0.05, 0.2, 0.4, 0.6] {
+        let p = Vec3::new(r, 0.3 * r, 0.0);
+        let origin = p + Vec3::Z * 0.4;
+        let got = sample(&world, Some(&surface), origin, -Vec3::Z, 0, 1).y as f64;
+        let path = flat_path(
+            light.as_dvec3(),
+            p.as_dvec3(),
+            DVec3::Z,
+            zs as f64,
+            n as f64,
+        );
+        if r == 0.0 {
+            let paraxial = 1.0 / (b as f64 + zs as f64 / n as f64).powi(2);
+            assert!(
+                (path.j / paraxial - 1.0).abs() < 1e-6,
+                "on-axis J {}",
+                path.j
+            );
+        }
+        let t_air = 1.0 - fresnel_textbook(path.cos_air, 1.0, n as f64);
+        let expected = t0 / (n as f64).powi(2) * rho as f64 / std::f64::consts::PI
+            * intensity as f64
+            * t_air
+            * path.j;
+        // The straight shadow ray (rgb::render) for comparison: cos/d², Fresnel at its angle.
+        let straight = sample(&world, None, origin, -Vec3::Z, 0, 1).y as f64;
+        eprintln!(
+            "r {r:.2} m: {got:.6e} vs closed form {expected:.6e} (ratio {:.6}); straight shadow ray {:.4}",
+            got / expected,
+            straight / expected
+        );
+        assert!(
+            (got / expected - 1.0).abs() < 1e-4,
+            "r {r}: {got} vs {expected}"
+        );
+    }
+}
+
+/// Hemispherical (cosine-weighted) Fresnel reflectance from air into index `n`, by the midpoint
+/// rule: R̄ = ∫₀¹ R(μ) 2μ dμ.
+fn hemispherical_reflectance(n: f64) -> f64 {
+    let steps = 100_000;
+    (0..steps)
+        .map(|i| {
+            let mu = (i as f64 + 0.5) / steps as f64;
+            fresnel_textbook(mu, 1.0, n) * 2.0 * mu / steps as f64
+        })
+        .sum()
+}
+
+#[test]
+fn a_bottom_under_water_in_a_uniform_sky_sees_the_snell_window() {
+    // Uniform sky L = 1, no lights, bottom 0.05 m under water (n = 1.333) and under oil
+    // (n = 1.47), albedo 0.6, camera ray straight down. Exact: the sky's light in the liquid fills
+    // the Snell window with radiance n² L T; by étendue (n² cos θ dω conserved) the bottom's
+    // irradiance is E = π L (1 − R̄), R̄ the hemispherical reflectance seen from air (0.066 for
+    // water), so the pixel reads R(0) · L (the camera ray's reflection off the surface)
+    // + T(0) · ρ L (1 − R̄) / n². The renderer's straight cosine-weighted ray from the bottom
+    // gives E/n² (TIR beyond the critical angle), and no n² factor is applied to it: exact in
+    // expectation. Bound: 4 standard errors of the mean of 16384 samples (taken as independent;
+    // stratification only narrows it).
+    for n in [1.333f32, 1.47] {
+        let (zs, rho) = (0.05f32, 0.6f32);
+        let world = pool(n, zs, rho, vec![], 1.0);
+        let surface = FreeSurface::Flat { z_m: zs };
+        let origin = Vec3::new(0.01, 0.02, zs + 0.3);
+        let count = 16384;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for i in 0..count {
+            let v = sample(&world, Some(&surface), origin, -Vec3::Z, i, count).y as f64;
+            sum += v;
+            sum2 += v * v;
+        }
+        let mean = sum / count as f64;
+        let sigma = ((sum2 / count as f64 - mean * mean).max(0.0) / count as f64).sqrt();
+        let r0 = fresnel_textbook(1.0, 1.0, n as f64);
+        let r_hemi = hemispherical_reflectance(n as f64);
+        let expected = r0 + (1.0 - r0) * rho as f64 * (1.0 - r_hemi) / (n as f64).powi(2);
+        eprintln!(
+            "n {n}: R̄ {r_hemi:.5}, pixel {mean:.5} ± {sigma:.5} vs Snell window {expected:.5} (ratio {:.4})",
+            mean / expected
+        );
+        assert!(
+            (mean - expected).abs() <= 4.0 * sigma,
+            "n {n}: {mean} vs {expected} (σ {sigma})"
+        );
+    }
+    // The textbook figure for water: R̄ = 0.066.
+    assert!((hemispherical_reflectance(1.333) - 0.066).abs() < 0.001);
+}
+
+/// FNV-1a of an 8-bit image.
+fn image_hash(rgb: &[[u8; 3]]) -> u64 {
+    rgb.iter()
+        .flatten()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+}
+
+#[test]
+fn a_dry_mug_renders_bit_identically_to_the_code_before_the_n2_law() {
+    // The mug of mug_water.toml emptied, 64 × 48 at 4 spp: every shaded point is in air, so the
+    // index ratio is 1 and never multiplied, and no shadow ray meets a liquid. The hash is of the
+    // image rendered by the code before issue 24 (commit 75e3309) on this machine's libm; with
+    // and without the surface argument alike.
+    let root = common::root();
+    let text = std::fs::read_to_string(root.join("scenes/mug_water.toml"))
+        .unwrap()
+        .replace("fill_fraction = 0.75", "fill_height_m = 0.0");
+    let scene = common::load_text(&text, 64, 48, 4);
+    assert!(scene.surface.is_none());
+    let frame = rgb::render(
+        &scene.world,
+        &scene.camera,
+        &scene.rgb,
+        &RayCounter::default(),
+        &|| {},
+    );
+    assert_eq!(image_hash(&frame.rgb), 0x8682_db87_f17a_55cd);
+}
+
+#[test]
+fn table_pixels_of_a_wet_mug_are_unchanged_by_the_refracted_connection() {
+    // mug_water at 64 × 48, 4 spp, rendered with straight shadow rays and with the refracted
+    // connection: only pixels whose path shades a point in the liquid may differ, and those
+    // must (the mug's wetted bottom is in view).
+    let root = common::root();
+    let scene = common::load(&root.join("scenes/mug_water.toml"), 64, 48, 4);
+    let straight = rgb::render(
+        &scene.world,
+        &scene.camera,
+        &scene.rgb,
+        &RayCounter::default(),
+        &|| {},
+    );
+    let through = rgb::render_through(
+        &scene.world,
+        scene.surface.as_ref(),
+        &scene.camera,
+        &scene.rgb,
+        &RayCounter::default(),
+        &|| {},
+    );
+    let (mut table_equal, mut table, mut surface_differ, mut surface) = (0, 0, 0, 0);
+    for (i, label) in straight.labels.iter().enumerate() {
+        let same = straight.rgb[i] == through.rgb[i];
+        if *label == Label::Table as u8 || *label == Label::Background as u8 {
+            table += 1;
+            table_equal += same as usize;
+        } else if *label == Label::LiquidSurface as u8 {
+            surface += 1;
+            surface_differ += (!same) as usize;
+        }
+    }
+    eprintln!("table/background {table_equal} of {table} equal; liquid surface pixels {surface_differ} of {surface} differ");
+    assert_eq!(table_equal, table);
+    assert!(surface > 20 && surface_differ * 2 > surface);
+}
