@@ -1,8 +1,10 @@
 // Mirrors src/sensor/rgb.rs: the RGB camera's light transport, one thread per pixel. Specular
 // chains split at clear interfaces into a refracted path and a Fresnel-weighted reflected branch
 // (a stack of MAX_BRANCHES in function memory, LIFO as the CPU's SmallVec); diffuse and glazed surfaces get
-// direct light with attenuated shadow rays, one cosine-weighted environment ray and the glaze's
-// mirror reflection. Also the RGB camera's ground truth.
+// direct light with attenuated (straight) shadow rays, one cosine-weighted environment ray
+// (refracted out of the liquid from points in it) and the glaze's mirror reflection; light shaded
+// in a medium of another index than the camera's carries (n_camera/n_here)², the n² law of
+// radiance. Also the RGB camera's ground truth.
 
 @group(0) @binding(5) var<storage, read> tri_normals: array<TriNormals>;
 @group(0) @binding(6) var<storage, read> lights: array<Light>;
@@ -141,6 +143,37 @@ fn scatter_interface_rgb(h: Hit, dir: vec3<f32>, u: f32) -> Scatter {
         return Scatter(h.point - h.normal * RAY_EPSILON_M, t);
     }
     return Scatter(h.point + h.normal * RAY_EPSILON_M, reflect_dir(dir, h.normal));
+}
+
+const MAX_ENVIRONMENT_INTERFACES: u32 = 8u;
+
+// rgb::environment_through_liquid: the environment ray from a point in the liquid, refracted at
+// clear interfaces (mirrored under TIR) to infinity; 0 on anything opaque or when trapped.
+fn environment_through_liquid(start: vec3<f32>, dir_in: vec3<f32>) -> vec3<f32> {
+    var origin = start;
+    var dir = dir_in;
+    var t = vec3<f32>(1.0);
+    var result = vec3<f32>(0.0);
+    var walking = true;
+    for (var k = 0u; k < MAX_ENVIRONMENT_INTERFACES && walking; k++) {
+        let hit = intersect(origin, dir, INF);
+        if !hit.found {
+            result = t;
+            walking = false;
+        } else if !is_clear_interface_rgb(hit) {
+            walking = false;
+        } else {
+            t *= absorb_rgb(incoming_medium(hit), hit.t);
+            let eta = media[incoming_medium(hit)].n_rgb / media[outgoing_medium(hit)].n_rgb;
+            let s = scatter_interface_rgb(hit, dir, 1.0);
+            if dot(s.dir, hit.normal) < 0.0 {
+                t *= 1.0 - fresnel_dielectric(-dot(dir, hit.normal), eta); // refracted
+            }
+            origin = s.origin;
+            dir = s.dir;
+        }
+    }
+    return result;
 }
 
 // Stratum::cell: cell k of per_sample cells of this sample, a permuted index over all of the
@@ -283,7 +316,12 @@ fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, cou
     let wi = cosine_sample(s.ns, uv.x, uv.y);
     var environment = vec3<f32>(0.0);
     if dot(wi, h.normal) > 0.0 {
-        let t = transmittance_rgb(p, p + wi * 1.0e3);
+        var t = vec3<f32>(0.0);
+        if incoming_medium(h) == MEDIUM_LIQUID {
+            t = environment_through_liquid(p, wi);
+        } else {
+            t = transmittance_rgb(p, p + wi * 1.0e3);
+        }
         var coat = 1.0;
         if s.has_coat {
             coat = 1.0 - fresnel_dielectric(dot(s.ns, wi), 1.0 / s.coat_ior);

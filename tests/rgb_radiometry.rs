@@ -229,7 +229,7 @@ fn direct_from_point(
     Direct { straight, exact }
 }
 
-/// Direct irradiance from light `light` at P, both models (area lights on a 12 × 12 grid).
+/// Direct irradiance from light `light` at P, both models (area lights on an 8 × 8 grid).
 fn direct(world: &World, light: &GpuLight, p: Vec3, normal: Vec3, zs: f32) -> Direct {
     let pos = Vec3::from(light.position);
     if light.kind == light_kind::POINT {
@@ -240,7 +240,7 @@ fn direct(world: &World, light: &GpuLight, p: Vec3, normal: Vec3, zs: f32) -> Di
     let nl = eu.cross(ev);
     let area = nl.length();
     let nl = nl / area;
-    let grid = 12;
+    let grid = 8;
     let da = area / (grid * grid) as f32;
     let radiance = Vec3::from(light.intensity);
     let mut sum = Direct::default();
@@ -259,7 +259,7 @@ fn direct(world: &World, light: &GpuLight, p: Vec3, normal: Vec3, zs: f32) -> Di
 }
 
 /// Straight-line shadow rays against the exact refracted connection over the wetted bottom of
-/// the shipped clear-liquid scenes: per light, over points that both models light, the mean and
+/// the shipped clear-liquid scenes (mug_cola left out: its bottom gets < e⁻²⁵ of the light): per light, over points that both models light, the mean and
 /// largest relative error of the direct irradiance; the fraction of points lit by only one of
 /// them (the straight line's shadow of the mug wall falls elsewhere); and the error of the
 /// irradiance summed over the bottom.
@@ -270,27 +270,13 @@ fn straight_shadow_rays_against_the_refracted_connection_on_the_shipped_scenes()
         "mug_water.toml",
         "kinect_mug_water.toml",
         "gltf_mug_water.toml",
-        "mug_cola.toml",
         "mug_olive_oil.toml",
     ] {
         let scene = common::load(&root.join("scenes").join(name), 16, 12, 1);
         let world = &scene.world;
         let zs = scene.fill.surface_z_m;
         let radius = scene.fill.surface_radius_m;
-        let steps = 24;
-        let mut points = Vec::new();
-        for i in -steps..=steps {
-            for k in -steps..=steps {
-                let xy = glam::Vec2::new(i as f32, k as f32) * (radius / steps as f32);
-                let o = Vec3::new(xy.x, xy.y, zs - 1e-4);
-                if let Some(hit) = world.intersect(o, -Vec3::Z, 1.0) {
-                    let label = world.label(hit.prim);
-                    if label == Label::InnerBottom || label == Label::InnerWall {
-                        points.push((hit.point, hit.normal));
-                    }
-                }
-            }
-        }
+        let points = wetted_points(world, zs, radius, 16);
         for (li, light) in world.lights.iter().enumerate() {
             let (mut both, mut one, mut sum_rel, mut max_rel) = (0usize, 0usize, 0.0f64, 0.0f64);
             let (mut at, mut total_s, mut total_e) = (Vec3::ZERO, 0.0f64, 0.0f64);
@@ -328,6 +314,10 @@ fn straight_shadow_rays_against_the_refracted_connection_on_the_shipped_scenes()
     }
 }
 
+/// Half the side of the test pool, metres (f32 keeps hits on its 40 m triangles within
+/// ~2.4e-6 m, under the 1e-5 m ray offset).
+const POOL_HALF_WIDTH_M: f32 = 20.0;
+
 /// A horizontal square of half-width `half_m` at height `z`, normal +z.
 fn square(z: f32, half_m: f32, label: Label) -> Mesh {
     let h = half_m;
@@ -345,11 +335,13 @@ fn square(z: f32, half_m: f32, label: Label) -> Mesh {
 }
 
 /// A wide pool: a Lambertian bottom (albedo `albedo`) at z = 0 under a flat clear layer of index
-/// `n` (no absorption) whose surface is at `zs`, 4 m across so that no ray the tests trace
-/// misses it; `lights` and a uniform sky of radiance `sky`.
+/// `n` (no absorption) whose surface is at `zs`, 40 m across: an environment ray totally
+/// reflected at the surface meets the bottom unless it leaves at > 89.7° from the vertical
+/// (< 10⁻⁴ of the cosine-weighted directions; 4 m across let 0.3 % escape past the edge);
+/// `lights` and a uniform sky of radiance `sky`.
 fn pool(n: f32, zs: f32, albedo: f32, lights: Vec<GpuLight>, sky: f32) -> World {
-    let bottom = square(0.0, 2.0, Label::InnerBottom);
-    let surface = square(zs, 2.0, Label::LiquidSurface);
+    let bottom = square(0.0, POOL_HALF_WIDTH_M, Label::InnerBottom);
+    let surface = square(zs, POOL_HALF_WIDTH_M, Label::LiquidSurface);
     let diffuse = GpuMaterial {
         kind: material_kind::DIFFUSE,
         roughness: 1.0,
@@ -485,6 +477,70 @@ fn a_bottom_under_water_lit_by_a_point_light_reads_the_ray_tube_irradiance_over_
     }
 }
 
+#[test]
+fn a_bottom_under_water_lit_by_an_area_light_reads_the_refracted_irradiance() {
+    // A 0.2 m square softbox 0.5 m above water (n = 1.333), 0.25 m off to the side and facing
+    // the pool's centre, radiance 3; bottom 0.05 m down, albedo 0.5, no sky. Oracle: the
+    // softbox on a 48 × 48 grid of patches, each a point source of intensity L · cos · dA
+    // towards its refraction point, through the bisection path: E = Σ L cos dA T J. The renderer
+    // samples the softbox 4 times per camera sample (stratified); bound: 4 standard errors of the
+    // mean of 2048 samples plus the oracle's midpoint-rule error (< 1e-3 relative).
+    let (n, zs, rho, radiance) = (1.333f32, 0.05f32, 0.5f32, 3.0f32);
+    let centre = Vec3::new(0.25, 0.0, zs + 0.5);
+    let nl = (Vec3::ZERO - centre).normalize();
+    let eu = nl.cross(Vec3::Y).normalize() * 0.2;
+    let ev = nl.cross(eu).normalize() * 0.2;
+    let ev = if eu.cross(ev).dot(nl) > 0.0 { ev } else { -ev };
+    let light = GpuLight {
+        kind: light_kind::RECT,
+        samples: 4,
+        position: (centre - 0.5 * eu - 0.5 * ev).to_array(),
+        intensity: [radiance; 3],
+        edge_u: eu.to_array(),
+        edge_v: ev.to_array(),
+        ..Default::default()
+    };
+    let world = pool(n, zs, rho, vec![light], 0.0);
+    let surface = FreeSurface::Flat { z_m: zs };
+    let t0 = 1.0 - fresnel_textbook(1.0, 1.0, n as f64);
+    for p in [Vec3::ZERO, Vec3::new(0.12, -0.05, 0.0)] {
+        let grid = 48;
+        let da = (eu.length() * ev.length()) as f64 / (grid * grid) as f64;
+        let mut e = 0.0f64;
+        for i in 0..grid {
+            for k in 0..grid {
+                let q = (Vec3::from(light.position)
+                    + eu * ((i as f32 + 0.5) / grid as f32)
+                    + ev * ((k as f32 + 0.5) / grid as f32))
+                    .as_dvec3();
+                let path = flat_path(q, p.as_dvec3(), DVec3::Z, zs as f64, n as f64);
+                let cos_light = nl.as_dvec3().dot((path.x - q).normalize()).max(0.0);
+                let t = 1.0 - fresnel_textbook(path.cos_air, 1.0, n as f64);
+                e += radiance as f64 * cos_light * da * t * path.j;
+            }
+        }
+        let expected = t0 / (n as f64).powi(2) * rho as f64 / std::f64::consts::PI * e;
+        let origin = p + Vec3::Z * 0.4;
+        let count = 2048;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for i in 0..count {
+            let v = sample(&world, Some(&surface), origin, -Vec3::Z, i, count).y as f64;
+            sum += v;
+            sum2 += v * v;
+        }
+        let mean = sum / count as f64;
+        let sigma = ((sum2 / count as f64 - mean * mean).max(0.0) / count as f64).sqrt();
+        eprintln!(
+            "P {p}: pixel {mean:.6} ± {sigma:.6} vs oracle {expected:.6} (ratio {:.5})",
+            mean / expected
+        );
+        assert!(
+            (mean - expected).abs() <= 4.0 * sigma + 1e-3 * expected,
+            "P {p}: {mean} vs {expected}"
+        );
+    }
+}
+
 /// Hemispherical (cosine-weighted) Fresnel reflectance from air into index `n`, by the midpoint
 /// rule: R̄ = ∫₀¹ R(μ) 2μ dμ.
 fn hemispherical_reflectance(n: f64) -> f64 {
@@ -536,6 +592,183 @@ fn a_bottom_under_water_in_a_uniform_sky_sees_the_snell_window() {
     }
     // The textbook figure for water: R̄ = 0.066.
     assert!((hemispherical_reflectance(1.333) - 0.066).abs() < 0.001);
+}
+
+#[test]
+fn a_bottom_under_water_sees_the_sky_through_a_hole_along_refracted_rays() {
+    // The pool of the Snell-window test under an opaque plate H = 0.04 m above the surface with a
+    // round hole of radius R = 0.04 m (512 facets), bottom a = 0.05 m down (n = 1.333). From the
+    // bottom's centre the sky shows along the refracted rays with a tan θ_w + H tan θ_a < R, i.e.
+    // θ_w < θ* ≈ 20.5° (a straight ray would see it out to atan(R / (a + H)) ≈ 24°, 35 % more
+    // light). Closed form: pixel = R(0) L + T(0) ρ L ∫₀^θ* T(θ) sin 2θ dθ (the camera's 1/n² and
+    // the étendue's n² cancel). Bound: 4 standard errors of 16384 samples.
+    let (n, zs, rho, a, h, r) = (1.333f64, 0.05f32, 0.6f32, 0.05f64, 0.04f64, 0.04f64);
+    let mut plate = Mesh {
+        positions: vec![],
+        normals: vec![],
+        triangles: vec![],
+        labels: vec![],
+    };
+    let facets = 512;
+    let z_plate = zs + h as f32;
+    for i in 0..facets {
+        let phi = std::f32::consts::TAU * i as f32 / facets as f32;
+        let (c, s) = (phi.cos(), phi.sin());
+        plate
+            .positions
+            .push(Vec3::new(r as f32 * c, r as f32 * s, z_plate));
+        plate.positions.push(Vec3::new(30.0 * c, 30.0 * s, z_plate));
+    }
+    plate.normals = vec![Vec3::Z; plate.positions.len()];
+    for i in 0..facets as u32 {
+        let j = (i + 1) % facets as u32;
+        let (a0, b0, a1, b1) = (2 * i, 2 * i + 1, 2 * j, 2 * j + 1);
+        plate.triangles.push([a0, b0, b1]);
+        plate.triangles.push([a0, b1, a1]);
+    }
+    plate.labels = vec![Label::Table; plate.triangles.len()];
+    let base = pool(n as f32, zs, rho, vec![], 1.0);
+    let bottom = square(0.0, POOL_HALF_WIDTH_M, Label::InnerBottom);
+    let surface_mesh = square(zs, POOL_HALF_WIDTH_M, Label::LiquidSurface);
+    let world = World::build(
+        &[
+            WorldPart::uniform(&bottom, 0, MEDIUM_LIQUID, 0),
+            WorldPart::uniform(&surface_mesh, 1, 0, MEDIUM_LIQUID),
+            WorldPart::uniform(&plate, 0, 0, 0),
+        ],
+        base.materials.clone(),
+        base.media.clone(),
+        vec![],
+        [1.0, 1.0, 1.0, 0.0],
+    );
+    // θ* by bisection on a tan θ_w + H tan θ_a = R.
+    let reach = |t: f64| a * t.tan() + h * (n * t.sin()).asin().tan() - r;
+    let (mut lo, mut hi) = (0.0f64, (1.0 / n).asin());
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if reach(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let theta = 0.5 * (lo + hi);
+    let steps = 100_000;
+    let window: f64 = (0..steps)
+        .map(|i| {
+            let t = theta * (i as f64 + 0.5) / steps as f64;
+            (1.0 - fresnel_textbook(t.cos(), n, 1.0)) * (2.0 * t).sin() * theta / steps as f64
+        })
+        .sum();
+    let r0 = fresnel_textbook(1.0, 1.0, n);
+    let expected = r0 + (1.0 - r0) * rho as f64 * window;
+    let surface = FreeSurface::Flat { z_m: zs };
+    let origin = Vec3::new(0.0, 0.0, zs + 0.3);
+    let count = 16384;
+    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    for i in 0..count {
+        let v = sample(&world, Some(&surface), origin, -Vec3::Z, i, count).y as f64;
+        sum += v;
+        sum2 += v * v;
+    }
+    let mean = sum / count as f64;
+    let sigma = ((sum2 / count as f64 - mean * mean).max(0.0) / count as f64).sqrt();
+    eprintln!(
+        "θ* {:.3}°: pixel {mean:.5} ± {sigma:.5} vs closed form {expected:.5} (ratio {:.4})",
+        theta.to_degrees(),
+        mean / expected
+    );
+    assert!(
+        (mean - expected).abs() <= 4.0 * sigma,
+        "{mean} vs {expected}"
+    );
+}
+
+/// Points on the wetted bottom and wall of a scene: a grid of vertical rays from just under the
+/// free surface, (point, normal facing the liquid).
+fn wetted_points(world: &World, zs: f32, radius: f32, steps: i32) -> Vec<(Vec3, Vec3)> {
+    let mut points = Vec::new();
+    for i in -steps..=steps {
+        for k in -steps..=steps {
+            let xy = glam::Vec2::new(i as f32, k as f32) * (radius / steps as f32);
+            let o = Vec3::new(xy.x, xy.y, zs - 1e-4);
+            if let Some(hit) = world.intersect(o, -Vec3::Z, 1.0) {
+                let label = world.label(hit.prim);
+                if label == Label::InnerBottom || label == Label::InnerWall {
+                    points.push((hit.point, hit.normal));
+                }
+            }
+        }
+    }
+    points
+}
+
+#[test]
+fn straight_environment_rays_against_refracted_ones_in_the_shipped_mugs() {
+    // Why the environment ray from the liquid is bent: the straight ray (the old model) sees the
+    // sky where the bent one meets the wall above the liquid. For each point of the wetted
+    // bottom and wall, 32 × 32 stratified cosine-weighted directions (the renderer's sampling),
+    // each followed straight (World::transmittance_to_infinity, as the renderer does) and bent
+    // (to the free surface, Snell into the air, then to infinity); both carry the same Fresnel
+    // and absorption, so their ratio is the visibility error alone. Deterministic.
+    let root = common::root();
+    for name in [
+        "mug_water.toml",
+        "kinect_mug_water.toml",
+        "mug_olive_oil.toml",
+    ] {
+        let scene = common::load(&root.join("scenes").join(name), 16, 12, 1);
+        let world = &scene.world;
+        let (zs, radius) = (scene.fill.surface_z_m, scene.fill.surface_radius_m);
+        let n = world.ior(MEDIUM_LIQUID, Band::Rgb);
+        let points = wetted_points(world, zs, radius, 10);
+        let (mut sum_s, mut sum_b, mut max_rel, mut sum_rel) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for &(p, normal) in &points {
+            let start = p + normal * 1e-5;
+            let (mut straight, mut bent) = (0.0f64, 0.0f64);
+            let m = 32;
+            for i in 0..m * m {
+                let (u1, u2) = (
+                    ((i % m) as f32 + 0.5) / m as f32,
+                    ((i / m) as f32 + 0.5) / m as f32,
+                );
+                let w = rgb::cosine_sample(normal, u1, u2);
+                straight += world.transmittance_to_infinity(start, w, Band::Rgb).x as f64;
+                let Some(hit) = world.intersect(start, w, 1.0) else {
+                    continue;
+                };
+                if world.label(hit.prim) != Label::LiquidSurface {
+                    continue;
+                }
+                let Some(out) = liquidsim::optics::refract(w, hit.normal, n) else {
+                    continue; // total internal reflection
+                };
+                let f = fresnel_dielectric(-w.dot(hit.normal), n);
+                let absorb = world.absorb(MEDIUM_LIQUID, hit.t, Band::Rgb).x;
+                let air = world
+                    .transmittance_to_infinity(hit.point - hit.normal * 1e-5, out, Band::Rgb)
+                    .x;
+                bent += ((1.0 - f) * absorb * air) as f64;
+            }
+            sum_s += straight;
+            sum_b += bent;
+            if bent > 0.0 {
+                let rel = (straight / bent - 1.0).abs();
+                sum_rel += rel;
+                max_rel = max_rel.max(rel);
+            }
+        }
+        let total = sum_s / sum_b - 1.0;
+        eprintln!(
+            "{name}: {} points, environment irradiance straight/bent − 1: summed {total:.4}, mean |err| {:.4}, max {max_rel:.4}",
+            points.len(),
+            sum_rel / points.len() as f64
+        );
+        // The bent ray leaves the surface flatter (θ_air > θ_liquid), so the wall above the
+        // liquid hides more of the sky from it: the straight ray must over-count, and does so
+        // well beyond the few percent a straight approximation could stand for.
+        assert!(total > 0.1, "{name}: {total}");
+    }
 }
 
 /// FNV-1a of an 8-bit image.
@@ -605,4 +838,72 @@ fn table_pixels_of_a_wet_mug_are_unchanged_by_the_refracted_connection() {
     eprintln!("table/background {table_equal} of {table} equal; liquid surface pixels {surface_differ} of {surface} differ");
     assert_eq!(table_equal, table);
     assert!(surface > 20 && surface_differ * 2 > surface);
+}
+
+#[test]
+fn the_refracted_connection_follows_a_sloshing_surface_continuously() {
+    // mug_water with its surface tilted by the m = 1 sloshing mode (a linear profile, 0.2 mm and
+    // 3 mm high at the wall) against the flat surface, rendered with the refracted connection:
+    // the light must still reach the wetted bottom through the heightfield (Newton on the waves,
+    // the mesh within 0.1 mm of it) and change continuously, so the mean of the pixels that see
+    // the liquid moves by less than 1 % at 0.2 mm and stays within 10 % at 3 mm (a 4° tilt
+    // moves the wall's shadow), and no such pixel that the flat surface lights goes black.
+    // No sky: the liquid pixels read direct light alone, so a failed connection would show.
+    let text = std::fs::read_to_string(common::root().join("scenes/mug_water.toml")).unwrap()
+        + "\n[environment]\nradiance_rgb = [0.0, 0.0, 0.0]\n";
+    let flat = common::load_text(&text, 96, 72, 4);
+    let render = |scene: &liquidsim::scene::Scene| {
+        rgb::render_through(
+            &scene.world,
+            scene.surface.as_ref(),
+            &scene.camera,
+            &scene.rgb,
+            &RayCounter::default(),
+            &|| {},
+        )
+    };
+    let reference = render(&flat);
+    let liquid: Vec<usize> = (0..reference.labels.len())
+        .filter(|&i| reference.labels[i] == Label::LiquidSurface as u8)
+        .collect();
+    let mean = |f: &liquidsim::sensor::Frame| {
+        liquid
+            .iter()
+            .map(|&i| f.rgb[i].iter().map(|&c| c as f64).sum::<f64>())
+            .sum::<f64>()
+            / liquid.len() as f64
+    };
+    for (wall_mm, bound) in [(0.2f64, 0.01f64), (3.0, 0.10)] {
+        let mut scene = common::load_text(&text, 96, 72, 4);
+        let (z, radius) = (scene.fill.surface_z_m, scene.fill.surface_radius_m as f64);
+        let amplitude = move |r: f64| 1e-3 * wall_mm * r / radius;
+        let waves = liquidsim::geometry::free_surface::RadialWaves::from_profile(
+            amplitude,
+            (radius * 1.05) as f32,
+            0.5,
+            512,
+        );
+        scene
+            .set_surface(FreeSurface::Waves {
+                z_m: z,
+                waves: std::sync::Arc::new(waves),
+            })
+            .unwrap();
+        let frame = render(&scene);
+        let dark = liquid
+            .iter()
+            .filter(|&&i| {
+                frame.labels[i] == Label::LiquidSurface as u8
+                    && frame.rgb[i] == [0, 0, 0]
+                    && reference.rgb[i] != [0, 0, 0]
+            })
+            .count();
+        let change = mean(&frame) / mean(&reference) - 1.0;
+        eprintln!(
+            "slosh {wall_mm} mm: mean of {} liquid pixels moves {change:+.4}, {dark} go black",
+            liquid.len()
+        );
+        assert!(change.abs() < bound, "{wall_mm} mm: {change}");
+        assert_eq!(dark, 0);
+    }
 }

@@ -1,6 +1,8 @@
 //! The RGB camera on the GPU (`shaders/rgb.wgsl`): the same light transport and ground truth as
-//! [`crate::sensor::rgb::render`], in bands of rows so that long frames report progress and no
-//! single dispatch runs for long (drivers reset a GPU that hangs on one for seconds).
+//! [`crate::sensor::rgb::render`] (straight shadow rays: the kernel has no free surface to connect
+//! lights through, unlike [`crate::sensor::rgb::render_through`]), in bands of rows so that long
+//! frames report progress and no single dispatch runs for long (drivers reset a GPU that hangs on
+//! one for seconds).
 
 use super::kernels::Kernels;
 use super::sensor::gpu_camera;

@@ -13,8 +13,9 @@
 //! surface along the refracted path when the surface is known ([`render_through`]): Fermat's
 //! refraction point, the Fresnel transmittance at its true incidence and the ray tube's
 //! section ([`ray_tube_section`]) in place of d². Without it ([`render`], and the GPU kernel),
-//! shadow rays run straight, attenuated but not bent. The environment ray runs straight in
-//! both: under a flat surface and a uniform sky that is exact once the (n₀/n₁)² is left off it.
+//! shadow rays run straight, attenuated but not bent. The environment ray from a point in the
+//! liquid is refracted out along the mesh in both, and carries no index factor: its (n₁/n_far)²
+//! of étendue cancels the camera's (n₀/n₁)².
 
 use super::camera::PinholeCamera;
 use super::connection::{ray_tube_section, refraction_point};
@@ -514,16 +515,22 @@ fn shade_diffuse(
         }
     }
     // Environment: one cosine-weighted direction; the estimator is albedo · L_env · T. From a
-    // point in the liquid the straight ray stands for the refracted one; by étendue
-    // (n² cos θ dω is conserved) the radiance in the liquid is (n_here/n_far)² times the sky's,
-    // which the caller's (n_camera/n_here)² cancels exactly: neither is applied. Under a flat
-    // surface and a uniform sky this is exact (tests/rgb_radiometry.rs).
+    // point in the liquid the ray is followed as the light comes, refracted at the free surface
+    // ([`environment_through_liquid`]): a straight one would see the sky where the mug's wall
+    // above the liquid hides it. By étendue (n² cos θ dω is conserved) the radiance in the liquid
+    // is (n_here/n_far)² times the sky's, which the caller's (n_camera/n_here)² cancels exactly:
+    // neither is applied. Under a flat surface and a uniform sky this gives the Snell window's
+    // π L (1 − R̄) (tests/rgb_radiometry.rs).
     let (u1, u2) = stratum.cell(0, 1, 23, rng);
     let wi = cosine_sample(s.ns, u1, u2);
     let mut environment = Vec3::ZERO;
     if wi.dot(hit.normal) > 0.0 {
         *rays += 1;
-        let t = world.transmittance_to_infinity(p, wi, Band::Rgb);
+        let t = if hit.incoming_medium(world) == MEDIUM_LIQUID {
+            environment_through_liquid(world, p, wi, rays)
+        } else {
+            world.transmittance_to_infinity(p, wi, Band::Rgb)
+        };
         let env = Vec3::new(
             world.environment[0],
             world.environment[1],
@@ -535,6 +542,37 @@ fn shade_diffuse(
         environment = s.albedo * env * t * coat * (1.0 - f_view);
     }
     (l_out, environment)
+}
+
+/// Most clear interfaces an environment ray from the liquid crosses before it counts as trapped.
+const MAX_ENVIRONMENT_INTERFACES: u32 = 8;
+
+/// Transmittance of the environment ray from `from` (in the liquid) along `dir`: refracted at
+/// clear interfaces (mirrored under total internal reflection), with Fresnel transmittance at
+/// each refraction and absorption along the way, to infinity; 0 if it meets anything opaque (no
+/// interreflection: the bottom, the wall) or stays trapped. The reflected parts are dropped.
+fn environment_through_liquid(world: &World, from: Vec3, dir: Vec3, rays: &mut u64) -> Vec3 {
+    let (mut origin, mut dir, mut t) = (from, dir, Vec3::ONE);
+    for k in 0..MAX_ENVIRONMENT_INTERFACES {
+        if k > 0 {
+            *rays += 1;
+        }
+        let Some(hit) = world.intersect(origin, dir, f32::INFINITY) else {
+            return t;
+        };
+        if !world.is_clear_interface(&hit, Band::Rgb) {
+            return Vec3::ZERO;
+        }
+        t *= world.absorb(hit.incoming_medium(world), hit.t, Band::Rgb);
+        let s = scatter_interface(world, &hit, dir, Band::Rgb, 1.0);
+        if s.transmitted {
+            let eta = world.ior(hit.incoming_medium(world), Band::Rgb)
+                / world.ior(hit.outgoing_medium(world), Band::Rgb);
+            t *= 1.0 - fresnel_dielectric(-dir.dot(hit.normal), eta);
+        }
+        (origin, dir) = (s.origin, s.dir);
+    }
+    Vec3::ZERO
 }
 
 /// A light point's connection to a point in the liquid through the free surface.
