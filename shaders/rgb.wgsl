@@ -1,8 +1,10 @@
 // Mirrors src/sensor/rgb.rs: the RGB camera's light transport, one thread per pixel. Specular
 // chains split at clear interfaces into a refracted path and a Fresnel-weighted reflected branch
 // (a stack of MAX_BRANCHES in function memory, LIFO as the CPU's SmallVec); diffuse and glazed surfaces get
-// direct light with attenuated shadow rays, one cosine-weighted environment ray and the glaze's
-// mirror reflection. Also the RGB camera's ground truth.
+// direct light with attenuated (straight) shadow rays, one cosine-weighted environment ray
+// (refracted out of the liquid from points in it) and the glaze's mirror reflection; light shaded
+// in a medium of another index than the camera's carries (n_camera/n_here)², the n² law of
+// radiance. Also the RGB camera's ground truth.
 
 @group(0) @binding(5) var<storage, read> tri_normals: array<TriNormals>;
 @group(0) @binding(6) var<storage, read> lights: array<Light>;
@@ -143,6 +145,37 @@ fn scatter_interface_rgb(h: Hit, dir: vec3<f32>, u: f32) -> Scatter {
     return Scatter(h.point + h.normal * RAY_EPSILON_M, reflect_dir(dir, h.normal));
 }
 
+const MAX_ENVIRONMENT_INTERFACES: u32 = 8u;
+
+// rgb::environment_through_liquid: the environment ray from a point in the liquid, refracted at
+// clear interfaces (mirrored under TIR) to infinity; 0 on anything opaque or when trapped.
+fn environment_through_liquid(start: vec3<f32>, dir_in: vec3<f32>) -> vec3<f32> {
+    var origin = start;
+    var dir = dir_in;
+    var t = vec3<f32>(1.0);
+    var result = vec3<f32>(0.0);
+    var walking = true;
+    for (var k = 0u; k < MAX_ENVIRONMENT_INTERFACES && walking; k++) {
+        let hit = intersect(origin, dir, INF);
+        if !hit.found {
+            result = t;
+            walking = false;
+        } else if !is_clear_interface_rgb(hit) {
+            walking = false;
+        } else {
+            t *= absorb_rgb(incoming_medium(hit), hit.t);
+            let eta = media[incoming_medium(hit)].n_rgb / media[outgoing_medium(hit)].n_rgb;
+            let s = scatter_interface_rgb(hit, dir, 1.0);
+            if dot(s.dir, hit.normal) < 0.0 {
+                t *= 1.0 - fresnel_dielectric(-dot(dir, hit.normal), eta); // refracted
+            }
+            origin = s.origin;
+            dir = s.dir;
+        }
+    }
+    return result;
+}
+
 // Stratum::cell: cell k of per_sample cells of this sample, a permuted index over all of the
 // pixel's cells (u32 is exact: index · prime stays far below 2³² for any spp × samples).
 fn stratum_cell(index: u32, count: u32, k: u32, per_sample: u32, prime: u32, rng: ptr<function, SampleRng>) -> vec2<f32> {
@@ -241,8 +274,15 @@ fn light_term(h: Hit, s: Surface, p: vec3<f32>, wo: vec3<f32>, f_view: f32, to: 
     return f * e;
 }
 
-// rgb::shade_diffuse.
-fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, count: u32, rng: ptr<function, SampleRng>) -> vec3<f32> {
+// shade_diffuse's (direct, environment) pair.
+struct Shading {
+    direct: vec3<f32>,
+    environment: vec3<f32>,
+}
+
+// rgb::shade_diffuse with straight shadow rays (rgb::render): the kernel has no free surface to
+// connect through.
+fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, count: u32, rng: ptr<function, SampleRng>) -> Shading {
     let p = h.point + h.normal * RAY_EPSILON_M;
     var l_out = vec3<f32>(0.0);
     for (var li = 0u; li < rgb.light_count; li++) {
@@ -271,22 +311,30 @@ fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, cou
             }
         }
     }
+    // The environment term carries no index ratio: see rgb::shade_diffuse.
     let uv = stratum_cell(index, count, 0u, 1u, 23u, rng);
     let wi = cosine_sample(s.ns, uv.x, uv.y);
+    var environment = vec3<f32>(0.0);
     if dot(wi, h.normal) > 0.0 {
-        let t = transmittance_rgb(p, p + wi * 1.0e3);
+        var t = vec3<f32>(0.0);
+        if incoming_medium(h) == MEDIUM_LIQUID {
+            t = environment_through_liquid(p, wi);
+        } else {
+            t = transmittance_rgb(p, p + wi * 1.0e3);
+        }
         var coat = 1.0;
         if s.has_coat {
             coat = 1.0 - fresnel_dielectric(dot(s.ns, wi), 1.0 / s.coat_ior);
         }
-        l_out += s.albedo * rgb.environment.xyz * t * coat * (1.0 - f_view);
+        environment = s.albedo * rgb.environment.xyz * t * coat * (1.0 - f_view);
     }
-    return l_out;
+    return Shading(l_out, environment);
 }
 
 // rgb::trace_branch. Structured control flow only (no `continue`, no return inside the loop):
 // Mesa 22's llvmpipe miscompiles divergent `continue` in this loop.
-fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>, stack: ptr<function, BranchStack>, stack_len: ptr<function, u32>) -> vec3<f32> {
+// `n_camera`: the index of the camera's medium, set at the first hit (0 until then).
+fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>, stack: ptr<function, BranchStack>, stack_len: ptr<function, u32>, n_camera: ptr<function, f32>) -> vec3<f32> {
     let env = rgb.environment.xyz;
     var origin = b.origin;
     var dir = b.dir;
@@ -299,7 +347,12 @@ fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>
             radiance += throughput * env;
             alive = false;
         } else {
-            throughput *= absorb_rgb(incoming_medium(hit), hit.t);
+            let medium = incoming_medium(hit);
+            throughput *= absorb_rgb(medium, hit.t);
+            let n_here = media[medium].n_rgb;
+            if *n_camera == 0.0 {
+                *n_camera = n_here;
+            }
             if is_clear_interface_rgb(hit) {
                 let eta = media[incoming_medium(hit)].n_rgb / media[outgoing_medium(hit)].n_rgb;
                 let f = fresnel_dielectric(-dot(dir, hit.normal), eta);
@@ -333,7 +386,14 @@ fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>
                 if surface.has_coat {
                     f_view = fresnel_dielectric(dot(surface.ns, wo), 1.0 / surface.coat_ior);
                 }
-                radiance += throughput * shade_diffuse(hit, surface, wo, f_view, index, count, rng);
+                let shading = shade_diffuse(hit, surface, wo, f_view, index, count, rng);
+                // The n² law of radiance (rgb::trace_branch).
+                var direct = shading.direct;
+                if n_here != *n_camera {
+                    let ratio = *n_camera / n_here;
+                    direct *= ratio * ratio;
+                }
+                radiance += throughput * (direct + shading.environment);
                 throughput *= f_view;
                 if max3(throughput) < MIN_THROUGHPUT {
                     alive = false;
@@ -356,11 +416,12 @@ fn radiance(origin: vec3<f32>, dir: vec3<f32>, index: u32, count: u32, rng: ptr<
     var stack: BranchStack;
     stack[0] = Branch(origin, dir, vec3<f32>(1.0), 0u);
     var stack_len = 1u;
+    var n_camera = 0.0;
     var l = vec3<f32>(0.0);
     while stack_len > 0u {
         stack_len -= 1u;
         let b = stack[stack_len];
-        l += trace_branch(b, index, count, rng, &stack, &stack_len);
+        l += trace_branch(b, index, count, rng, &stack, &stack_len, &n_camera);
     }
     return l;
 }
