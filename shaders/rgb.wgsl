@@ -1,7 +1,8 @@
 // Mirrors src/sensor/rgb.rs: the RGB camera's light transport, one thread per pixel. Specular
 // chains split at clear interfaces into a refracted path and a Fresnel-weighted reflected branch
 // (a stack of MAX_BRANCHES in function memory, LIFO as the CPU's SmallVec); diffuse and glazed surfaces get
-// direct light with attenuated (straight) shadow rays, one cosine-weighted environment ray
+// direct light (through the free surface by Fermat's refraction point for points in the liquid,
+// free_surface.wgsl; attenuated straight shadow rays elsewhere), one cosine-weighted environment ray
 // (refracted out of the liquid from points in it) and the glaze's mirror reflection; light shaded
 // in a medium of another index than the camera's carries (n_camera/n_here)², the n² law of
 // radiance. Also the RGB camera's ground truth.
@@ -9,10 +10,12 @@
 @group(0) @binding(5) var<storage, read> tri_normals: array<TriNormals>;
 @group(0) @binding(6) var<storage, read> lights: array<Light>;
 
-@group(1) @binding(0) var<uniform> rgb: RgbParams;
+@group(1) @binding(0) var<uniform> params: RgbParams;
 @group(1) @binding(1) var<storage, read_write> rgb_out: array<u32>;
 @group(1) @binding(2) var<storage, read_write> rgb_depth: array<f32>;
 @group(1) @binding(3) var<storage, read_write> rgb_label: array<u32>;
+// The sloshing surface (free_surface.wgsl, gpu::sensor::wave_table) when `params.wave_samples` > 0.
+@group(1) @binding(4) var<storage, read> waves: array<f32>;
 
 const LIQUID_SURFACE_ROUGHNESS: f32 = 0.03;
 const MIN_THROUGHPUT: f32 = 1e-3;
@@ -253,7 +256,19 @@ fn cosine_sample(n: vec3<f32>, u1: f32, u2: f32) -> vec3<f32> {
     return normalize(t * (r * cos(phi)) + bt * (r * sin(phi)) + n * sqrt(max(1.0 - u1, 0.0)));
 }
 
-// One light sample of shade_diffuse's `add_light`.
+// shade_diffuse's `brdf_times`: radiance leaving towards wo for irradiance e (at the surface)
+// arriving from wi.
+fn brdf_times(s: Surface, wo: vec3<f32>, f_view: f32, wi: vec3<f32>, cos_l: f32, e: vec3<f32>) -> vec3<f32> {
+    var f = s.albedo * (1.0 / PI);
+    if s.has_coat {
+        f *= 1.0 - fresnel_dielectric(cos_l, 1.0 / s.coat_ior);
+        f *= 1.0 - f_view;
+        f += vec3<f32>(ggx_specular(s.ns, wo, wi, s.roughness, s.coat_ior));
+    }
+    return f * e;
+}
+
+// One light sample of shade_diffuse's `add_light` (the straight shadow ray).
 fn light_term(h: Hit, s: Surface, p: vec3<f32>, wo: vec3<f32>, f_view: f32, to: vec3<f32>, e0: vec3<f32>) -> vec3<f32> {
     let wi = normalize(to - p);
     let cos_l = dot(s.ns, wi);
@@ -264,14 +279,58 @@ fn light_term(h: Hit, s: Surface, p: vec3<f32>, wo: vec3<f32>, f_view: f32, to: 
     if all(t == vec3<f32>(0.0)) {
         return vec3<f32>(0.0);
     }
-    let e = e0 * t * cos_l;
-    var f = s.albedo * (1.0 / PI);
-    if s.has_coat {
-        f *= 1.0 - fresnel_dielectric(cos_l, 1.0 / s.coat_ior);
-        f *= 1.0 - f_view;
-        f += vec3<f32>(ggx_specular(s.ns, wo, wi, s.roughness, s.coat_ior));
+    return brdf_times(s, wo, f_view, wi, cos_l, e0 * t * cos_l);
+}
+
+// rgb::LightConnection.
+struct LightConnection {
+    found: bool,
+    wi: vec3<f32>,
+    cos_l: f32,
+    dir_from_light: vec3<f32>,
+    // Irradiance at P per unit radiant intensity, 1/m² per channel.
+    gain: vec3<f32>,
+}
+
+fn no_light_connection() -> LightConnection {
+    var c: LightConnection;
+    c.found = false;
+    return c;
+}
+
+// rgb::connected_light: the light point q (in air) reaches p (in the liquid, shading normal ns)
+// through the free surface at Fermat's refraction point, with the Fresnel transmittance at its
+// true incidence, absorption and the ray tube's section in place of d².
+fn connected_light(h: Hit, p: vec3<f32>, ns: vec3<f32>, q: vec3<f32>) -> LightConnection {
+    let n_liquid = media[MEDIUM_LIQUID].n_rgb;
+    let solved = refraction_point(p, q, n_liquid);
+    if solved.w == 0.0 {
+        return no_light_connection();
     }
-    return f * e;
+    let x = solved.xyz;
+    let to_x = x - p;
+    let len_liquid = length(to_x);
+    let wi = to_x / len_liquid;
+    let cos_l = dot(ns, wi);
+    if cos_l <= 0.0 || dot(h.normal, wi) <= 0.0 {
+        return no_light_connection();
+    }
+    // P must see X through the liquid (the mesh within 0.1 mm of the analytic heightfield) ...
+    let at = intersect(p, wi, len_liquid + 1e-3);
+    if !at.found || tri_info[at.prim].label != LABEL_LIQUID_SURFACE || length(at.point - x) > 1e-4 {
+        return no_light_connection();
+    }
+    // ... and X the light through the air (`at.normal` faces P: step to the other side).
+    let air = transmittance_rgb(at.point - at.normal * RAY_EPSILON_M, q);
+    if all(air == vec3<f32>(0.0)) {
+        return no_light_connection();
+    }
+    let dir_from_light = normalize(x - q);
+    let up = surface_normal(x.xy);
+    let fresnel = 1.0 - fresnel_dielectric(-dot(dir_from_light, up), 1.0 / n_liquid);
+    let absorb = absorb_rgb(MEDIUM_LIQUID, len_liquid);
+    let section = ray_tube_section(p, ns, x, q, n_liquid);
+    return LightConnection(true, wi, cos_l, dir_from_light, air * absorb * (fresnel * cos_l / section));
 }
 
 // shade_diffuse's (direct, environment) pair.
@@ -280,17 +339,25 @@ struct Shading {
     environment: vec3<f32>,
 }
 
-// rgb::shade_diffuse with straight shadow rays (rgb::render): the kernel has no free surface to
-// connect through.
+// rgb::shade_diffuse: direct light through the free surface (connected_light) at points in the
+// liquid when the scene has one, along straight shadow rays elsewhere; the environment ray.
 fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, count: u32, rng: ptr<function, SampleRng>) -> Shading {
     let p = h.point + h.normal * RAY_EPSILON_M;
+    let through = params.has_surface != 0u && incoming_medium(h) == MEDIUM_LIQUID;
     var l_out = vec3<f32>(0.0);
-    for (var li = 0u; li < rgb.light_count; li++) {
+    for (var li = 0u; li < params.light_count; li++) {
         let light = lights[li];
         if light.kind == LIGHT_POINT {
-            let d = light.position - p;
-            let d2 = dot(d, d);
-            l_out += light_term(h, s, p, wo, f_view, light.position, light.intensity / d2);
+            if through {
+                let c = connected_light(h, p, s.ns, light.position);
+                if c.found {
+                    l_out += brdf_times(s, wo, f_view, c.wi, c.cos_l, light.intensity * c.gain);
+                }
+            } else {
+                let d = light.position - p;
+                let d2 = dot(d, d);
+                l_out += light_term(h, s, p, wo, f_view, light.position, light.intensity / d2);
+            }
         } else {
             let eu = light.edge_u;
             let ev = light.edge_v;
@@ -301,12 +368,24 @@ fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, cou
             for (var k = 0u; k < n; k++) {
                 let ab = stratum_cell(index, count, k, n, 29u, rng);
                 let q = light.position + ab.x * eu + ab.y * ev;
-                let d = q - p;
-                let d2 = dot(d, d);
-                let cos_light = -dot(nl, d) / sqrt(d2);
-                if cos_light > 0.0 {
-                    let e = light.intensity * cos_light * area / (d2 * f32(n));
-                    l_out += light_term(h, s, p, wo, f_view, q, e);
+                if through {
+                    // The patch's intensity towards the refraction point: L · cos · dA.
+                    let c = connected_light(h, p, s.ns, q);
+                    if c.found {
+                        let cos_light = dot(nl, c.dir_from_light);
+                        if cos_light > 0.0 {
+                            let i = light.intensity * cos_light * area / f32(n);
+                            l_out += brdf_times(s, wo, f_view, c.wi, c.cos_l, i * c.gain);
+                        }
+                    }
+                } else {
+                    let d = q - p;
+                    let d2 = dot(d, d);
+                    let cos_light = -dot(nl, d) / sqrt(d2);
+                    if cos_light > 0.0 {
+                        let e = light.intensity * cos_light * area / (d2 * f32(n));
+                        l_out += light_term(h, s, p, wo, f_view, q, e);
+                    }
                 }
             }
         }
@@ -326,7 +405,7 @@ fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, cou
         if s.has_coat {
             coat = 1.0 - fresnel_dielectric(dot(s.ns, wi), 1.0 / s.coat_ior);
         }
-        environment = s.albedo * rgb.environment.xyz * t * coat * (1.0 - f_view);
+        environment = s.albedo * params.environment.xyz * t * coat * (1.0 - f_view);
     }
     return Shading(l_out, environment);
 }
@@ -335,13 +414,13 @@ fn shade_diffuse(h: Hit, s: Surface, wo: vec3<f32>, f_view: f32, index: u32, cou
 // Mesa 22's llvmpipe miscompiles divergent `continue` in this loop.
 // `n_camera`: the index of the camera's medium, set at the first hit (0 until then).
 fn trace_branch(b: Branch, index: u32, count: u32, rng: ptr<function, SampleRng>, stack: ptr<function, BranchStack>, stack_len: ptr<function, u32>, n_camera: ptr<function, f32>) -> vec3<f32> {
-    let env = rgb.environment.xyz;
+    let env = params.environment.xyz;
     var origin = b.origin;
     var dir = b.dir;
     var throughput = b.throughput;
     var radiance = vec3<f32>(0.0);
     var alive = true;
-    for (var bounce = b.bounces; bounce <= rgb.max_bounces && alive; bounce++) {
+    for (var bounce = b.bounces; bounce <= params.max_bounces && alive; bounce++) {
         let hit = intersect(origin, dir, INF);
         if !hit.found {
             radiance += throughput * env;
@@ -437,10 +516,10 @@ fn srgb_encode(x_in: f32) -> f32 {
 // rgb::encode_pixel: optional Poisson–Gaussian noise, sRGB, 8 bits; packed r | g << 8 | b << 16.
 fn encode_pixel(linear: vec3<f32>, pixel: u32) -> u32 {
     var c = linear;
-    if rgb.noise_read_std > 0.0 || rgb.noise_shot_gain > 0.0 {
-        var rng = rng_new(rgb.seed, rgb.frame, pixel, STREAM_RGB_NOISE);
+    if params.noise_read_std > 0.0 || params.noise_shot_gain > 0.0 {
+        var rng = rng_new(params.seed, params.frame, pixel, STREAM_RGB_NOISE);
         for (var i = 0; i < 3; i++) {
-            let var_i = rgb.noise_read_std * rgb.noise_read_std + rgb.noise_shot_gain * max(c[i], 0.0);
+            let var_i = params.noise_read_std * params.noise_read_std + params.noise_shot_gain * max(c[i], 0.0);
             c[i] = c[i] + sqrt(var_i) * rng_next_gaussian(&rng);
         }
     }
@@ -453,20 +532,20 @@ fn encode_pixel(linear: vec3<f32>, pixel: u32) -> u32 {
 
 @compute @workgroup_size(TRACE_GROUP_X, TRACE_GROUP_Y)
 fn rgb_image(@builtin(global_invocation_id) id: vec3<u32>) {
-    let cam = rgb.camera;
-    let y = id.y + rgb.row_offset;
+    let cam = params.camera;
+    let y = id.y + params.row_offset;
     if id.x >= cam.width || y >= cam.height {
         return;
     }
     let pixel = y * cam.width + id.x;
     var sum = vec3<f32>(0.0);
-    for (var s = 0u; s < rgb.spp; s++) {
-        var rng = rng_new(rgb.seed, rgb.frame, pixel, s);
-        let d = stratified(s, rgb.spp, &rng);
+    for (var s = 0u; s < params.spp; s++) {
+        var rng = rng_new(params.seed, params.frame, pixel, s);
+        let d = stratified(s, params.spp, &rng);
         let dir = ray_direction(cam, f32(id.x) - 0.5 + d.x, f32(y) - 0.5 + d.y);
-        sum += radiance(cam.position.xyz, dir, s, rgb.spp, &rng);
+        sum += radiance(cam.position.xyz, dir, s, params.spp, &rng);
     }
-    rgb_out[pixel] = encode_pixel(sum / f32(rgb.spp) * rgb.exposure, pixel);
+    rgb_out[pixel] = encode_pixel(sum / f32(params.spp) * params.exposure, pixel);
     let truth = first_surface(cam, f32(id.x), f32(y));
     rgb_depth[pixel] = truth.depth;
     rgb_label[pixel] = truth.label;

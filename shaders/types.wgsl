@@ -147,7 +147,9 @@ struct RgbParams {
     noise_shot_gain: f32,
     light_count: u32,
     row_offset: u32,
-    _pad1: u32,
-    _pad2: u32,
-    _pad3: u32,
+    // The liquid's free surface (free_surface.wgsl): mean level, metres; 1 when there is one;
+    // entries of the sloshing surface's B(r) table (0: flat).
+    surface_z_m: f32,
+    has_surface: u32,
+    wave_samples: u32,
 }

@@ -256,12 +256,12 @@ pub struct GpuRgbParams {
     pub light_count: u32,
     /// First image row of this dispatch (frames render in bands of rows).
     pub row_offset: u32,
-    /// Padding to a multiple of 16 bytes.
-    pub _pad1: u32,
-    /// See `_pad1`.
-    pub _pad2: u32,
-    /// See `_pad1`.
-    pub _pad3: u32,
+    /// Mean level of the liquid's free surface, metres (`shaders/free_surface.wgsl`).
+    pub surface_z_m: f32,
+    /// 1 when the scene has a free surface: lights reach points in the liquid through it.
+    pub has_surface: u32,
+    /// Entries of the sloshing surface's B(r) table (0: flat), as in [`GpuSensorParams`].
+    pub wave_samples: u32,
 }
 
 const _: () = assert!(std::mem::size_of::<GpuCamera>() == 96);
@@ -298,5 +298,8 @@ mod tests {
         assert_eq!(offset_of!(GpuLight, edge_u), 48);
         assert_eq!(offset_of!(GpuLight, edge_v), 64);
         assert_eq!(std::mem::align_of::<obvhs::bvh2::node::Bvh2Node>(), 16);
+        // The free surface's fields sit where free_surface.wgsl's users expect them.
+        assert_eq!(offset_of!(GpuRgbParams, surface_z_m), 148);
+        assert_eq!(offset_of!(GpuRgbParams, wave_samples), 156);
     }
 }

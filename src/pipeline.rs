@@ -43,7 +43,14 @@ impl RenderStats {
 pub fn render_rgb(scene: &Scene, on_row: &(dyn Fn() + Sync)) -> (Frame, RenderStats) {
     let counter = RayCounter::default();
     let start = Instant::now();
-    let frame = rgb::render(&scene.world, &scene.camera, &scene.rgb, &counter, on_row);
+    let frame = rgb::render(
+        &scene.world,
+        scene.surface.as_ref(),
+        &scene.camera,
+        &scene.rgb,
+        &counter,
+        on_row,
+    );
     let stats = RenderStats {
         seconds: start.elapsed().as_secs_f64(),
         rays: counter.get(),
@@ -62,7 +69,14 @@ pub fn render_rgb_on(
         return Ok(render_rgb(scene, on_row));
     };
     let start = Instant::now();
-    let frame = GpuRgb::new(ctx, &scene.world, &scene.camera, &scene.rgb)?.render(on_row)?;
+    let frame = GpuRgb::new(
+        ctx,
+        &scene.world,
+        scene.surface.as_ref(),
+        &scene.camera,
+        &scene.rgb,
+    )?
+    .render(on_row)?;
     Ok((
         frame,
         RenderStats {

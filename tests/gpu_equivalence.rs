@@ -18,6 +18,7 @@ use liquidsim::gpu::sensor::GpuSensor;
 use liquidsim::gpu::GpuContext;
 use liquidsim::scene::Scene;
 use liquidsim::sensor::rgb::{self, ground_truth, RayCounter};
+use liquidsim::sensor::Frame;
 
 fn gpu() -> Option<GpuContext> {
     match GpuContext::open(false) {
@@ -188,58 +189,156 @@ fn gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes() {
         ("kinect_mug_water.toml", 16),
     ] {
         let scene = common::load(&root.join("scenes").join(name), 320, 240, spp);
-        let cpu = rgb::render(
-            &scene.world,
-            &scene.camera,
-            &scene.rgb,
-            &RayCounter::default(),
-            &|| {},
-        );
-        let mut kernel = GpuRgb::new(&ctx, &scene.world, &scene.camera, &scene.rgb).unwrap();
-        let gpu = kernel.render(&|| {}).unwrap();
-        let n = cpu.labels.len();
-        let gt_close = cpu
-            .depth_gt
-            .iter()
-            .zip(&gpu.depth_gt)
-            .filter(|(a, b)| (*a - *b).abs() <= 1e-4)
-            .count() as f64
-            / n as f64;
-        let labels = cpu
-            .labels
-            .iter()
-            .zip(&gpu.labels)
-            .filter(|(a, b)| a == b)
-            .count() as f64
-            / n as f64;
-        let channels: Vec<i32> = cpu
-            .rgb
-            .iter()
-            .zip(&gpu.rgb)
-            .flat_map(|(a, b)| (0..3).map(move |c| a[c] as i32 - b[c] as i32))
-            .collect();
-        let mae = channels.iter().map(|d| d.abs() as f64).sum::<f64>() / channels.len() as f64;
-        let far = channels.iter().filter(|d| d.abs() > 1).count() as f64 / channels.len() as f64;
-        let mean = cpu.rgb.iter().flatten().map(|&c| c as f64).sum::<f64>() / (3 * n) as f64;
-        let gmean = gpu.rgb.iter().flatten().map(|&c| c as f64).sum::<f64>() / (3 * n) as f64;
-        let exact = channels.iter().filter(|d| **d == 0).count();
-        eprintln!("{name}: gt {gt_close:.5}, labels {labels:.5}, RGB MAE {mae:.6} of mean {mean:.1} (gpu {gmean:.1}), {far:.5} of channels off by > 1, {} of {} exact", exact, channels.len());
-        assert!(gt_close >= 0.999, "{name}: ground truth {gt_close}");
-        assert!(labels >= 0.999, "{name}: labels {labels}");
-        // 8-bit sRGB: the kernel runs the CPU's transport on the same random streams, so only
-        // rounding differs (fused multiply-adds; exp, pow and cos within the GPU's ulp bounds).
-        // That flips the 8-bit rounding of an occasional channel by one step and, rarely, sends a
-        // sample across a silhouette or the critical angle. Bound: mean error ≤ 0.02 steps and at
-        // most 0.1 % of channels apart by more than one step.
-        assert!(mae <= 0.02, "{name}: RGB MAE {mae}");
-        assert!(
-            far <= 1e-3,
-            "{name}: {far} of RGB channels off by more than one step"
-        );
-        assert!(
-            (gmean - mean).abs() < 0.05,
-            "{name}: mean {gmean} vs {mean}"
-        );
+        assert_rgb_agrees(name, &compare_rgb(name, &ctx, &scene));
+    }
+}
+
+/// How a GPU RGB frame agrees with the CPU's (8-bit sRGB channels).
+struct RgbAgreement {
+    /// Fraction of pixels whose ground-truth depth agrees within 0.1 mm.
+    gt_close: f64,
+    /// Fraction of pixels with equal labels.
+    labels: f64,
+    /// Mean absolute channel difference, 8-bit steps.
+    mae: f64,
+    /// Fraction of channels apart by more than one step.
+    far: f64,
+    /// Mean channel value on the CPU and on the GPU.
+    mean: (f64, f64),
+}
+
+/// Renders `scene`'s RGB camera (with its free surface, if any) on both backends.
+fn compare_rgb(name: &str, ctx: &GpuContext, scene: &Scene) -> RgbAgreement {
+    let cpu = rgb::render(
+        &scene.world,
+        scene.surface.as_ref(),
+        &scene.camera,
+        &scene.rgb,
+        &RayCounter::default(),
+        &|| {},
+    );
+    let mut kernel = GpuRgb::new(
+        ctx,
+        &scene.world,
+        scene.surface.as_ref(),
+        &scene.camera,
+        &scene.rgb,
+    )
+    .unwrap();
+    let gpu = kernel.render(&|| {}).unwrap();
+    rgb_agreement(name, &cpu, &gpu)
+}
+
+fn rgb_agreement(name: &str, cpu: &Frame, gpu: &Frame) -> RgbAgreement {
+    let n = cpu.labels.len();
+    let gt_close = cpu
+        .depth_gt
+        .iter()
+        .zip(&gpu.depth_gt)
+        .filter(|(a, b)| (*a - *b).abs() <= 1e-4)
+        .count() as f64
+        / n as f64;
+    let labels = cpu
+        .labels
+        .iter()
+        .zip(&gpu.labels)
+        .filter(|(a, b)| a == b)
+        .count() as f64
+        / n as f64;
+    let channels: Vec<i32> = cpu
+        .rgb
+        .iter()
+        .zip(&gpu.rgb)
+        .flat_map(|(a, b)| (0..3).map(move |c| a[c] as i32 - b[c] as i32))
+        .collect();
+    let mae = channels.iter().map(|d| d.abs() as f64).sum::<f64>() / channels.len() as f64;
+    let far = channels.iter().filter(|d| d.abs() > 1).count() as f64 / channels.len() as f64;
+    let mean = |f: &Frame| f.rgb.iter().flatten().map(|&c| c as f64).sum::<f64>() / (3 * n) as f64;
+    let exact = channels.iter().filter(|d| **d == 0).count();
+    eprintln!(
+        "{name}: gt {gt_close:.5}, labels {labels:.5}, RGB MAE {mae:.6} of mean {:.2} (gpu {:.2}), {far:.5} of channels off by > 1, {exact} of {} exact",
+        mean(cpu),
+        mean(gpu),
+        channels.len()
+    );
+    RgbAgreement {
+        gt_close,
+        labels,
+        mae,
+        far,
+        mean: (mean(cpu), mean(gpu)),
+    }
+}
+
+/// 8-bit sRGB: the kernel runs the CPU's transport on the same random streams, so only rounding
+/// differs (fused multiply-adds; exp, pow and cos within the GPU's ulp bounds; f32 Newton for
+/// Fermat's refraction point against the CPU's f64). That flips the 8-bit rounding of an
+/// occasional channel by one step and, rarely, sends a sample across a silhouette, the critical
+/// angle or a shadow's edge. Bound: mean error ≤ 0.02 steps and at most 0.1 % of channels apart
+/// by more than one step.
+fn assert_rgb_agrees(name: &str, a: &RgbAgreement) {
+    assert!(a.gt_close >= 0.999, "{name}: ground truth {}", a.gt_close);
+    assert!(a.labels >= 0.999, "{name}: labels {}", a.labels);
+    assert!(a.mae <= 0.02, "{name}: RGB MAE {}", a.mae);
+    assert!(
+        a.far <= 1e-3,
+        "{name}: {} of RGB channels off by more than one step",
+        a.far
+    );
+    assert!(
+        (a.mean.1 - a.mean.0).abs() < 0.05,
+        "{name}: mean {} vs {}",
+        a.mean.1,
+        a.mean.0
+    );
+}
+
+#[test]
+fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
+    // mug_water under the m = 1 mode, 4 mm at the wall: the lights reach the wetted bottom
+    // through the tabulated heightfield (f32 Newton on the GPU, f64 on the CPU) on both
+    // backends. No sky, so the liquid's pixels read the connected direct light alone.
+    let Some(ctx) = gpu() else { return };
+    let text = std::fs::read_to_string(common::root().join("scenes/mug_water.toml")).unwrap()
+        + "\n[environment]\nradiance_rgb = [0.0, 0.0, 0.0]\n";
+    let scene = sloshing(common::load_text(&text, 160, 120, 4), 4.0, 0.7);
+    let a = compare_rgb("sloshing mug_water", &ctx, &scene);
+    assert_rgb_agrees("sloshing mug_water", &a);
+    // The connection must light the liquid (a failed Newton would leave it black on one side).
+    assert!(a.mean.0 > 5.0, "mean {}", a.mean.0);
+}
+
+#[test]
+fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
+    // GpuRgb::set_world across sloshing frames and back to the flat surface (the waves table
+    // shrinks to its header): bit-identical to a kernel built for that frame.
+    let Some(ctx) = gpu() else { return };
+    let path = common::root().join("scenes/mug_water.toml");
+    let flat = common::load(&path, 48, 36, 1);
+    let first = sloshing(common::load(&path, 48, 36, 1), 3.0, 0.0);
+    let second = sloshing(common::load(&path, 48, 36, 1), -2.0, 1.2);
+    let fresh = |s: &Scene| {
+        GpuRgb::new(&ctx, &s.world, s.surface.as_ref(), &s.camera, &s.rgb)
+            .unwrap()
+            .render(&|| {})
+            .unwrap()
+    };
+    let mut moved = GpuRgb::new(
+        &ctx,
+        &first.world,
+        first.surface.as_ref(),
+        &first.camera,
+        &first.rgb,
+    )
+    .unwrap();
+    let before = moved.render(&|| {}).unwrap();
+    for next in [&second, &flat] {
+        moved
+            .set_world(&next.world, next.surface.as_ref(), next.rgb.frame)
+            .unwrap();
+        let after = moved.render(&|| {}).unwrap();
+        assert_eq!(after.rgb, fresh(next).rgb);
+        assert_ne!(after.rgb, before.rgb);
     }
 }
 

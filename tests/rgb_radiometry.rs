@@ -463,7 +463,7 @@ fn a_bottom_under_water_lit_by_a_point_light_reads_the_ray_tube_irradiance_over_
             * intensity as f64
             * t_air
             * path.j;
-        // The straight shadow ray (rgb::render) for comparison: cos/d², Fresnel at its angle.
+        // The straight shadow ray (rgb::render without the surface) for comparison: cos/d², Fresnel at its angle.
         let straight = sample(&world, None, origin, -Vec3::Z, 0, 1).y as f64;
         eprintln!(
             "r {r:.2} m: {got:.6e} vs closed form {expected:.6e} (ratio {:.6}); straight shadow ray {:.4}",
@@ -794,6 +794,7 @@ fn a_dry_mug_renders_bit_identically_to_the_code_before_the_n2_law() {
     assert!(scene.surface.is_none());
     let frame = rgb::render(
         &scene.world,
+        None,
         &scene.camera,
         &scene.rgb,
         &RayCounter::default(),
@@ -811,12 +812,13 @@ fn table_pixels_of_a_wet_mug_are_unchanged_by_the_refracted_connection() {
     let scene = common::load(&root.join("scenes/mug_water.toml"), 64, 48, 4);
     let straight = rgb::render(
         &scene.world,
+        None,
         &scene.camera,
         &scene.rgb,
         &RayCounter::default(),
         &|| {},
     );
-    let through = rgb::render_through(
+    let through = rgb::render(
         &scene.world,
         scene.surface.as_ref(),
         &scene.camera,
@@ -853,7 +855,7 @@ fn the_refracted_connection_follows_a_sloshing_surface_continuously() {
         + "\n[environment]\nradiance_rgb = [0.0, 0.0, 0.0]\n";
     let flat = common::load_text(&text, 96, 72, 4);
     let render = |scene: &liquidsim::scene::Scene| {
-        rgb::render_through(
+        rgb::render(
             &scene.world,
             scene.surface.as_ref(),
             &scene.camera,

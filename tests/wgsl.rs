@@ -142,7 +142,8 @@ fn rgb_structs_match_their_rust_twins() {
         "RgbParams",
         size_of::<GpuRgbParams>(),
         fields!(GpuRgbParams; camera, environment, spp, seed, frame, max_bounces, exposure,
-            noise_read_std, noise_shot_gain, light_count, row_offset, _pad1, _pad2, _pad3),
+            noise_read_std, noise_shot_gain, light_count, row_offset, surface_z_m, has_surface,
+            wave_samples),
     );
 }
 

@@ -15,7 +15,7 @@ pub struct Kernels {
     pub frame_layout: wgpu::BindGroupLayout,
     /// Group 0 of the block matcher: params, image, reference, statistics, back shifts, depth.
     pub match_layout: wgpu::BindGroupLayout,
-    /// Group 1 of the RGB kernel: params, colour, depth, labels.
+    /// Group 1 of the RGB kernel: params, colour, depth, labels and the sloshing surface's table.
     pub rgb_layout: wgpu::BindGroupLayout,
     /// Workgroup shape of the tracing kernels on this adapter.
     pub group: TraceGroup,
@@ -69,6 +69,7 @@ impl Kernels {
         let match_layout = layout("match", matching);
         let mut rgb = vec![uniform_entry(0)];
         rgb.extend((1..4).map(|i| storage_entry(i, false)));
+        rgb.push(storage_entry(4, true));
         let rgb_layout = layout("rgb", rgb);
         let pipeline_layout = |label: &str, groups: &[&wgpu::BindGroupLayout]| {
             let groups: Vec<Option<&wgpu::BindGroupLayout>> =

@@ -1,15 +1,16 @@
 //! The RGB camera on the GPU (`shaders/rgb.wgsl`): the same light transport and ground truth as
-//! [`crate::sensor::rgb::render`] (straight shadow rays: the kernel has no free surface to connect
-//! lights through, unlike [`crate::sensor::rgb::render_through`]), in bands of rows so that long
-//! frames report progress and no single dispatch runs for long (drivers reset a GPU that hangs on
-//! one for seconds).
+//! [`crate::sensor::rgb::render`], lights reaching points in the liquid through the free surface
+//! (flat or sloshing, `shaders/free_surface.wgsl`), in bands of rows so that long frames report
+//! progress and no single dispatch runs for long (drivers reset a GPU that hangs on one for
+//! seconds).
 
 use super::kernels::Kernels;
-use super::sensor::gpu_camera;
+use super::sensor::{gpu_camera, wave_samples, wave_table, waves_buffer};
 use super::world::{
     bind, check_dispatch, output_buffer, read_back, staging_buffer, uniform_buffer, GpuWorld,
 };
 use super::{GpuContext, GpuError};
+use crate::geometry::FreeSurface;
 use crate::gpu_types::GpuRgbParams;
 use crate::sensor::rgb::RgbSettings;
 use crate::sensor::{Frame, PinholeCamera};
@@ -26,16 +27,19 @@ pub struct GpuRgb<'c> {
     uniform: wgpu::Buffer,
     world: GpuWorld,
     group: wgpu::BindGroup,
+    waves: wgpu::Buffer,
+    waves_len: usize,
     outputs: [wgpu::Buffer; 3],
     staging: wgpu::Buffer,
     pixels: u64,
 }
 
 impl<'c> GpuRgb<'c> {
-    /// Uploads `world` for `camera` with `settings`.
+    /// Uploads `world` and the liquid's free `surface` (if any) for `camera` with `settings`.
     pub fn new(
         ctx: &'c GpuContext,
         world: &World,
+        surface: Option<&FreeSurface>,
         camera: &PinholeCamera,
         settings: &RgbSettings,
     ) -> Result<GpuRgb<'c>, GpuError> {
@@ -54,6 +58,9 @@ impl<'c> GpuRgb<'c> {
             noise_read_std: settings.noise_read_std,
             noise_shot_gain: settings.noise_shot_gain,
             light_count: world.lights.len() as u32,
+            surface_z_m: surface.map_or(0.0, FreeSurface::mean_z),
+            has_surface: surface.is_some() as u32,
+            wave_samples: wave_samples(surface),
             ..Default::default()
         };
         let gpu_world = GpuWorld::upload(ctx, world)?;
@@ -66,11 +73,9 @@ impl<'c> GpuRgb<'c> {
                 output_buffer(ctx, "rgb_label", pixels * 4),
             ];
             let staging = staging_buffer(ctx, pixels * 12);
-            let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("rgb"),
-                layout: &kernels.rgb_layout,
-                entries: &bind(&[&uniform, &outputs[0], &outputs[1], &outputs[2]]),
-            });
+            let table = wave_table(surface);
+            let waves = waves_buffer(ctx, &table);
+            let group = rgb_group(ctx, kernels, &uniform, &outputs, &waves);
             GpuRgb {
                 ctx,
                 kernels,
@@ -78,9 +83,41 @@ impl<'c> GpuRgb<'c> {
                 uniform,
                 world: gpu_world,
                 group,
+                waves,
+                waves_len: table.len(),
                 outputs,
                 staging,
                 pixels,
+            }
+        })
+    }
+
+    /// Replaces the world and the liquid's surface of the following renders (the next frame of
+    /// a sloshing sequence) and its frame index (the noise key); the output buffers stay.
+    pub fn set_world(
+        &mut self,
+        world: &World,
+        surface: Option<&FreeSurface>,
+        frame: u32,
+    ) -> Result<(), GpuError> {
+        self.world = GpuWorld::upload(self.ctx, world)?;
+        self.params.environment = world.environment;
+        self.params.light_count = world.lights.len() as u32;
+        self.params.frame = frame;
+        self.params.surface_z_m = surface.map_or(0.0, FreeSurface::mean_z);
+        self.params.has_surface = surface.is_some() as u32;
+        self.params.wave_samples = wave_samples(surface);
+        let table = wave_table(surface);
+        let ctx = self.ctx;
+        ctx.checked(|| {
+            if table.len() == self.waves_len {
+                ctx.queue
+                    .write_buffer(&self.waves, 0, bytemuck::cast_slice(&table));
+            } else {
+                self.waves = waves_buffer(ctx, &table);
+                self.waves_len = table.len();
+                self.group =
+                    rgb_group(ctx, self.kernels, &self.uniform, &self.outputs, &self.waves);
             }
         })
     }
@@ -149,4 +186,19 @@ impl<'c> GpuRgb<'c> {
                 .collect(),
         })
     }
+}
+
+/// Group 1 of the RGB kernel.
+fn rgb_group(
+    ctx: &GpuContext,
+    kernels: &Kernels,
+    uniform: &wgpu::Buffer,
+    outputs: &[wgpu::Buffer; 3],
+    waves: &wgpu::Buffer,
+) -> wgpu::BindGroup {
+    ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("rgb"),
+        layout: &kernels.rgb_layout,
+        entries: &bind(&[uniform, &outputs[0], &outputs[1], &outputs[2], waves]),
+    })
 }

@@ -110,14 +110,14 @@ pub fn sensor_params(
 }
 
 /// Entries of the B(r) table in the waves buffer (0: a flat surface or none).
-fn wave_samples(surface: Option<&FreeSurface>) -> u32 {
+pub fn wave_samples(surface: Option<&FreeSurface>) -> u32 {
     match surface {
         Some(FreeSurface::Waves { waves, .. }) => waves.b.len() as u32,
         _ => 0,
     }
 }
 
-/// The waves buffer of `sensor.wgsl` for `surface`: centre x, y, cos θ₀, sin θ₀, the table's
+/// The waves buffer of `free_surface.wgsl` (the sensor and RGB kernels) for `surface`: centre x, y, cos θ₀, sin θ₀, the table's
 /// radius, three unused, then the B(r) table (the header alone for a flat surface or none).
 pub fn wave_table(surface: Option<&FreeSurface>) -> Vec<f32> {
     match surface {
@@ -473,7 +473,7 @@ fn rewritable_storage(ctx: &GpuContext, label: &str, bytes: &[u8]) -> wgpu::Buff
 }
 
 /// The (rewritable) waves buffer holding `table`.
-fn waves_buffer(ctx: &GpuContext, table: &[f32]) -> wgpu::Buffer {
+pub(super) fn waves_buffer(ctx: &GpuContext, table: &[f32]) -> wgpu::Buffer {
     use wgpu::util::DeviceExt;
     ctx.device
         .create_buffer_init(&wgpu::util::BufferInitDescriptor {

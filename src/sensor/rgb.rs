@@ -10,10 +10,10 @@
 //! Radiometry through a clear liquid (docs/radiometry_rgb_draft.md): L/n² is invariant along a
 //! ray, so light shaded at a point in a medium of index n₁ reaches a camera in a medium of index
 //! n₀ times (n₀/n₁)² besides Fresnel and absorption. Direct light reaches a point under the free
-//! surface along the refracted path when the surface is known ([`render_through`]): Fermat's
-//! refraction point, the Fresnel transmittance at its true incidence and the ray tube's
-//! section ([`ray_tube_section`]) in place of d². Without it ([`render`], and the GPU kernel),
-//! shadow rays run straight, attenuated but not bent. The environment ray from a point in the
+//! surface along the refracted path when [`render`] is given the surface (as the GPU kernel
+//! is): Fermat's refraction point, the Fresnel transmittance at its true incidence and the ray
+//! tube's section ([`ray_tube_section`]) in place of d². Without it shadow rays run straight,
+//! attenuated but not bent. The environment ray from a point in the
 //! liquid is refracted out along the mesh in both, and carries no index factor: its (n₁/n_far)²
 //! of étendue cancels the camera's (n₀/n₁)².
 
@@ -71,22 +71,11 @@ impl RayCounter {
 /// One finished image row: colour, ground-truth depth, labels.
 type Row = (Vec<[u8; 3]>, Vec<f32>, Vec<u8>);
 
-/// Renders the RGB image and its ground truth (first-surface depth and labels at pixel centres)
-/// with straight shadow rays (as the GPU kernel does). `on_row` is called once per finished row
-/// (for progress bars).
+/// Renders the RGB image and its ground truth (first-surface depth and labels at pixel centres).
+/// With the liquid's free `surface`, direct light reaches points under it along the refracted
+/// path (specular connection); without one (a dry scene, or to compare), along straight shadow
+/// rays. `on_row` is called once per finished row (for progress bars).
 pub fn render(
-    world: &World,
-    camera: &PinholeCamera,
-    settings: &RgbSettings,
-    rays: &RayCounter,
-    on_row: &(dyn Fn() + Sync),
-) -> Frame {
-    render_through(world, None, camera, settings, rays, on_row)
-}
-
-/// [`render`] with the liquid's free surface: direct light reaches points under it along the
-/// refracted path (specular connection) instead of the straight shadow ray.
-pub fn render_through(
     world: &World,
     surface: Option<&FreeSurface>,
     camera: &PinholeCamera,
