@@ -562,8 +562,10 @@ pub fn render_sequence_into(
         None => BackendRecord::cpu(),
     };
     // On the GPU one sensor serves every frame: the pattern and the reference stay uploaded,
-    // each frame replaces the world and the surface's table.
+    // each frame replaces the world and the surface's table. So does one RGB camera (its
+    // output and staging buffers stay).
     let mut gpu_sensor: Option<GpuSensor> = None;
+    let mut gpu_rgb: Option<GpuRgb> = None;
     // A depth-only frame rendered but not yet written.
     let mut pending: Option<DepthFrame> = None;
     // Frame k's world (its moved container split at its surface, and the BVH) is built while
@@ -600,6 +602,7 @@ pub fn render_sequence_into(
             .with_context(|| format!("cannot create {}", frame_dir.display()))?;
         let scene_now: &Scene = scene;
         let gpu_sensor = &mut gpu_sensor;
+        let gpu_rgb = &mut gpu_rgb;
         let written = pending.take();
         let (done, ahead) = rayon::join(
             || -> Result<([f64; 3], Option<DepthFrame>)> {
@@ -632,7 +635,26 @@ pub fn render_sequence_into(
                 match opts.outputs {
                     SequenceOutputs::All => {
                         let lap = Instant::now();
-                        let (frame, _) = render_rgb_on(scene_now, gpu, &|| {})?;
+                        let frame = match gpu {
+                            Some(ctx) => {
+                                let surface = scene_now.surface.as_ref();
+                                let (world, settings) = (&scene_now.world, &scene_now.rgb);
+                                match gpu_rgb {
+                                    Some(g) => g.set_world(world, surface, settings.frame)?,
+                                    None => {
+                                        *gpu_rgb = Some(GpuRgb::new(
+                                            ctx,
+                                            world,
+                                            surface,
+                                            &scene_now.camera,
+                                            settings,
+                                        )?)
+                                    }
+                                }
+                                gpu_rgb.as_mut().expect("set above").render(&|| {})?
+                            }
+                            None => render_rgb(scene_now, &|| {}).0,
+                        };
                         spent[0] = lap.elapsed().as_secs_f64();
                         let lap = Instant::now();
                         let sensor = match on_gpu()? {

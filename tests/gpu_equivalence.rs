@@ -12,7 +12,7 @@
 mod common;
 
 use liquidsim::geometry::free_surface::RadialWaves;
-use liquidsim::geometry::FreeSurface;
+use liquidsim::geometry::{FreeSurface, Label};
 use liquidsim::gpu::rgb::GpuRgb;
 use liquidsim::gpu::sensor::GpuSensor;
 use liquidsim::gpu::GpuContext;
@@ -205,6 +205,9 @@ struct RgbAgreement {
     far: f64,
     /// Mean channel value on the CPU and on the GPU.
     mean: (f64, f64),
+    /// Pixels that see the liquid's surface first (CPU labels), and their mean absolute channel
+    /// difference: the pixels the refracted connection shades.
+    liquid: (usize, f64),
 }
 
 /// Renders `scene`'s RGB camera (with its free surface, if any) on both backends.
@@ -255,11 +258,20 @@ fn rgb_agreement(name: &str, cpu: &Frame, gpu: &Frame) -> RgbAgreement {
     let far = channels.iter().filter(|d| d.abs() > 1).count() as f64 / channels.len() as f64;
     let mean = |f: &Frame| f.rgb.iter().flatten().map(|&c| c as f64).sum::<f64>() / (3 * n) as f64;
     let exact = channels.iter().filter(|d| **d == 0).count();
+    let wet: Vec<usize> = (0..n)
+        .filter(|&i| cpu.labels[i] == Label::LiquidSurface as u8)
+        .collect();
+    let wet_mae = wet
+        .iter()
+        .flat_map(|&i| channels[3 * i..3 * i + 3].iter().map(|d| d.abs() as f64))
+        .sum::<f64>()
+        / (3 * wet.len()).max(1) as f64;
     eprintln!(
-        "{name}: gt {gt_close:.5}, labels {labels:.5}, RGB MAE {mae:.6} of mean {:.2} (gpu {:.2}), {far:.5} of channels off by > 1, {exact} of {} exact",
+        "{name}: gt {gt_close:.5}, labels {labels:.5}, RGB MAE {mae:.6} of mean {:.2} (gpu {:.2}), {far:.5} of channels off by > 1, {exact} of {} exact; {} liquid pixels, MAE {wet_mae:.6}",
         mean(cpu),
         mean(gpu),
-        channels.len()
+        channels.len(),
+        wet.len()
     );
     RgbAgreement {
         gt_close,
@@ -267,6 +279,7 @@ fn rgb_agreement(name: &str, cpu: &Frame, gpu: &Frame) -> RgbAgreement {
         mae,
         far,
         mean: (mean(cpu), mean(gpu)),
+        liquid: (wet.len(), wet_mae),
     }
 }
 
@@ -301,11 +314,31 @@ fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
     let Some(ctx) = gpu() else { return };
     let text = std::fs::read_to_string(common::root().join("scenes/mug_water.toml")).unwrap()
         + "\n[environment]\nradiance_rgb = [0.0, 0.0, 0.0]\n";
-    let scene = sloshing(common::load_text(&text, 160, 120, 4), 4.0, 0.7);
-    let a = compare_rgb("sloshing mug_water", &ctx, &scene);
+    let scene = sloshing(common::load_text(&text, 128, 96, 2), 4.0, 0.7);
+    let cpu = rgb::render(
+        &scene.world,
+        scene.surface.as_ref(),
+        &scene.camera,
+        &scene.rgb,
+        &RayCounter::default(),
+        &|| {},
+    );
+    let kernel = |surface: Option<&FreeSurface>| {
+        GpuRgb::new(&ctx, &scene.world, surface, &scene.camera, &scene.rgb)
+            .unwrap()
+            .render(&|| {})
+            .unwrap()
+    };
+    let a = rgb_agreement("sloshing mug_water", &cpu, &kernel(scene.surface.as_ref()));
     assert_rgb_agrees("sloshing mug_water", &a);
-    // The connection must light the liquid (a failed Newton would leave it black on one side).
-    assert!(a.mean.0 > 5.0, "mean {}", a.mean.0);
+    // The liquid's own pixels (the bottom lit through the surface) agree as well as the rest:
+    // mean error within 0.05 steps (measured 0.009 at 160 × 120, 4 spp).
+    assert!(a.liquid.0 > 50, "{} liquid pixels", a.liquid.0);
+    assert!(a.liquid.1 <= 0.05, "liquid MAE {}", a.liquid.1);
+    // The check can fail: the kernel with straight shadow rays (no surface) is off there by
+    // the connection's 8–11 % (docs/radiometry_rgb_draft.md): 12 steps measured.
+    let straight = rgb_agreement("straight shadow rays", &cpu, &kernel(None));
+    assert!(straight.liquid.1 > 3.0, "liquid MAE {}", straight.liquid.1);
 }
 
 #[test]
