@@ -515,6 +515,64 @@ fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
 }
 
 #[test]
+fn a_sloshing_water_sequence_renders_rgb_alike_on_both_backends() {
+    // Water pushed 5 mm, full frames (RGB and sensor) at 64 × 48, 2 spp: the GPU sequence reuses
+    // one GpuRgb (GpuRgb::set_world per frame), each frame's lights reach the bottom through
+    // that frame's surface. Frames 0, 3 and 6 (0, 0.1, 0.2 s: from calm into the push).
+    let Some(ctx) = gpu() else { return };
+    use liquidsim::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
+    let text = std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml"))
+        .unwrap()
+        .replace("name = \"milk\"", "name = \"water\"")
+        .replace(
+            "ir_width_px = 320\nir_height_px = 240",
+            "ir_width_px = 80\nir_height_px = 60",
+        )
+        .replace("depth_mode = \"block_matching\"", "depth_mode = \"ideal\"")
+        .replace(
+            "width_px = 320\nheight_px = 240\nspp = 1",
+            "width_px = 64\nheight_px = 48\nspp = 2",
+        );
+    let (dir, path) = common::scene_file("scene.toml", &text);
+    let opts = SequenceOptions {
+        frames: 7,
+        fps: 30.0,
+        outputs: SequenceOutputs::All,
+    };
+    let out = |name: &str| dir.path().join(name);
+    let load = || liquidsim::scene::load(&path, &Default::default()).unwrap();
+    render_sequence(&mut load(), &path, &out("cpu"), &opts, None, &|| {}).unwrap();
+    render_sequence(&mut load(), &path, &out("gpu"), &opts, Some(&ctx), &|| {}).unwrap();
+    let rgb = |side: &str, k: usize| {
+        image::open(out(side).join(format!("frames/{k:05}/rgb.png")))
+            .unwrap()
+            .to_rgb8()
+            .into_raw()
+    };
+    let first = rgb("cpu", 0);
+    for k in [0, 3, 6] {
+        let (cpu, gpu) = (rgb("cpu", k), rgb("gpu", k));
+        assert_eq!(cpu.len(), 64 * 48 * 3);
+        let diffs: Vec<i32> = cpu
+            .iter()
+            .zip(&gpu)
+            .map(|(a, b)| *a as i32 - *b as i32)
+            .collect();
+        let mae = diffs.iter().map(|d| d.abs() as f64).sum::<f64>() / diffs.len() as f64;
+        let far = diffs.iter().filter(|d| d.abs() > 1).count();
+        let changed = cpu.iter().zip(&first).filter(|(a, b)| a != b).count();
+        eprintln!("sequence frame {k}: RGB MAE {mae:.5}, {far} channels off by > 1, {changed} changed since frame 0");
+        // As gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes; on 9216 channels at most a few
+        // may cross an edge.
+        assert!(mae <= 0.02, "frame {k}: MAE {mae}");
+        assert!(far <= 9, "frame {k}: {far} channels off by > 1");
+        if k == 6 {
+            assert!(changed > 0, "the surface moved, the image did not");
+        }
+    }
+}
+
+#[test]
 fn a_sloshing_water_sequence_renders_alike_on_both_backends() {
     let Some(ctx) = gpu() else { return };
     use liquidsim::dataset::formats::read_depth_exr;
