@@ -150,7 +150,8 @@ impl FreeSurface {
 pub const AXISYMMETRY_TOLERANCE: f32 = 0.02;
 
 /// Rings between the centre and the contact line of a wavy surface's mesh: about 1.7 mm apart
-/// in a 4 cm cup, where the chord error of a 2 mm wave is under 1 µm.
+/// in a 4 cm cup, where the chord error of the m = 1 mode is about 0.6 µm per mm of its height at
+/// the wall (2.5 µm at most for 4 mm, measured by tests/free_surface_precision.rs).
 const WAVE_RINGS: usize = 24;
 
 /// The container split at the free surface plus the free surface mesh.
@@ -318,7 +319,8 @@ fn contact_loop(edges: &[(u32, u32)], count: usize) -> Option<Vec<u32>> {
     (ring.len() == edges.len() && ring.len() == count).then_some(ring)
 }
 
-/// Adds an upward-facing triangle (a, b, c) of `fan` unless it is degenerate.
+/// Adds an upward-facing triangle (a, b, c) of `fan` unless it is degenerate, its first corner
+/// at its largest angle (see [`widest_corner_first`]).
 fn push_up(fan: &mut Mesh, a: u32, b: u32, c: u32) {
     let (pa, pb, pc) = (
         fan.positions[a as usize],
@@ -327,10 +329,26 @@ fn push_up(fan: &mut Mesh, a: u32, b: u32, c: u32) {
     );
     let n = (pb - pa).cross(pc - pa);
     if n.length_squared() > 0.0 {
-        fan.triangles
-            .push(if n.z >= 0.0 { [a, b, c] } else { [a, c, b] });
+        let up = if n.z >= 0.0 { [a, b, c] } else { [a, c, b] };
+        fan.triangles.push(widest_corner_first(&fan.positions, up));
         fan.labels.push(Label::LiquidSurface);
     }
+}
+
+/// `tri` rotated (same winding) so that its first corner is the one opposite its longest edge:
+/// its largest angle, 60° or more. Möller–Trumbore (`trace::bvh::intersect_triangle`, and its
+/// WGSL mirror) takes the edges e1, e2 from the first corner and gets t = e2·(s×e1)/det, whose
+/// f32 rounding grows like 1/sin of the angle between them: from the apex of a fan wedge of
+/// 0.94° (a 192-facet mug) that is 61 times the rounding of a right angle, up to 20 µm on a ray
+/// of 0.7 m; from a rim corner (89.5°) it is the f32 rounding of the ray itself (0.1–0.3 µm).
+fn widest_corner_first(positions: &[Vec3], tri: [u32; 3]) -> [u32; 3] {
+    let p = tri.map(|v| positions[v as usize]);
+    // Squared length of the edge opposite corner k.
+    let opposite = |k: usize| (p[(k + 1) % 3] - p[(k + 2) % 3]).length_squared();
+    let k = (0..3)
+        .max_by(|&i, &j| opposite(i).total_cmp(&opposite(j)))
+        .unwrap_or(0);
+    [tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]]
 }
 
 /// Adds a vertex at fraction `f` of the way from `centre` to `end` (on the surface) to `fan`.
