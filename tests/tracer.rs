@@ -10,6 +10,7 @@ use liquidsim::gpu_types::MEDIUM_LIQUID;
 use liquidsim::optics::fresnel_dielectric;
 use liquidsim::rng::SampleRng;
 use liquidsim::trace::cpu::scatter_interface;
+use liquidsim::trace::bvh;
 use liquidsim::trace::Band;
 use liquidsim::world::World;
 use obvhs::ray::Ray;
@@ -25,11 +26,14 @@ angle_from_vertical_deg = 30
 distance_m = 0.4
 "#;
 
-/// Closest hit by testing every triangle: the oracle for the BVH.
+/// Closest hit by testing every triangle: the oracle for the BVH's traversal. It uses the
+/// tracer's own triangle test (`bvh::intersect_triangle`): obvhs' rejects a barycentric of −0,
+/// so an axis-aligned ray through the free surface's centre vertex, where hundreds of wedges
+/// meet, would miss every one of them.
 fn brute_force(world: &World, o: Vec3, d: Vec3) -> Option<(f32, usize)> {
     let ray = Ray::new(o.into(), d.into(), 0.0, f32::INFINITY);
     (0..world.triangle_count())
-        .map(|i| (world.triangles[i].intersect(&ray), i))
+        .map(|i| (bvh::intersect_triangle(&world.triangles[i], &ray), i))
         .filter(|(t, _)| t.is_finite())
         .min_by(|a, b| a.0.total_cmp(&b.0))
 }
