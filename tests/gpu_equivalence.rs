@@ -336,7 +336,7 @@ fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
     assert!(a.liquid.0 > 50, "{} liquid pixels", a.liquid.0);
     assert!(a.liquid.1 <= 0.05, "liquid MAE {}", a.liquid.1);
     // The check can fail: the kernel with straight shadow rays (no surface) is off there by
-    // the connection's 8–11 % (docs/radiometry_rgb_draft.md): 12 steps measured.
+    // the connection's 8–11 % (docs/radiometry.md §6): 12 steps measured.
     let straight = rgb_agreement("straight shadow rays", &cpu, &kernel(None));
     assert!(straight.liquid.1 > 3.0, "liquid MAE {}", straight.liquid.1);
 }

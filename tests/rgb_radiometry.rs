@@ -3,7 +3,7 @@
 //! brute-force photon shoot for the ray-tube Jacobian of a point light seen through a flat
 //! surface, and the old code's output for dry scenes (bit-identical).
 //!
-//! Derivations and the measured figures: docs/radiometry_rgb_draft.md.
+//! Derivations and the measured figures: docs/radiometry.md §6.
 
 mod common;
 

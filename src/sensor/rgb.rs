@@ -7,7 +7,7 @@
 //! off glazes and opaque liquid surfaces. Lights are not seen directly. The output is 8-bit sRGB
 //! with optional Poisson–Gaussian sensor noise.
 //!
-//! Radiometry through a clear liquid (docs/radiometry_rgb_draft.md): L/n² is invariant along a
+//! Radiometry through a clear liquid (docs/radiometry.md §6): L/n² is invariant along a
 //! ray, so light shaded at a point in a medium of index n₁ reaches a camera in a medium of index
 //! n₀ times (n₀/n₁)² besides Fresnel and absorption. Direct light reaches a point under the free
 //! surface along the refracted path when [`render`] is given the surface (as the GPU kernel
