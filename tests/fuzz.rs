@@ -7,7 +7,7 @@
 //! ([`Pattern::from_png`], the `[sensor] pattern_png` loader).
 //!
 //! - `LIQUIDSIM_FUZZ_SECONDS`: seconds per target (default 2, so `cargo test` stays quick; CI
-//!   sets 60). `LIQUIDSIM_FUZZ_SEED`: the seed (default 1); the sequence of inputs is a function
+//!   sets 30). `LIQUIDSIM_FUZZ_SEED`: the seed (default 1); the sequence of inputs is a function
 //!   of the seed alone, so a run with more seconds replays a shorter one and goes on.
 //! - Seeds: `scenes/*.toml`, `scenes/sweeps/*.toml`, `assets/containers/*.glb` and
 //!   `tests/fuzz/corpus/<target>/`, each run unmutated first.
