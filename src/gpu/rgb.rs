@@ -5,7 +5,7 @@
 //! seconds).
 
 use super::kernels::Kernels;
-use super::sensor::{gpu_camera, wave_samples, wave_table, waves_buffer};
+use super::sensor::{gpu_camera, upload_waves, wave_samples, wave_table, waves_buffer};
 use super::world::{
     bind, check_dispatch, output_buffer, read_back, staging_buffer, uniform_buffer, GpuWorld,
 };
@@ -110,12 +110,7 @@ impl<'c> GpuRgb<'c> {
         let table = wave_table(surface);
         let ctx = self.ctx;
         ctx.checked(|| {
-            if table.len() == self.waves_len {
-                ctx.queue
-                    .write_buffer(&self.waves, 0, bytemuck::cast_slice(&table));
-            } else {
-                self.waves = waves_buffer(ctx, &table);
-                self.waves_len = table.len();
+            if upload_waves(ctx, &mut self.waves, &mut self.waves_len, &table) {
                 self.group =
                     rgb_group(ctx, self.kernels, &self.uniform, &self.outputs, &self.waves);
             }

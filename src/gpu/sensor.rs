@@ -254,12 +254,7 @@ impl<'c> GpuSensor<'c> {
         let table = wave_table(surface);
         let ctx = self.ctx;
         ctx.checked(|| {
-            if table.len() == self.waves_len {
-                ctx.queue
-                    .write_buffer(&self.waves, 0, bytemuck::cast_slice(&table));
-            } else {
-                self.waves = waves_buffer(ctx, &table);
-                self.waves_len = table.len();
+            if upload_waves(ctx, &mut self.waves, &mut self.waves_len, &table) {
                 self.frame_group = frame_group(
                     ctx,
                     self.kernels,
@@ -473,6 +468,24 @@ fn rewritable_storage(ctx: &GpuContext, label: &str, bytes: &[u8]) -> wgpu::Buff
 }
 
 /// The (rewritable) waves buffer holding `table`.
+/// Writes a new frame's wave `table` into `waves` in place when it has the same length, else
+/// makes a new buffer: true when the buffer is new, so that the caller rebinds it.
+pub(super) fn upload_waves(
+    ctx: &GpuContext,
+    waves: &mut wgpu::Buffer,
+    len: &mut usize,
+    table: &[f32],
+) -> bool {
+    if table.len() == *len {
+        ctx.queue
+            .write_buffer(waves, 0, bytemuck::cast_slice(table));
+        return false;
+    }
+    *waves = waves_buffer(ctx, table);
+    *len = table.len();
+    true
+}
+
 pub(super) fn waves_buffer(ctx: &GpuContext, table: &[f32]) -> wgpu::Buffer {
     use wgpu::util::DeviceExt;
     ctx.device
