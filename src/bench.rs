@@ -188,13 +188,13 @@ pub fn run_sensor(scene_path: &Path, runs: u32, backend: Backend) -> Result<Sens
         let depth = crate::depth::block_match::depth(
             &image,
             &sensor.reference,
-            &sensor.rig,
+            &sensor.rig.triangulation(),
             &sensor.matcher,
         );
         bm = bm.min(start.elapsed().as_secs_f64());
         std::hint::black_box(depth);
         let start = Instant::now();
-        let depth = crate::depth::ideal::render(&scene.world, surface, &sensor.rig);
+        let depth = crate::sensor::ideal_depth::render(&scene.world, surface, &sensor.rig);
         ideal = ideal.min(start.elapsed().as_secs_f64());
         std::hint::black_box(depth);
     }

@@ -1,6 +1,8 @@
-//! Plain-old-data records of the [`World`](crate::world::World), laid out for upload to a GPU as
-//! they are. Each struct is mirrored field for field by `shaders/types.wgsl`: vec3 + scalar pairs
-//! fill 16-byte slots, padding is explicit, and the sizes are asserted below and in tests.
+//! Plain-old-data records of the world (materials, media, lights, per-triangle attributes) and
+//! of the GPU's per-frame parameters, laid out for upload to a GPU as they are. A leaf: the world
+//! is built from these records, which refer to nothing above them. Each struct is mirrored field
+//! for field by `shaders/types.wgsl`: vec3 + scalar pairs fill 16-byte slots, padding is
+//! explicit, and the sizes are asserted below and in tests.
 
 use bytemuck::{Pod, Zeroable};
 
@@ -25,7 +27,7 @@ pub mod light_kind {
     pub const RECT: u32 = 1;
 }
 
-/// Index of the air medium in [`World::media`](crate::world::World::media).
+/// Index of the air medium in the world's media array.
 pub const MEDIUM_AIR: u32 = 0;
 /// Index of the liquid medium.
 pub const MEDIUM_LIQUID: u32 = 1;
@@ -36,7 +38,7 @@ pub const MEDIUM_LIQUID: u32 = 1;
 pub struct GpuTriInfo {
     /// Index into the materials array.
     pub material: u32,
-    /// Ground-truth class id ([`Label`](crate::geometry::Label)).
+    /// Ground-truth class id (the geometry's `Label` as a number).
     pub label: u32,
     /// Medium on the side the geometric normal points to.
     pub front_medium: u32,

@@ -29,7 +29,8 @@
 //! - [`trace::cpu`] answers closest-hit and transmittance queries and follows specular chains with
 //!   exact Fresnel, Snell and total internal reflection ([`optics`]).
 //! - [`sensor::rgb`] is the RGB camera, [`sensor::structured_light`] the Kinect-style depth sensor
-//!   (projector, IR image, [`depth`] by block matching); [`pipeline`] renders and writes one sample.
+//!   (projector, IR image, [`sensor::ideal_depth`] traced straight to the projector, or [`depth`]
+//!   by block matching, a pure image algorithm); [`pipeline`] renders and writes one sample.
 //! - [`gpu`] runs the same passes as WGSL compute kernels; every kernel mirrors a CPU function and
 //!   is tested against it.
 //! - [`slosh`] makes the liquid move: the container's sloshing modes (exact cylinder modes, a
@@ -41,6 +42,19 @@
 //! - [`records`] are the typed, versioned JSON files every command writes; [`schema`] publishes
 //!   their JSON Schemas (`docs/schema/`). Output folders are claimed and replaced only under the
 //!   ownership rules of [`dataset::writer`].
+//! - [`validate`] holds the field validators (and their error, [`validate::Invalid`]) that the
+//!   scene compiler and the sensor check their inputs with.
+//!
+//! ## Layers
+//!
+//! The modules depend one way, bottom to top; a module uses only the layers below its own:
+//! leaves ([`rng`], [`optics`], [`input`], [`validate`], [`records`], [`gpu_types`]) →
+//! [`geometry`] → [`world`] → [`trace`] → [`depth`] → [`sensor`] → [`slosh`] → [`scene`] →
+//! [`gpu`] → [`pipeline`] → [`dataset`] → [`estimate`] → [`eval`] → [`schema`], [`bench`]. Each
+//! lower layer builds from parameters it owns (the sensor from its `[sensor]` table, the sloshing
+//! model from a filled container), so the scene compiler hands parts down and nothing reaches
+//! up. `tests/module_layers.rs` checks this order, and that no module folder's submodules form a
+//! cycle.
 
 //! ## Example
 //!
@@ -75,4 +89,5 @@ pub mod schema;
 pub mod sensor;
 pub mod slosh;
 pub mod trace;
+pub mod validate;
 pub mod world;

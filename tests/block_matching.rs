@@ -3,9 +3,9 @@
 
 mod common;
 
-use liquidsim::depth::ideal;
 use liquidsim::geometry::Label;
 use liquidsim::scene::Scene;
+use liquidsim::sensor::ideal_depth as ideal;
 use liquidsim::sensor::rgb::ground_truth;
 
 /// The table seen straight down from `height_m`, far from the mug: a textured flat wall

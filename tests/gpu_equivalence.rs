@@ -656,8 +656,8 @@ fn kinect_mug_water_qvga() -> Scene {
 }
 
 fn uniform_light(ctx: &GpuContext, mut scene: Scene) -> UniformLight {
-    use liquidsim::depth::ideal::trace_pixel;
     use liquidsim::geometry::Label;
+    use liquidsim::sensor::ideal_depth::trace_pixel;
     use liquidsim::sensor::ir::ir_albedo;
     use liquidsim::sensor::projector::Pattern;
     let sl = scene.sensor.as_mut().unwrap();

@@ -16,13 +16,14 @@
 mod common;
 
 use glam::{DVec3, Vec3};
+use liquidsim::depth::IrImage;
 use liquidsim::geometry::free_surface::RadialWaves;
 use liquidsim::geometry::{FreeSurface, Label};
 use liquidsim::rng::SampleRng;
 use liquidsim::scene::liquids::Optics;
 use liquidsim::scene::Scene;
 use liquidsim::sensor::connection::{ray_tube_section, refraction_point};
-use liquidsim::sensor::ir::{self, IrImage};
+use liquidsim::sensor::ir;
 use liquidsim::trace::{specular_chain, Band};
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -896,7 +897,7 @@ fn radiance_leaving_the_liquid_is_fresnel_times_radiance_over_n_squared() {
 /// the projector to the point lifted by the ray offset along its normal.
 fn former_dry_value(scene: &Scene, u: u32, v: u32) -> Option<f32> {
     let sl = scene.sensor.as_ref().unwrap();
-    let path = liquidsim::depth::ideal::trace_pixel(
+    let path = liquidsim::sensor::ideal_depth::trace_pixel(
         &scene.world,
         scene.surface.as_ref(),
         &sl.rig,

@@ -3,7 +3,7 @@
 
 mod common;
 
-use liquidsim::depth::ideal;
+use liquidsim::sensor::ideal_depth as ideal;
 use obvhs::ray::Ray;
 
 #[test]

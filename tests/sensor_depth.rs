@@ -209,7 +209,7 @@ fn raw_height_follows_paper_one(mode: &str) {
 /// it must equal the one-pixel oracle `pixel_depth` bit for bit, refracted pixels included.
 #[test]
 fn ideal_image_equals_the_per_pixel_oracle() {
-    use liquidsim::depth::ideal;
+    use liquidsim::sensor::ideal_depth as ideal;
     let s = scene("water", 0.75, 35.0, 0.7, "ideal", 0.042);
     let rig = &s.sensor.as_ref().unwrap().rig;
     let depth = ideal::render(&s.world, s.surface.as_ref(), rig);

@@ -4,11 +4,11 @@
 
 mod common;
 
-use liquidsim::depth::ideal;
 use liquidsim::geometry::free_surface::RadialWaves;
 use liquidsim::geometry::{wet, FreeSurface, Label, Mesh};
 use liquidsim::scene::Scene;
 use liquidsim::sensor::connection::refraction_point;
+use liquidsim::sensor::ideal_depth as ideal;
 use liquidsim::sensor::rgb::ground_truth;
 use liquidsim::slosh::modes::{bessel_j, bessel_j_prime_zero};
 use std::sync::Arc;

@@ -6,9 +6,7 @@
 //! reference pixel it lands on matches back to another shift (left-right check), or the depth is
 //! out of range.
 
-use super::DepthImage;
-use crate::sensor::ir::IrImage;
-use crate::sensor::rig::Rig;
+use super::{DepthImage, IrImage, Triangulation};
 use rayon::prelude::*;
 
 /// Matcher settings.
@@ -80,25 +78,31 @@ impl Integral {
 /// The shifts searched for an image `width` pixels wide: (smallest shift, count), or `None` when
 /// no shift fits a window. The reference pixel seeing the same projector ray as image pixel u is
 /// u + δ, δ = f·b·(1/z_ref − 1/z), over the sensor's depth range (one pixel of slack each side).
-pub fn shift_range(rig: &Rig, width: usize, window_px: usize) -> Option<(i64, usize)> {
+pub fn shift_range(t: &Triangulation, width: usize, window_px: usize) -> Option<(i64, usize)> {
     let r = window_px / 2;
-    let fb = rig.ir.intrinsics.fx * rig.params.baseline_m;
-    let shift = |z: f32| fb * (1.0 / rig.params.z_ref_m - 1.0 / z);
+    let fb = t.focal_px * t.baseline_m;
+    let shift = |z: f32| fb * (1.0 / t.z_ref_m - 1.0 / z);
     // Shifts beyond the image width can never fit a window: clamp (a tiny min_range would
     // otherwise ask for thousands).
     let limit = width as i64 - 2 * r as i64 - 1;
-    let d_min = (shift(rig.params.min_range_m).floor() as i64 - 1).max(-limit);
-    let d_max = (shift(rig.params.max_range_m).ceil() as i64 + 1).min(limit);
+    let d_min = (shift(t.min_range_m).floor() as i64 - 1).max(-limit);
+    let d_max = (shift(t.max_range_m).ceil() as i64 + 1).min(limit);
     if d_max < d_min || limit <= 0 {
         return None;
     }
     Some((d_min, (d_max - d_min + 1) as usize))
 }
 
-/// Block-matched depth of `image` against `reference` (both from the rig's IR camera).
-pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings) -> DepthImage {
+/// Block-matched depth of `image` against `reference` (both from the same IR camera), turned into
+/// depth by `triangulation`.
+pub fn depth(
+    image: &IrImage,
+    reference: &IrImage,
+    triangulation: &Triangulation,
+    s: &MatchSettings,
+) -> DepthImage {
     let (w, h) = (image.width as usize, image.height as usize);
-    let Some((d_min, shifts)) = shift_range(rig, w, s.window_px) else {
+    let Some((d_min, shifts)) = shift_range(triangulation, w, s.window_px) else {
         return DepthImage {
             width: image.width,
             height: image.height,
@@ -111,7 +115,7 @@ pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings)
     let task = Task {
         image,
         reference,
-        rig,
+        triangulation,
         s,
         ii: &ii,
         ir: &ir,
@@ -133,7 +137,7 @@ pub fn depth(image: &IrImage, reference: &IrImage, rig: &Rig, s: &MatchSettings)
 struct Task<'a> {
     image: &'a IrImage,
     reference: &'a IrImage,
-    rig: &'a Rig,
+    triangulation: &'a Triangulation,
     s: &'a MatchSettings,
     ii: &'a Integral,
     ir: &'a Integral,
@@ -145,7 +149,7 @@ impl Task<'_> {
     /// The depth of `rows` (consecutive), row-major.
     fn run(&self, rows: &[usize]) -> Vec<f32> {
         let (w, h) = (self.image.width as usize, self.image.height as usize);
-        let (s, rig, shifts, d_min) = (self.s, self.rig, self.shifts, self.d_min);
+        let (s, t, shifts, d_min) = (self.s, self.triangulation, self.shifts, self.d_min);
         let r = s.window_px / 2;
         let mut window = ColumnSums::new(self.image, self.reference, r, d_min, shifts);
         let mut out = Vec::with_capacity(rows.len() * w);
@@ -158,8 +162,8 @@ impl Task<'_> {
                 let back = back_matches(&scores, w, d_min, shifts);
                 for (u, z) in row.iter_mut().enumerate() {
                     *z = pick(&scores, &back, u, w, r, d_min, shifts, self.ii, v, s)
-                        .map(|delta| rig.depth_from_disparity(rig.quantise(-delta)))
-                        .filter(|z| (rig.params.min_range_m..=rig.params.max_range_m).contains(z))
+                        .map(|delta| t.depth_from_disparity(t.quantise(-delta)))
+                        .filter(|&z| t.in_range(z))
                         .unwrap_or(0.0);
                 }
             }

@@ -2,9 +2,8 @@
 //! profiles with their default dimensions by `liquidsim assets`.
 
 use super::gltf::export_glb;
-use super::lathe::{revolve, ARC_STEPS};
+use super::lathe::{revolve, BowlProfile, CupProfile, ARC_STEPS};
 use super::Mesh;
-use crate::scene::desc::{BowlDesc, MugDesc, PotDesc};
 use anyhow::Result;
 use std::path::{Path, PathBuf};
 
@@ -14,17 +13,17 @@ pub const ASSET_SEGMENTS: usize = 128;
 
 /// The default mug with `segments` facets (a `kind = "mug"` scene builds it with 192).
 pub fn default_mug(segments: usize) -> Mesh {
-    revolve(&MugDesc::default().profile().pieces(ARC_STEPS), segments)
+    revolve(&CupProfile::MUG.pieces(ARC_STEPS), segments)
 }
 
 /// The default pot with `segments` facets.
 pub fn default_pot(segments: usize) -> Mesh {
-    revolve(&PotDesc::default().profile().pieces(ARC_STEPS), segments)
+    revolve(&CupProfile::POT.pieces(ARC_STEPS), segments)
 }
 
 /// The default bowl with `segments` facets.
 pub fn default_bowl(segments: usize) -> Mesh {
-    revolve(&BowlDesc::default().profile().pieces(ARC_STEPS), segments)
+    revolve(&BowlProfile::CEREAL_BOWL.pieces(ARC_STEPS), segments)
 }
 
 /// Writes `mug.glb`, `pot.glb` and `bowl.glb` into `dir`.

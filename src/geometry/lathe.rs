@@ -142,6 +142,9 @@ pub const MAX_LENGTH_M: f32 = 10.0;
 /// Facets per quarter circle of a profile's rounded edges.
 pub const ARC_STEPS: usize = 8;
 
+/// Facets around the axis of a procedural container unless its scene says otherwise.
+pub const DEFAULT_SEGMENTS: u32 = 192;
+
 /// A container's meridian profile: checkable dimensions that yield profile pieces.
 pub trait Profile {
     /// Checks that the dimensions describe a real solid; returns (field, problem) on failure.
@@ -193,6 +196,30 @@ pub struct CupProfile {
 }
 
 impl CupProfile {
+    /// A typical 300 ml coffee mug: the dimensions of a scene's `kind = "mug"` by default and of
+    /// the shipped `mug.glb`.
+    pub const MUG: CupProfile = CupProfile {
+        outer_radius_m: 0.042,
+        height_m: 0.095,
+        wall_thickness_m: 0.0045,
+        bottom_thickness_m: 0.007,
+        inner_taper_deg: 3.0,
+        inner_fillet_radius_m: 0.008,
+        outer_fillet_radius_m: 0.002,
+    };
+
+    /// A medium cooking pot (paper 2's containers): straight walls, no taper, a square outer
+    /// bottom edge. The default of `kind = "pot"` and the shipped `pot.glb`.
+    pub const POT: CupProfile = CupProfile {
+        outer_radius_m: 0.08,
+        height_m: 0.11,
+        wall_thickness_m: 0.003,
+        bottom_thickness_m: 0.004,
+        inner_taper_deg: 0.0,
+        inner_fillet_radius_m: 0.006,
+        outer_fillet_radius_m: 0.0,
+    };
+
     /// Inner radius at the rim, metres.
     pub fn inner_top_radius(&self) -> f32 {
         self.outer_radius_m - self.wall_thickness_m
@@ -386,6 +413,15 @@ pub struct BowlProfile {
 }
 
 impl BowlProfile {
+    /// A 16 cm cereal bowl: the default of `kind = "bowl"` and the shipped `bowl.glb`.
+    pub const CEREAL_BOWL: BowlProfile = BowlProfile {
+        rim_radius_m: 0.08,
+        depth_m: 0.055,
+        wall_thickness_m: 0.005,
+        foot_radius_m: 0.035,
+        foot_height_m: 0.006,
+    };
+
     /// Radius of the inner sphere, metres.
     pub fn sphere_radius(&self) -> f32 {
         (self.rim_radius_m.powi(2) + self.depth_m.powi(2)) / (2.0 * self.depth_m)

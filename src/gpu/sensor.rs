@@ -11,12 +11,11 @@ use super::world::{
 };
 use super::{GpuContext, GpuError};
 use crate::depth::block_match::shift_range;
-use crate::depth::DepthImage;
+use crate::depth::{DepthImage, IrImage};
 use crate::geometry::FreeSurface;
 use crate::gpu_types::{GpuCamera, GpuSensorParams};
 use crate::scene::desc::DepthMode;
 use crate::sensor::camera::PinholeCamera;
-use crate::sensor::ir::IrImage;
 use crate::sensor::rgb::grid;
 use crate::sensor::structured_light::{SensorFrame, StructuredLight};
 use crate::world::World;
@@ -62,7 +61,8 @@ pub fn sensor_params(
     let rig = &sensor.rig;
     let k = rig.ir.intrinsics;
     let m = &sensor.matcher;
-    let (d_min, shifts) = shift_range(rig, k.width as usize, m.window_px).unwrap_or((0, 0));
+    let (d_min, shifts) =
+        shift_range(&rig.triangulation(), k.width as usize, m.window_px).unwrap_or((0, 0));
     if shifts > MAX_SHIFTS {
         return Err(GpuError::Limits(format!(
             "the sensor's depth range needs {shifts} disparity shifts; the GPU matcher holds {MAX_SHIFTS} (narrow min_range_m/max_range_m or use --backend cpu)"

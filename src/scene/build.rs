@@ -3,7 +3,6 @@
 
 use super::desc::*;
 use super::liquids::{self, Liquid, Optics};
-use super::Invalid;
 use crate::geometry::lathe::{Profile, ARC_STEPS};
 use crate::geometry::Wetting;
 use crate::geometry::{self, gltf, FreeSurface, Label, Mesh};
@@ -11,6 +10,10 @@ use crate::gpu_types::*;
 use crate::sensor::rgb::RgbSettings;
 use crate::sensor::{Intrinsics, PinholeCamera};
 use crate::trace::bvh::intersect_triangle;
+use crate::validate::{
+    albedo1, albedo3, check_intrinsics, finite3, in_range, non_negative, positive, within, within3,
+    Invalid,
+};
 use crate::world::{World, WorldPart};
 use glam::Vec3;
 use obvhs::ray::Ray;
@@ -33,14 +36,6 @@ pub const MAX_TABLE_SIZE_M: f32 = 100.0;
 /// Largest radiance or radiant intensity of a light or the environment, W/sr(/m²) per channel:
 /// ~10⁴ times the default lights; beyond it an 8-bit image is white at any sane exposure.
 pub const MAX_RADIANCE: f32 = 1.0e6;
-
-/// Focal length limits of a camera relative to its image side, f/width (f/height for fy):
-/// 0.05 is a ~168° field of view, 50 is ~1.1° — beyond either the pinhole model is useless and
-/// the projector pattern, sized by f, grows without bound.
-pub const FOCAL_PER_PIXEL: std::ops::RangeInclusive<f32> = 0.05..=50.0;
-
-/// Pixel aspect limits fy/fx of a camera (real sensors are within a few percent of 1).
-pub const PIXEL_ASPECT: std::ops::RangeInclusive<f32> = 0.25..=4.0;
 
 /// Exposure limits (linear radiance-to-value scale); the default is 1.
 pub const EXPOSURE: std::ops::RangeInclusive<f32> = 1.0e-6..=1.0e6;
@@ -118,100 +113,6 @@ pub struct Scene {
     pub source: super::SourceMap,
 }
 
-/// `v` if it is a positive finite number, else an error for `field`.
-pub(crate) fn positive(field: &str, v: f32) -> Result<f32, Invalid> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(Invalid::new(
-            field,
-            format!("must be positive and finite (got {v})"),
-        ))
-    }
-}
-
-fn non_negative(field: &str, v: f32) -> Result<f32, Invalid> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(Invalid::new(
-            field,
-            format!("must be finite and ≥ 0 (got {v})"),
-        ))
-    }
-}
-
-fn finite3(field: &str, v: [f32; 3]) -> Result<Vec3, Invalid> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(Vec3::from(v))
-    } else {
-        Err(Invalid::new(field, format!("must be finite (got {v:?})")))
-    }
-}
-
-fn albedo3(field: &str, v: [f32; 3]) -> Result<[f32; 3], Invalid> {
-    if v.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)) {
-        Ok(v)
-    } else {
-        Err(Invalid::new(
-            field,
-            format!("must lie in [0, 1] (got {v:?})"),
-        ))
-    }
-}
-
-fn albedo1(field: &str, v: f32) -> Result<f32, Invalid> {
-    if v.is_finite() && (0.0..=1.0).contains(&v) {
-        Ok(v)
-    } else {
-        Err(Invalid::new(field, format!("must lie in [0, 1] (got {v})")))
-    }
-}
-
-/// `v` if it is finite and within `range` (given in `unit`), else an error for `field`.
-pub(crate) fn within(
-    field: &str,
-    v: f32,
-    range: std::ops::RangeInclusive<f32>,
-    unit: &str,
-) -> Result<f32, Invalid> {
-    if v.is_finite() && range.contains(&v) {
-        Ok(v)
-    } else {
-        let sep = if unit.is_empty() { "" } else { " " };
-        Err(Invalid::new(
-            field,
-            format!(
-                "must lie in [{}, {}]{sep}{unit} (got {v})",
-                range.start(),
-                range.end()
-            ),
-        ))
-    }
-}
-
-/// Each of `v` finite and within `range`.
-fn within3(
-    field: &str,
-    v: [f32; 3],
-    range: std::ops::RangeInclusive<f32>,
-    unit: &str,
-) -> Result<Vec3, Invalid> {
-    if v.iter().all(|x| x.is_finite() && range.contains(x)) {
-        Ok(Vec3::from(v))
-    } else {
-        let sep = if unit.is_empty() { "" } else { " " };
-        Err(Invalid::new(
-            field,
-            format!(
-                "each value must lie in [{}, {}]{sep}{unit} (got {v:?})",
-                range.start(),
-                range.end()
-            ),
-        ))
-    }
-}
-
 /// A point within [`MAX_CAMERA_DISTANCE_M`] of the origin, metres.
 fn point_m(field: &str, v: [f32; 3]) -> Result<Vec3, Invalid> {
     let p = finite3(field, v)?;
@@ -225,65 +126,6 @@ fn point_m(field: &str, v: [f32; 3]) -> Result<Vec3, Invalid> {
         ));
     }
     Ok(p)
-}
-
-/// A camera's focal lengths and principal point, checked against its image size (`w` × `h`
-/// pixels); `prefix` names the fields (`camera.` + `fx_px`, or `sensor.ir_` + `fx_px`).
-pub(crate) fn check_intrinsics(
-    prefix: &str,
-    (w, h): (u32, u32),
-    (fx, fy): (f32, f32),
-    (cx, cy): (f32, f32),
-) -> Result<(), Invalid> {
-    for (name, f, side) in [("fx_px", fx, w), ("fy_px", fy, h)] {
-        let field = format!("{prefix}{name}");
-        positive(&field, f)?;
-        let (lo, hi) = (
-            FOCAL_PER_PIXEL.start() * side as f32,
-            FOCAL_PER_PIXEL.end() * side as f32,
-        );
-        if !(lo..=hi).contains(&f) {
-            return Err(Invalid::new(
-                field,
-                format!(
-                    "must lie in [{lo}, {hi}] px for an image side of {side} px ({}–{} times the side: fields of view of ~168° to ~1.1°) (got {f})",
-                    FOCAL_PER_PIXEL.start(),
-                    FOCAL_PER_PIXEL.end()
-                ),
-            ));
-        }
-    }
-    let aspect = fy / fx;
-    if !PIXEL_ASPECT.contains(&aspect) {
-        return Err(Invalid::new(
-            format!("{prefix}fy_px"),
-            format!(
-                "fy / fx = {aspect:.4} is no real pixel; it must lie in [{}, {}] (fx {fx}, fy {fy})",
-                PIXEL_ASPECT.start(),
-                PIXEL_ASPECT.end()
-            ),
-        ));
-    }
-    for (name, c, side) in [("cx_px", cx, w), ("cy_px", cy, h)] {
-        if !(c.is_finite() && (0.0..side as f32).contains(&c)) {
-            return Err(Invalid::new(
-                format!("{prefix}{name}"),
-                format!("must lie inside the image, in [0, {side}) px (got {c})"),
-            ));
-        }
-    }
-    Ok(())
-}
-
-fn in_range(field: &str, v: u32, lo: u32, hi: u32) -> Result<u32, Invalid> {
-    if (lo..=hi).contains(&v) {
-        Ok(v)
-    } else {
-        Err(Invalid::new(
-            field,
-            format!("must lie in {lo}..={hi} (got {v})"),
-        ))
-    }
 }
 
 /// Validates and compiles `desc`; relative paths resolve against `dir` (the scene's folder).

@@ -9,8 +9,11 @@
 pub mod build;
 pub mod desc;
 pub mod liquids;
+pub mod sloshing;
 pub mod strict;
 
+/// The validation failure of a field, as `scene::Invalid` for the scene's callers.
+pub use crate::validate::Invalid;
 pub use build::{ContainerInfo, Fill, Overrides, Scene};
 pub use desc::SceneDesc;
 pub use liquids::Liquid;
@@ -53,25 +56,6 @@ impl fmt::Display for SceneError {
 }
 
 impl std::error::Error for SceneError {}
-
-/// A validation failure inside the scene: the dotted field path and the problem.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Invalid {
-    /// Dotted path of the field.
-    pub field: String,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl Invalid {
-    /// A failure of `field`.
-    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Invalid {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-}
 
 /// Reads, parses, validates and compiles the scene file at `path`.
 pub fn load(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {

@@ -36,10 +36,11 @@
 //! jittered): a sensor pixel integrates its light without Monte Carlo noise, and the matcher
 //! would read such noise as image noise.
 
+use super::ideal_depth::trace_ray;
 use super::projector::Pattern;
 use super::rgb::grid;
 use super::rig::Rig;
-use crate::depth::ideal::trace_ray;
+use crate::depth::IrImage;
 use crate::geometry::FreeSurface;
 use crate::gpu_types::material_kind;
 use crate::rng::{stream, SampleRng};
@@ -69,27 +70,6 @@ pub struct IrSettings {
     /// Contrast (std/mean) of the per-frame part of a dot's brightness factor, in
     /// [0, [`landau_contrast`]]; the rest of Landau's spread is the projector's.
     pub speckle_contrast: f32,
-}
-
-/// An IR image, row-major, 10-bit units as floats.
-#[derive(Clone, Debug, PartialEq)]
-pub struct IrImage {
-    /// Width, pixels.
-    pub width: u32,
-    /// Height, pixels.
-    pub height: u32,
-    /// Pixel values, 10-bit units (0–1023).
-    pub values: Vec<f32>,
-}
-
-impl IrImage {
-    /// The image as 16-bit values (10-bit units × 64, the full 16-bit range) for `ir.png`.
-    pub fn to_u16(&self) -> Vec<u16> {
-        self.values
-            .iter()
-            .map(|v| (v * 64.0).round().clamp(0.0, 65535.0) as u16)
-            .collect()
-    }
 }
 
 /// IR albedo of the diffuse surface at `hit`.

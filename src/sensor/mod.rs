@@ -4,6 +4,8 @@
 
 pub mod camera;
 pub mod connection;
+pub mod desc;
+pub mod ideal_depth;
 pub mod ir;
 pub mod projector;
 pub mod rgb;

@@ -3,9 +3,9 @@
 //! orientation (design.md, Kinect v1 defaults).
 
 use super::camera::{Intrinsics, PinholeCamera};
-use crate::scene::build::{check_intrinsics, positive, within};
-use crate::scene::desc::{DepthMode, SensorDesc, SensorProfile};
-use crate::scene::Invalid;
+use super::desc::{DepthMode, SensorDesc, SensorProfile};
+use crate::depth::Triangulation;
+use crate::validate::{check_intrinsics, positive, within, Invalid};
 use glam::Vec3;
 use serde::Serialize;
 
@@ -70,29 +70,38 @@ pub struct Rig {
 }
 
 impl Rig {
+    /// The rig's disparity–depth relation (IR focal length, baseline, reference plane, step and
+    /// range), all that block matching needs of it.
+    pub fn triangulation(&self) -> Triangulation {
+        Triangulation {
+            focal_px: self.ir.intrinsics.fx,
+            baseline_m: self.params.baseline_m,
+            z_ref_m: self.params.z_ref_m,
+            disparity_step_px: self.params.disparity_step_px,
+            min_range_m: self.params.min_range_m,
+            max_range_m: self.params.max_range_m,
+        }
+    }
+
     /// Depth along the IR optical axis from a disparity `d` in pixels relative to the reference
-    /// plane: 1/z = 1/z_ref + d/(f·b), with d > 0 for points nearer than the reference.
+    /// plane ([`Triangulation::depth_from_disparity`]).
     pub fn depth_from_disparity(&self, d: f32) -> f32 {
-        let fb = self.ir.intrinsics.fx * self.params.baseline_m;
-        1.0 / (1.0 / self.params.z_ref_m + d / fb)
+        self.triangulation().depth_from_disparity(d)
     }
 
     /// Disparity in pixels relative to the reference plane of a point at depth `z`.
     pub fn disparity_from_depth(&self, z: f32) -> f32 {
-        let fb = self.ir.intrinsics.fx * self.params.baseline_m;
-        fb * (1.0 / z - 1.0 / self.params.z_ref_m)
+        self.triangulation().disparity_from_depth(z)
     }
 
     /// Rounds a disparity to the sensor's step.
     pub fn quantise(&self, d: f32) -> f32 {
-        let s = self.params.disparity_step_px;
-        (d / s).round() * s
+        self.triangulation().quantise(d)
     }
 
     /// Depth step between neighbouring disparity levels at depth `z`: ≈ z²·step/(f·b).
     pub fn depth_step_at(&self, z: f32) -> f32 {
-        let fb = self.ir.intrinsics.fx * self.params.baseline_m;
-        z * z * self.params.disparity_step_px / fb
+        self.triangulation().depth_step_at(z)
     }
 }
 

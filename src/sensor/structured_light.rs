@@ -2,15 +2,16 @@
 //! the reference image of a plane at `z_ref` (rendered once by the same IR pipeline and reused
 //! for every frame).
 
-use super::ir::{self, IrImage, IrSettings};
+use super::desc::{DepthMode, SensorDesc};
+use super::ideal_depth;
+use super::ir::{self, IrSettings};
 use super::projector::{Pattern, PatternSettings, MAX_PATTERN_TEXELS};
 use super::rig::Rig;
 use crate::depth::block_match::{self, MatchSettings};
-use crate::depth::{ideal, DepthImage};
+use crate::depth::{DepthImage, IrImage};
 use crate::geometry::{FreeSurface, Label, Mesh};
 use crate::gpu_types::{material_kind, GpuMaterial, GpuMedium};
-use crate::scene::desc::{DepthMode, SensorDesc};
-use crate::scene::Invalid;
+use crate::validate::Invalid;
 use crate::world::{World, WorldPart};
 use std::path::Path;
 
@@ -183,7 +184,7 @@ impl StructuredLight {
     /// rendered at all (the triangulation needs none).
     pub fn capture_depth(&self, world: &World, surface: Option<&FreeSurface>) -> DepthImage {
         match self.rig.params.depth_mode {
-            DepthMode::Ideal => ideal::render(world, surface, &self.rig),
+            DepthMode::Ideal => ideal_depth::render(world, surface, &self.rig),
             DepthMode::BlockMatching => self.capture(world, surface).depth,
         }
     }
@@ -192,10 +193,13 @@ impl StructuredLight {
     pub fn capture(&self, world: &World, surface: Option<&FreeSurface>) -> SensorFrame {
         let ir = ir::render(world, surface, &self.rig, &self.pattern, &self.ir);
         let depth = match self.rig.params.depth_mode {
-            DepthMode::Ideal => ideal::render(world, surface, &self.rig),
-            DepthMode::BlockMatching => {
-                block_match::depth(&ir, &self.reference, &self.rig, &self.matcher)
-            }
+            DepthMode::Ideal => ideal_depth::render(world, surface, &self.rig),
+            DepthMode::BlockMatching => block_match::depth(
+                &ir,
+                &self.reference,
+                &self.rig.triangulation(),
+                &self.matcher,
+            ),
         };
         SensorFrame { ir, depth }
     }

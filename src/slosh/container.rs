@@ -1,10 +1,28 @@
-//! Sloshing modes of a scene's own container: the inner wall's radius is read off the container
-//! mesh (any lathe or glTF container with labelled inner triangles), tabulated over the fill depth
-//! and handed to the Rayleigh–Ritz solver.
+//! Sloshing modes of a real container: the inner wall's radius is read off the container mesh
+//! (any lathe or glTF container with labelled inner triangles), tabulated over the fill depth and
+//! handed to the Rayleigh–Ritz solver.
 
 use super::ritz::{self, RitzModes};
 use crate::geometry::{Label, Mesh};
-use crate::scene::Scene;
+
+/// A container with liquid at rest in it, as the sloshing model sees it: the wall (a mesh centred
+/// on the world z axis with labelled inner triangles) and the fill. The scene compiler makes one
+/// of a scene; the model needs nothing else of it.
+#[derive(Clone, Copy, Debug)]
+pub struct FilledContainer<'a> {
+    /// The container mesh, at rest; its inner wall and inner bottom bound the liquid.
+    pub mesh: &'a Mesh,
+    /// Height of the inner bottom on the axis, metres.
+    pub inner_bottom_z_m: f32,
+    /// Highest point of the inner wall, metres: the liquid spills above it.
+    pub inner_top_z_m: f32,
+    /// Height of the free surface above the inner bottom, metres (0 = empty).
+    pub fill_height_m: f32,
+    /// World height of the free surface at rest, metres.
+    pub surface_z_m: f32,
+    /// Kinematic viscosity of the liquid, centistokes (mm²/s).
+    pub viscosity_cst: f32,
+}
 
 /// Levels of the tabulated wall profile over the fill depth.
 const LEVELS: usize = 96;
@@ -31,15 +49,15 @@ pub fn inner_radius_at(mesh: &Mesh, z: f32) -> Option<f64> {
     (count > 0).then(|| sum / count as f64)
 }
 
-/// The order-`m` sloshing modes of `scene`'s liquid at rest, with `terms` solid harmonics.
-pub fn scene_modes(scene: &Scene, m: u32, terms: usize) -> Result<RitzModes, String> {
-    let fill = &scene.fill;
-    if fill.fill_height_m <= 0.0 {
+/// The order-`m` sloshing modes of the liquid at rest in `container`, with `terms` solid
+/// harmonics.
+pub fn modes(container: &FilledContainer, m: u32, terms: usize) -> Result<RitzModes, String> {
+    if container.fill_height_m <= 0.0 {
         return Err("the container is empty: nothing sloshes".into());
     }
-    let mesh = &scene.container.mesh;
-    let bottom = scene.container.inner_bottom_z_m as f64;
-    let depth = fill.fill_height_m as f64;
+    let mesh = container.mesh;
+    let bottom = container.inner_bottom_z_m as f64;
+    let depth = container.fill_height_m as f64;
     // Tabulate r(z) from just above the lowest wetted point to the surface.
     let table: Vec<(f64, f64)> = (0..=LEVELS)
         .filter_map(|k| {
@@ -67,7 +85,7 @@ pub fn scene_modes(scene: &Scene, m: u32, terms: usize) -> Result<RitzModes, Str
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Overrides;
+    use crate::scene::{Overrides, Scene};
 
     fn scene(text: &str) -> Scene {
         let dir = std::env::temp_dir().join(format!(
@@ -94,7 +112,7 @@ mod tests {
         let s = scene(
             "[container]\nkind = \"pot\"\n[liquid]\nname = \"water\"\nfill_fraction = 0.6\n[camera]\nangle_from_vertical_deg = 30\ndistance_m = 0.8\n",
         );
-        let modes = scene_modes(&s, 1, 16).unwrap();
+        let modes = modes(&s.filled_container(), 1, 16).unwrap();
         let (r, h) = (modes.surface_radius_m, s.fill.fill_height_m as f64);
         let xi = 1.8412f64;
         let exact = xi * (xi * h / r).tanh();
@@ -118,7 +136,7 @@ mod tests {
         let rho = b.profile().sphere_radius() as f64;
         let h = 0.4 * rho;
         let s = scene(&format!("[container]\nkind = \"bowl\"\n[liquid]\nname = \"water\"\nfill_height_m = {h}\n[camera]\nangle_from_vertical_deg = 30\ndistance_m = 0.8\n"));
-        let modes = scene_modes(&s, 1, 18).unwrap();
+        let modes = modes(&s.filled_container(), 1, 18).unwrap();
         let lambda_sphere = modes.lambdas[0] * rho / modes.surface_radius_m;
         assert!(
             (lambda_sphere / 1.158 - 1.0).abs() < 0.02,

@@ -1,19 +1,19 @@
-//! A scene's sloshing over time: the modes of its own container (Rayleigh–Ritz), damped for its
-//! liquid, driven by the `[slosh]` push, turned into the free surface of each frame.
+//! Sloshing over time: the modes of a real container (Rayleigh–Ritz), damped for its liquid,
+//! driven by a `[slosh]` push, turned into the free surface of each frame.
 //!
 //! Damping of a general container uses the cylinder formula of [`super::damping`] for the
 //! *equivalent cylinder* (the free surface's radius and the fill depth, with ξ solved from the
 //! mode's λ = ξ tanh(ξ h / R)): exact for straight walls, an approximation for bowls (documented;
 //! the boundary-layer area differs).
 
+use super::container::FilledContainer;
 use super::damping::driven_mode;
+use super::desc::{PushKind, SloshDesc};
 use super::excitation::{respond, DrivenMode, Motion, Push};
 use super::modes::Mode;
 use super::ritz::RitzModes;
 use crate::geometry::free_surface::RadialWaves;
 use crate::geometry::FreeSurface;
-use crate::scene::desc::{PushKind, SloshDesc};
-use crate::scene::Scene;
 use std::sync::Arc;
 
 /// The wall elevation of frame `i`: the highest point of the surface is at most Σ|x_n| (each
@@ -22,7 +22,7 @@ fn wall_peak(amps: &[Vec<f64>], i: usize) -> f64 {
     amps.iter().map(|a| a[i]).sum::<f64>().abs()
 }
 
-/// The sloshing model of one scene.
+/// The sloshing model of one filled container under one push.
 #[derive(Clone, Debug)]
 pub struct SloshPlan {
     /// How the container moves.
@@ -114,26 +114,9 @@ pub fn check_desc(desc: &SloshDesc) -> Result<(), (&'static str, String)> {
 }
 
 impl SloshPlan {
-    /// [`SloshPlan::new`] for the scene's own `[slosh]` table, with errors located in the
-    /// scene file (file:line:col: slosh.field: problem).
-    pub fn for_scene(scene: &Scene) -> Result<SloshPlan, crate::scene::SceneError> {
-        let Some(desc) = &scene.desc.slosh else {
-            return Err(scene
-                .source
-                .error("slosh", "the scene has no [slosh] table"));
-        };
-        SloshPlan::new(scene, desc).map_err(|e| match e.split_once(": ") {
-            Some((field, message)) if field.starts_with("slosh") => {
-                scene.source.error(field, message)
-            }
-            _ => scene.source.error("slosh", e),
-        })
-    }
-}
-
-impl SloshPlan {
-    /// Plans the sloshing of `scene` under `desc`.
-    pub fn new(scene: &Scene, desc: &SloshDesc) -> Result<SloshPlan, String> {
+    /// Plans the sloshing of the liquid in `container` under `desc`; errors read
+    /// `slosh.field: problem` (the scene's `SloshPlan::for_scene` locates them in its file).
+    pub fn new(container: &FilledContainer, desc: &SloshDesc) -> Result<SloshPlan, String> {
         check_desc(desc).map_err(|(field, message)| invalid(field, message))?;
         let distance = match desc.peak_fraction {
             Some(_) => None,
@@ -159,12 +142,11 @@ impl SloshPlan {
             }
         };
         let push = motion(distance.unwrap_or(1.0));
-        let modes = super::container::scene_modes(scene, 1, 20)?;
+        let modes = super::container::modes(container, 1, 20)?;
         let count = (desc.modes as usize).min(modes.lambdas.len());
         let rs = modes.surface_radius_m;
-        let h = scene.fill.fill_height_m as f64;
-        let liquid = scene.liquid;
-        let nu = liquid.viscosity_cst as f64 * 1e-6;
+        let h = container.fill_height_m as f64;
+        let nu = container.viscosity_cst as f64 * 1e-6;
         let mut driven = Vec::new();
         let mut oscillates = true;
         let mut wall_limit_m = f64::INFINITY;
@@ -206,9 +188,9 @@ impl SloshPlan {
             modes,
             driven,
             oscillates,
-            surface_z_m: scene.fill.surface_z_m,
+            surface_z_m: container.surface_z_m,
             surface_radius_m: rs,
-            freeboard_m: (scene.container.inner_top_z_m - scene.fill.surface_z_m) as f64,
+            freeboard_m: (container.inner_top_z_m - container.surface_z_m) as f64,
             wall_limit_m,
         };
         if let (None, Some(f)) = (distance, desc.peak_fraction) {
@@ -330,7 +312,7 @@ impl SloshPlan {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{load_text, Overrides};
+    use crate::scene::{load_text, Overrides, Scene};
     use std::path::Path;
 
     fn try_scene(container: &str, fill: f32, slosh: &str) -> Result<Scene, String> {
@@ -351,7 +333,7 @@ mod tests {
     }
 
     fn plan(s: &Scene) -> Result<SloshPlan, String> {
-        SloshPlan::new(s, s.desc.slosh.as_ref().unwrap())
+        SloshPlan::new(&s.filled_container(), s.desc.slosh.as_ref().unwrap())
     }
 
     fn frames() -> Vec<f64> {

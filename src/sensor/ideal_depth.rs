@@ -1,5 +1,7 @@
 //! `ideal` depth: the disparity taken straight from the traced projector coordinates of each IR
-//! pixel (quantised, no matching). Fast, and the oracle for the block matcher.
+//! pixel (quantised, no matching). Fast, and the oracle for the block matcher. It traces rays, so
+//! it lives with the sensor's light [`connection`](super::connection), not with the pure image
+//! algorithms of [`crate::depth`].
 //!
 //! Per pixel: the IR camera's ray is followed through clear interfaces to the diffuse point P it
 //! sees; P is connected to the projector (explicit specular connection through the free surface);
@@ -8,11 +10,11 @@
 //! more than `max_row_mismatch_px`, that the projector does not light, or whose depth falls outside
 //! the range read 0.
 
-use super::DepthImage;
+use super::connection::{connect, Connection};
+use super::rig::Rig;
+use crate::depth::DepthImage;
 use crate::geometry::FreeSurface;
 use crate::gpu_types::MEDIUM_LIQUID;
-use crate::sensor::connection::{connect, Connection};
-use crate::sensor::rig::Rig;
 use crate::trace::{specular_chain, Band, ChainEnd};
 use crate::world::World;
 use glam::Vec3;
