@@ -534,7 +534,7 @@ fn target_module(krate: &Crate, path: &[String]) -> Vec<String> {
     for _ in 0..32 {
         let depth = (0..=path.len())
             .rev()
-            .find(|&k| krate.modules.contains(&path[..k].to_vec()))
+            .find(|&k| krate.modules.contains(&path[..k]))
             .unwrap_or(0);
         let module = path[..depth].to_vec();
         let followed = path.get(depth).and_then(|name| {
