@@ -3,16 +3,12 @@
 // the means are subtracted before multiplying (Σ(I − μI)(R − μR)), which keeps f32 exact enough.
 // Passes: window statistics of both images, the reference side's best shift (left-right check),
 // then the per-pixel pick.
+//
+// Group 0, declared by the prelude from gpu::layout::MATCH: `params: SensorParams`, `image`,
+// `reference`, `stats_image`, `stats_reference`, `back_shift`, `depth_out`; MAX_SHIFTS (the score
+// row's capacity) and GROUP_SIDE (the workgroup side) are gpu::layout's.
 
-@group(0) @binding(0) var<uniform> params: SensorParams;
-@group(0) @binding(1) var<storage, read> image: array<f32>;
-@group(0) @binding(2) var<storage, read> reference: array<f32>;
-@group(0) @binding(3) var<storage, read_write> stats_image: array<vec2<f32>>;
-@group(0) @binding(4) var<storage, read_write> stats_reference: array<vec2<f32>>;
-@group(0) @binding(5) var<storage, read_write> back_shift: array<i32>;
-@group(0) @binding(6) var<storage, read_write> depth_out: array<f32>;
-
-const MAX_SHIFTS: u32 = 256u;
+// No score (block_match's inline −2: below any ZNCC).
 const NO_SCORE: f32 = -2.0;
 
 fn window_radius() -> u32 {
@@ -49,14 +45,14 @@ fn window_stats(u: u32, v: u32, of_reference: bool) -> vec2<f32> {
     return vec2<f32>(mean, sqrt(sq / n));
 }
 
-@compute @workgroup_size(8, 8)
+@compute @workgroup_size(GROUP_SIDE, GROUP_SIDE)
 fn image_stats(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x < params.ir.width && id.y < params.ir.height {
         stats_image[id.y * params.ir.width + id.x] = window_stats(id.x, id.y, false);
     }
 }
 
-@compute @workgroup_size(8, 8)
+@compute @workgroup_size(GROUP_SIDE, GROUP_SIDE)
 fn reference_stats(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x < params.ir.width && id.y < params.ir.height {
         stats_reference[id.y * params.ir.width + id.x] = window_stats(id.x, id.y, true);
@@ -92,7 +88,7 @@ fn score(u: i32, v: u32, k: u32) -> f32 {
 
 // Best shift index of reference pixel (x, v) over the image pixels that can land on it (ties:
 // the last, as Iterator::max_by), −1 if none.
-@compute @workgroup_size(8, 8)
+@compute @workgroup_size(GROUP_SIDE, GROUP_SIDE)
 fn back_match(@builtin(global_invocation_id) id: vec3<u32>) {
     let w = params.ir.width;
     if id.x >= w || id.y >= params.ir.height {
@@ -115,7 +111,7 @@ fn back_match(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 
 // block_match::pick and the disparity-to-depth step.
-@compute @workgroup_size(8, 8)
+@compute @workgroup_size(GROUP_SIDE, GROUP_SIDE)
 fn pick_depth(@builtin(global_invocation_id) id: vec3<u32>) {
     let w = params.ir.width;
     if id.x >= w || id.y >= params.ir.height {

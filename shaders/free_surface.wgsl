@@ -5,7 +5,9 @@
 // Interface: the including module declares a uniform `params` with the fields `surface_z_m`
 // (f32, the mean level, metres) and `wave_samples` (u32, entries of the B(r) table, 0 for a flat
 // surface), and a storage buffer `waves: array<f32>` (gpu::sensor::wave_table's layout: centre x,
-// y, cos θ₀, sin θ₀, table radius (metres), three unused, then B at the table's radii).
+// y, cos θ₀, sin θ₀, table radius (metres), three unused, then B at the table's radii from
+// WAVE_TABLE = gpu::layout::WAVE_TABLE on). CURVATURE_STEP_M and MIN_TUBE_SECTION_M2_SR are
+// sensor::connection's, through the generated prelude.
 
 // Fermat's point X on the flat surface z = zs through which light from s (above, index 1)
 // reaches p (below, index n): the 1-D root of n·sin θ_liquid = sin θ_air along the horizontal
@@ -60,8 +62,6 @@ fn wave_b(r: f32) -> vec2<f32> {
     let b1 = waves[WAVE_TABLE + k + 1u];
     return vec2<f32>(b0 + t * (b1 - b0), (b1 - b0) / h);
 }
-
-const WAVE_TABLE: u32 = 8u;
 
 // FreeSurface::height_at.
 fn surface_height(q: vec2<f32>) -> f32 {
@@ -147,11 +147,6 @@ fn refraction_point_waves(p: vec3<f32>, s: vec3<f32>, n: f32) -> vec4<f32> {
     }
     return vec4<f32>(0.0);
 }
-
-// connection::CURVATURE_STEP_M: central-difference step of the surface's curvature, metres.
-const CURVATURE_STEP_M: f32 = 3e-4;
-// connection::MIN_TUBE_SECTION_M2_SR: the ray tube's section never closes below this (caustics).
-const MIN_TUBE_SECTION_M2_SR: f32 = 1e-6;
 
 // Projection of v off the unit vector d, scaled by k: k(I − d dᵀ)v, one term of ∂²L/∂X².
 fn transverse(v: vec3<f32>, d: vec3<f32>, k: f32) -> vec3<f32> {

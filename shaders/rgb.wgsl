@@ -6,22 +6,12 @@
 // (refracted out of the liquid from points in it) and the glaze's mirror reflection; light shaded
 // in a medium of another index than the camera's carries (n_camera/n_here)², the n² law of
 // radiance. Also the RGB camera's ground truth.
-
-@group(0) @binding(5) var<storage, read> tri_normals: array<TriNormals>;
-@group(0) @binding(6) var<storage, read> lights: array<Light>;
-
-@group(1) @binding(0) var<uniform> params: RgbParams;
-@group(1) @binding(1) var<storage, read_write> rgb_out: array<u32>;
-@group(1) @binding(2) var<storage, read_write> rgb_depth: array<f32>;
-@group(1) @binding(3) var<storage, read_write> rgb_label: array<u32>;
-// The sloshing surface (free_surface.wgsl, gpu::sensor::wave_table) when `params.wave_samples` > 0.
-@group(1) @binding(4) var<storage, read> waves: array<f32>;
-
-const LIQUID_SURFACE_ROUGHNESS: f32 = 0.03;
-const MIN_THROUGHPUT: f32 = 1e-3;
-const MAX_BRANCHES: u32 = 8u;
-const PI: f32 = 3.14159265358979323846;
-const STREAM_RGB_NOISE: u32 = 0xFFFF0001u;
+//
+// Group 1, declared by the prelude from gpu::layout::RGB_FRAME: `params: RgbParams`, the outputs
+// `rgb_out`, `rgb_depth`, `rgb_label`, and `waves`, the sloshing surface (free_surface.wgsl,
+// gpu::sensor::wave_table) when `params.wave_samples` > 0; group 0 (the World) with
+// `tri_normals` and `lights`. LIQUID_SURFACE_ROUGHNESS, MIN_THROUGHPUT, MAX_BRANCHES and
+// MAX_ENVIRONMENT_INTERFACES are sensor::rgb's, PI and TAU std's, through the prelude.
 
 struct Branch {
     origin: vec3<f32>,
@@ -148,8 +138,6 @@ fn scatter_interface_rgb(h: Hit, dir: vec3<f32>, u: f32) -> Scatter {
     return Scatter(h.point + h.normal * RAY_EPSILON_M, reflect_dir(dir, h.normal));
 }
 
-const MAX_ENVIRONMENT_INTERFACES: u32 = 8u;
-
 // rgb::environment_through_liquid: the environment ray from a point in the liquid, refracted at
 // clear interfaces (mirrored under TIR) to infinity; 0 on anything opaque or when trapped.
 fn environment_through_liquid(start: vec3<f32>, dir_in: vec3<f32>) -> vec3<f32> {
@@ -247,7 +235,7 @@ fn ggx_specular(n: vec3<f32>, wo: vec3<f32>, wi: vec3<f32>, alpha: f32, ior: f32
 // rgb::cosine_sample with glam's any_orthonormal_pair (Duff et al. 2017).
 fn cosine_sample(n: vec3<f32>, u1: f32, u2: f32) -> vec3<f32> {
     let r = sqrt(u1);
-    let phi = 6.2831853071795864 * u2;
+    let phi = TAU * u2;
     let sign = signum(n.z);
     let a = -1.0 / (sign + n.z);
     let b = n.x * n.y * a;

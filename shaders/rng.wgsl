@@ -28,7 +28,8 @@ fn rng_next_f32(rng: ptr<function, SampleRng>) -> f32 {
 fn rng_next_gaussian(rng: ptr<function, SampleRng>) -> f32 {
     let u1 = 1.0 - rng_next_f32(rng);
     let u2 = rng_next_f32(rng);
-    return sqrt(-2.0 * log(u1)) * cos(6.2831853071795864 * u2);
+    return sqrt(-2.0 * log(u1)) * cos(TAU * u2);
 }
 
-const STREAM_IR_NOISE: u32 = 0xFFFF0002u;
+// The noise streams' sample ids (STREAM_IR_NOISE, STREAM_RGB_NOISE) are rng::stream's, through the
+// generated prelude.

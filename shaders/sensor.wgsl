@@ -1,17 +1,10 @@
 // Mirrors src/sensor/{ir,connection}.rs, src/depth/ideal.rs and sensor::rgb::ground_truth for the
 // IR camera: one thread per IR pixel.
-
-@group(1) @binding(0) var<uniform> params: SensorParams;
-// Projector::texels, then each texel's dot (u32 bits, 0xffffffff: none), then this frame's
-// speckle factor of each dot (ir::speckle).
-@group(1) @binding(1) var<storage, read> pattern: array<f32>;
-@group(1) @binding(2) var<storage, read_write> ir_out: array<f32>;
-@group(1) @binding(3) var<storage, read_write> depth_out: array<f32>;
-@group(1) @binding(4) var<storage, read_write> gt_depth: array<f32>;
-@group(1) @binding(5) var<storage, read_write> gt_label: array<u32>;
-// The sloshing surface (geometry::RadialWaves) when `params.wave_samples` > 0: centre x, y,
-// cos θ₀, sin θ₀, table radius (metres), three unused, then B at the table's radii.
-@group(1) @binding(6) var<storage, read> waves: array<f32>;
+//
+// Group 1, declared by the prelude from gpu::layout::SENSOR_FRAME: `params: SensorParams`;
+// `pattern` (Projector::texels, then each texel's dot as u32 bits, NO_DOT for none, then this
+// frame's speckle factor of each dot, ir::speckle); the outputs `ir_out`, `depth_out`, `gt_depth`,
+// `gt_label`; `waves`, the sloshing surface (geometry::RadialWaves) when `params.wave_samples` > 0.
 
 // Projector::sample: bilinear, 0 outside the raster.
 fn pattern_sample(x: f32, y: f32) -> f32 {
@@ -42,7 +35,7 @@ fn texel(t: u32) -> f32 {
     }
     let texels = params.pattern_width * params.pattern_height;
     let dot = bitcast<u32>(pattern[texels + t]);
-    if dot == 0xffffffffu {
+    if dot == NO_DOT {
         return value;
     }
     return value * pattern[2u * texels + dot];
@@ -185,7 +178,7 @@ fn ir_image(@builtin(global_invocation_id) id: vec3<u32>) {
     if params.noise != 0u {
         var rng = rng_new(params.seed, params.frame, pixel, STREAM_IR_NOISE);
         // ir::add_detector_noise (the speckle is in the pattern's texels).
-        ir_out[pixel] = clamp(clean + (-0.126 + 10.4 * rng_next_gaussian(&rng)), 0.0, 1023.0);
+        ir_out[pixel] = clamp(clean + (DETECTOR_MEAN + DETECTOR_SIGMA * rng_next_gaussian(&rng)), 0.0, 1023.0);
     } else {
         ir_out[pixel] = clamp(clean, 0.0, 1023.0);
     }

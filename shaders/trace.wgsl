@@ -1,20 +1,13 @@
 // Mirrors src/trace/bvh.rs and src/trace/cpu.rs (IR band): the World's flat arrays, the Bvh2
 // stack traversal, edge-inclusive Möller–Trumbore, and the refraction-only specular chain.
+//
+// The World's arrays are group 0 (triangles, tri_info, nodes, materials, media, tri_normals,
+// lights), declared by the prelude from gpu::layout::WORLD, as are RAY_EPSILON_M (trace::cpu) and
+// MAX_STACK (trace::bvh). The workgroup of the tracing kernels, the overrides TRACE_GROUP_X/Y, is
+// chosen per adapter by the host (gpu::kernels::TraceGroup): 8x8 on GPUs; 1x1 on software
+// rasterisers, where Mesa 22's llvmpipe mishandles the per-lane traversal stacks of diverging rays.
 
-@group(0) @binding(0) var<storage, read> triangles: array<Triangle>;
-@group(0) @binding(1) var<storage, read> tri_info: array<TriInfo>;
-@group(0) @binding(2) var<storage, read> nodes: array<BvhNode>;
-@group(0) @binding(3) var<storage, read> materials: array<Material>;
-@group(0) @binding(4) var<storage, read> media: array<Medium>;
-
-// Workgroup of the tracing kernels, chosen per adapter by the host (gpu::world::TraceGroup):
-// 8x8 on GPUs; 1x1 on software rasterisers, where Mesa 22's llvmpipe mishandles the per-lane
-// traversal stacks of diverging rays.
-override TRACE_GROUP_X: u32 = 8u;
-override TRACE_GROUP_Y: u32 = 8u;
-
-const RAY_EPSILON_M: f32 = 1e-5;
-const MAX_STACK: u32 = 64u;
+// f32::MAX: "no limit" along a ray (WGSL has no infinity literal).
 const INF: f32 = 3.4028235e38;
 const NO_HIT: u32 = 0xFFFFFFFFu;
 

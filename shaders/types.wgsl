@@ -1,12 +1,7 @@
 // Mirrors src/gpu_types.rs field for field: every struct has the same size and member offsets as
-// its #[repr(C)] twin (checked by tests/wgsl.rs through naga's layouter).
-
-const MATERIAL_DIFFUSE: u32 = 0u;
-const MATERIAL_COATED: u32 = 1u;
-const MATERIAL_INTERFACE: u32 = 2u;
-const MEDIUM_AIR: u32 = 0u;
-const MEDIUM_LIQUID: u32 = 1u;
-const LABEL_LIQUID_SURFACE: u32 = 5u;
+// its #[repr(C)] twin (checked by tests/wgsl.rs through naga's layouter). The material and light
+// kinds, the media's indices and the label ids (MATERIAL_*, LIGHT_*, MEDIUM_*, LABEL_*) come from
+// gpu_types.rs and geometry::Label through the prelude that gpu::shaders generates.
 
 // obvhs::triangle::Triangle: three Vec3A corners (48 B).
 struct Triangle {
@@ -131,8 +126,6 @@ struct Light {
     edge_v: vec3<f32>,
     _pad4: f32,
 }
-
-const LIGHT_POINT: u32 = 0u;
 
 // GpuRgbParams (160 B): the RGB camera's render settings.
 struct RgbParams {

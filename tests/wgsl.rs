@@ -1,9 +1,12 @@
-//! Every WGSL module parses and validates with naga (no GPU needed), and every struct the
-//! kernels share with Rust has the size and member offsets of its `#[repr(C)]` twin.
+//! Every WGSL module parses and validates with naga (no GPU needed); every struct the kernels
+//! share with Rust has the size and member offsets of its `#[repr(C)]` twin; and the rest of the
+//! CPU ↔ WGSL contract (`gpu::shaders`): every shared constant has its Rust value and every
+//! binding its number and access in `gpu::layout`, and no shader file writes one by hand.
 
-use liquidsim::gpu::shaders;
+use liquidsim::gpu::layout::{Access, BindGroup};
+use liquidsim::gpu::shaders::{self, WgslValue, SHARED_CONSTANTS, TRACE_GROUP_OVERRIDES};
 use liquidsim::gpu_types::*;
-use naga::{Module, TypeInner};
+use naga::{AddressSpace, Expression, Literal, Module, StorageAccess, TypeInner};
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::triangle::Triangle;
 use std::mem::{offset_of, size_of};
@@ -53,7 +56,7 @@ macro_rules! fields {
 
 #[test]
 fn every_module_validates() {
-    for (name, source) in shaders::all_modules() {
+    for (name, source, _) in shaders::all_modules() {
         let module = parse(name, &source);
         assert!(
             !module.entry_points.is_empty(),
@@ -147,14 +150,182 @@ fn rgb_structs_match_their_rust_twins() {
     );
 }
 
+/// What in `module` breaks the contract: a shared constant missing or with another value than
+/// the Rust side's, a binding that is not the table's (group g is `groups[g]`), or a table entry
+/// the module does not declare.
+fn contract_errors(module: &Module, groups: &[BindGroup]) -> Vec<String> {
+    let mut errors = Vec::new();
+    for shared in SHARED_CONSTANTS {
+        let Some(c) = module
+            .constants
+            .iter()
+            .map(|(_, c)| c)
+            .find(|c| c.name.as_deref() == Some(shared.name))
+        else {
+            errors.push(format!("const {} is not declared", shared.name));
+            continue;
+        };
+        let same = match (&module.global_expressions[c.init], shared.value) {
+            (Expression::Literal(Literal::U32(w)), WgslValue::U32(r)) => *w == r,
+            (Expression::Literal(Literal::F32(w)), WgslValue::F32(r)) => w.to_bits() == r.to_bits(),
+            _ => false,
+        };
+        if !same {
+            errors.push(format!(
+                "const {} is {:?}, the Rust side {:?}",
+                shared.name, module.global_expressions[c.init], shared.value
+            ));
+        }
+    }
+    let mut declared = 0;
+    for (_, var) in module.global_variables.iter() {
+        let Some(rb) = &var.binding else { continue };
+        declared += 1;
+        let name = var.name.as_deref().unwrap_or("?");
+        let Some(entry) = groups
+            .get(rb.group as usize)
+            .and_then(|g| g.bindings.get(rb.binding as usize))
+        else {
+            errors.push(format!(
+                "{name} at @group({}) @binding({}) is not in the layout",
+                rb.group, rb.binding
+            ));
+            continue;
+        };
+        if entry.name != name {
+            errors.push(format!(
+                "@group({}) @binding({}) is {name}, the layout's {}",
+                rb.group, rb.binding, entry.name
+            ));
+        }
+        let access = match var.space {
+            AddressSpace::Uniform => Some(Access::Uniform),
+            AddressSpace::Storage { access } if access == StorageAccess::LOAD => Some(Access::Read),
+            AddressSpace::Storage { access }
+                if access == StorageAccess::LOAD | StorageAccess::STORE =>
+            {
+                Some(Access::ReadWrite)
+            }
+            _ => None,
+        };
+        if access != Some(entry.access) {
+            errors.push(format!(
+                "{name} is {:?}, the layout's {:?}",
+                var.space, entry.access
+            ));
+        }
+    }
+    let table: usize = groups.iter().map(|g| g.bindings.len()).sum();
+    if declared != table {
+        errors.push(format!(
+            "{declared} bindings declared, the layout has {table}"
+        ));
+    }
+    errors
+}
+
 #[test]
-fn wgsl_rng_constants_match_the_rust_stream_ids() {
-    // The IR noise stream id is spelled in both languages; a drift would decorrelate nothing
-    // visibly but break CPU/GPU equality of every noisy IR image.
-    let source = shaders::sensor_module();
-    let id = format!("0x{:X}u", liquidsim::rng::stream::IR_NOISE);
-    assert!(
-        source.contains(&format!("const STREAM_IR_NOISE: u32 = {id};")),
-        "{id}"
+fn every_module_keeps_the_contract() {
+    for (name, source, groups) in shaders::all_modules() {
+        let module = parse(name, &source);
+        assert_eq!(
+            contract_errors(&module, groups),
+            Vec::<String>::new(),
+            "{name}"
+        );
+        for o in TRACE_GROUP_OVERRIDES {
+            let declared = module
+                .overrides
+                .iter()
+                .any(|(_, v)| v.name.as_deref() == Some(o));
+            assert_eq!(declared, name != "block_match", "{name}: override {o}");
+        }
+    }
+}
+
+/// `source` with `from` (which must occur) replaced by `to`.
+fn doctored(source: &str, from: &str, to: &str) -> String {
+    assert!(source.contains(from), "{from:?} is not in the source");
+    source.replacen(from, to, 1)
+}
+
+#[test]
+fn the_contract_check_catches_a_doctored_module() {
+    let (name, source, groups) = shaders::all_modules().swap_remove(0);
+    assert_eq!(name, "sensor");
+    let errors =
+        |from: &str, to: &str| contract_errors(&parse(name, &doctored(&source, from, to)), groups);
+    let value = errors(
+        "const RAY_EPSILON_M: f32 = 1e-5f;",
+        "const RAY_EPSILON_M: f32 = 2e-5f;",
     );
+    assert!(
+        value.iter().any(|e| e.contains("RAY_EPSILON_M")),
+        "{value:?}"
+    );
+    let kind = errors(
+        "const MATERIAL_INTERFACE: u32 = 2u;",
+        "const MATERIAL_INTERFACE: u32 = 3u;",
+    );
+    assert!(
+        kind.iter().any(|e| e.contains("MATERIAL_INTERFACE")),
+        "{kind:?}"
+    );
+    let number = errors(
+        "@group(1) @binding(6) var<storage, read> waves",
+        "@group(1) @binding(7) var<storage, read> waves",
+    );
+    assert!(number.iter().any(|e| e.contains("waves")), "{number:?}");
+    let swapped = errors(
+        "@group(1) @binding(4) var<storage, read_write> gt_depth",
+        "@group(1) @binding(4) var<storage, read_write> gt_depth_moved",
+    );
+    assert!(
+        swapped.iter().any(|e| e.contains("gt_depth")),
+        "{swapped:?}"
+    );
+    let access = errors(
+        "var<storage, read> pattern",
+        "var<storage, read_write> pattern",
+    );
+    assert!(access.iter().any(|e| e.contains("pattern")), "{access:?}");
+}
+
+/// Constants the shader files may declare themselves: WGSL-only, or mirroring a literal the Rust
+/// side writes inline (see `gpu::shaders`' module comment).
+const WGSL_ONLY: [&str; 3] = ["INF", "NO_HIT", "NO_SCORE"];
+
+/// Declarations in a hand-written shader file that belong to the generated prelude: any
+/// binding, any override of the contract, and any module-scope constant that is not WGSL-only.
+fn hand_written(source: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for line in source.lines() {
+        let code = line.split("//").next().unwrap_or("").trim();
+        if code.contains("@binding") || code.contains("@group") {
+            found.push(code.to_string());
+        }
+        for keyword in ["const ", "override "] {
+            if let Some(rest) = code.strip_prefix(keyword) {
+                let name = rest.split(':').next().unwrap_or("").trim();
+                if !WGSL_ONLY.contains(&name) {
+                    found.push(name.to_string());
+                }
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn no_shader_file_writes_the_contract_by_hand() {
+    for (file, source) in shaders::sources() {
+        assert_eq!(hand_written(source), Vec::<String>::new(), "{file}");
+    }
+    // The check sees a constant or a binding written back by hand.
+    let (file, rgb) = shaders::sources()[7];
+    assert_eq!(file, "rgb.wgsl");
+    let constant = format!("{rgb}\nconst MAX_BRANCHES: u32 = 8u;\n");
+    assert_eq!(hand_written(&constant), ["MAX_BRANCHES"]);
+    let bound = format!("{rgb}\n@group(1) @binding(5) var<storage, read> extra: array<f32>;\n");
+    assert_eq!(hand_written(&bound).len(), 1);
 }

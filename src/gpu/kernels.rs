@@ -1,21 +1,20 @@
 //! The compiled kernels of a device: shader modules, bind-group layouts and pipelines, built once
-//! per [`GpuContext`] and shared by every scene rendered on it (a dataset renders thousands of
-//! scenes; compiling the WGSL for each would cost more than the frames).
+//! per `GpuContext` and shared by every scene rendered on it (a dataset renders thousands of
+//! scenes; compiling the WGSL for each would cost more than the frames). The layouts come from
+//! the table of [`super::layout`], the sources from [`super::shaders`].
 
+use super::layout::{BindGroup, GROUP_SIDE, MATCH, RGB_FRAME, SENSOR_FRAME, WORLD};
 use super::shaders;
-use super::world::{module, pipeline, storage_entry, uniform_entry, TraceGroup};
-use super::GpuContext;
 
 /// Layouts and pipelines of every pass.
 pub struct Kernels {
-    /// Group 0 of the tracing kernels: the world's seven arrays.
+    /// The tracing kernels' group of the World's arrays ([`WORLD`]).
     pub world_layout: wgpu::BindGroupLayout,
-    /// Group 1 of the sensor kernels: params, pattern, IR, depth, ground-truth depth, labels and
-    /// the sloshing surface's table.
+    /// The sensor kernels' frame group ([`SENSOR_FRAME`]).
     pub frame_layout: wgpu::BindGroupLayout,
-    /// Group 0 of the block matcher: params, image, reference, statistics, back shifts, depth.
+    /// The block matcher's group ([`MATCH`]).
     pub match_layout: wgpu::BindGroupLayout,
-    /// Group 1 of the RGB kernel: params, colour, depth, labels and the sloshing surface's table.
+    /// The RGB kernel's frame group ([`RGB_FRAME`]).
     pub rgb_layout: wgpu::BindGroupLayout,
     /// Workgroup shape of the tracing kernels on this adapter.
     pub group: TraceGroup,
@@ -37,40 +36,21 @@ pub struct Kernels {
     pub rgb_image: wgpu::ComputePipeline,
 }
 
-/// Bindings of the world group (`shaders/trace.wgsl`, `shaders/rgb.wgsl`).
-pub const WORLD_BINDINGS: u32 = 7;
-
 impl Kernels {
-    /// Compiles everything for `ctx` (call through [`GpuContext::kernels`]).
-    pub(super) fn build(ctx: &GpuContext) -> Kernels {
-        let device = &ctx.device;
-        let layout = |label: &str, entries: Vec<wgpu::BindGroupLayoutEntry>| {
+    /// Compiles everything on `device` of the adapter `info` (call through
+    /// `GpuContext::kernels`, which turns wgpu's errors into `GpuError`s).
+    pub fn build(device: &wgpu::Device, info: &wgpu::AdapterInfo) -> Kernels {
+        let layout = |group: &BindGroup| {
             device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some(label),
-                entries: &entries,
+                label: Some(group.label),
+                entries: &group.layout_entries(),
             })
         };
-        let world_layout = layout(
-            "world",
-            (0..WORLD_BINDINGS)
-                .map(|i| storage_entry(i, true))
-                .collect(),
-        );
-        let mut frame = vec![uniform_entry(0), storage_entry(1, true)];
-        frame.extend((2..6).map(|i| storage_entry(i, false)));
-        frame.push(storage_entry(6, true));
-        let frame_layout = layout("frame", frame);
-        let mut matching = vec![
-            uniform_entry(0),
-            storage_entry(1, true),
-            storage_entry(2, true),
-        ];
-        matching.extend((3..7).map(|i| storage_entry(i, false)));
-        let match_layout = layout("match", matching);
-        let mut rgb = vec![uniform_entry(0)];
-        rgb.extend((1..4).map(|i| storage_entry(i, false)));
-        rgb.push(storage_entry(4, true));
-        let rgb_layout = layout("rgb", rgb);
+        let world_layout = layout(&WORLD);
+        let frame_layout = layout(&SENSOR_FRAME);
+        let match_layout = layout(&MATCH);
+        let rgb_layout = layout(&RGB_FRAME);
+        // Group g at index g, as gpu::layout::{TRACING,MATCHING,RGB}_GROUPS.
         let pipeline_layout = |label: &str, groups: &[&wgpu::BindGroupLayout]| {
             let groups: Vec<Option<&wgpu::BindGroupLayout>> =
                 groups.iter().map(|g| Some(*g)).collect();
@@ -83,12 +63,12 @@ impl Kernels {
         let tracing_layout = pipeline_layout("sensor", &[&world_layout, &frame_layout]);
         let matching_layout = pipeline_layout("block_match", &[&match_layout]);
         let rgb_pipeline_layout = pipeline_layout("rgb", &[&world_layout, &rgb_layout]);
-        let tracing = module(ctx, "sensor.wgsl", shaders::sensor_module());
-        let matching = module(ctx, "block_match.wgsl", shaders::block_match_module());
-        let rgb_module = module(ctx, "rgb.wgsl", shaders::rgb_module());
-        let group = TraceGroup::for_adapter(ctx);
-        let trace = |entry: &str| group.pipeline(ctx, &tracing_layout, &tracing, entry);
-        let matcher = |entry: &str| pipeline(ctx, &matching_layout, &matching, entry);
+        let tracing = module(device, "sensor.wgsl", shaders::sensor_module());
+        let matching = module(device, "block_match.wgsl", shaders::block_match_module());
+        let rgb_module = module(device, "rgb.wgsl", shaders::rgb_module());
+        let group = TraceGroup::for_adapter(info);
+        let trace = |entry: &str| group.pipeline(device, &tracing_layout, &tracing, entry);
+        let matcher = |entry: &str| pipeline(device, &matching_layout, &matching, entry, &[]);
         Kernels {
             ir_image: trace("ir_image"),
             ideal_depth: trace("ideal_depth"),
@@ -97,12 +77,94 @@ impl Kernels {
             reference_stats: matcher("reference_stats"),
             back_match: matcher("back_match"),
             pick_depth: matcher("pick_depth"),
-            rgb_image: group.pipeline(ctx, &rgb_pipeline_layout, &rgb_module, "rgb_image"),
+            rgb_image: group.pipeline(device, &rgb_pipeline_layout, &rgb_module, "rgb_image"),
             world_layout,
             frame_layout,
             match_layout,
             rgb_layout,
             group,
         }
+    }
+}
+
+/// A shader module from WGSL source.
+fn module(device: &wgpu::Device, label: &str, source: String) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    })
+}
+
+/// A compute pipeline for `entry` of `module` with the override `constants`.
+fn pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    constants: &[(&str, f64)],
+) -> wgpu::ComputePipeline {
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(entry),
+        layout: Some(layout),
+        module,
+        entry_point: Some(entry),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants,
+            ..Default::default()
+        },
+        cache: None,
+    })
+}
+
+/// The workgroup shape of the tracing kernels (the overrides `TRACE_GROUP_X/Y`,
+/// [`shaders::TRACE_GROUP_OVERRIDES`]).
+///
+/// [`GROUP_SIDE`]² on real GPUs. On software adapters one invocation per workgroup: Mesa 22.3's
+/// llvmpipe (lavapipe, GL llvmpipe) runs the invocations of a workgroup as SIMD lanes and
+/// corrupts the dynamically indexed traversal stack when their rays diverge, which showed up as
+/// whole 8x8 blocks of wrong shadow rays in `tests/gpu_equivalence.rs`; with one lane the kernels
+/// agree with the CPU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TraceGroup {
+    /// Threads along x.
+    pub x: u32,
+    /// Threads along y.
+    pub y: u32,
+}
+
+impl TraceGroup {
+    /// The shape for the adapter `info`.
+    pub fn for_adapter(info: &wgpu::AdapterInfo) -> TraceGroup {
+        if info.device_type == wgpu::DeviceType::Cpu {
+            TraceGroup { x: 1, y: 1 }
+        } else {
+            TraceGroup {
+                x: GROUP_SIDE,
+                y: GROUP_SIDE,
+            }
+        }
+    }
+
+    /// Workgroups covering `width × height` pixels.
+    pub fn groups(&self, width: u32, height: u32) -> (u32, u32) {
+        (width.div_ceil(self.x), height.div_ceil(self.y))
+    }
+
+    /// A tracing pipeline for `entry` of `module` with this shape.
+    fn pipeline(
+        &self,
+        device: &wgpu::Device,
+        layout: &wgpu::PipelineLayout,
+        module: &wgpu::ShaderModule,
+        entry: &str,
+    ) -> wgpu::ComputePipeline {
+        let [x, y] = shaders::TRACE_GROUP_OVERRIDES;
+        pipeline(
+            device,
+            layout,
+            module,
+            entry,
+            &[(x, self.x as f64), (y, self.y as f64)],
+        )
     }
 }

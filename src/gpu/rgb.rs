@@ -4,12 +4,13 @@
 //! progress and no single dispatch runs for long (drivers reset a GPU that hangs on one for
 //! seconds).
 
+use super::device::{GpuContext, GpuError};
 use super::kernels::Kernels;
+use super::layout::{FRAME_GROUP, RGB_FRAME, WORLD_GROUP};
 use super::sensor::{gpu_camera, upload_waves, wave_samples, wave_table, waves_buffer};
 use super::world::{
-    bind, check_dispatch, output_buffer, read_back, staging_buffer, uniform_buffer, GpuWorld,
+    check_dispatch, output_buffer, read_back, staging_buffer, uniform_buffer, GpuWorld,
 };
-use super::{GpuContext, GpuError};
 use crate::geometry::FreeSurface;
 use crate::gpu_types::GpuRgbParams;
 use crate::sensor::rgb::RgbSettings;
@@ -136,8 +137,8 @@ impl<'c> GpuRgb<'c> {
                         label: Some("rgb"),
                         timestamp_writes: None,
                     });
-                    pass.set_bind_group(0, &self.world.group, &[]);
-                    pass.set_bind_group(1, &self.group, &[]);
+                    pass.set_bind_group(WORLD_GROUP, &self.world.group, &[]);
+                    pass.set_bind_group(FRAME_GROUP, &self.group, &[]);
                     pass.set_pipeline(&self.kernels.rgb_image);
                     let (gx, gy) = self.kernels.group.groups(w, rows);
                     pass.dispatch_workgroups(gx, gy, 1);
@@ -183,7 +184,7 @@ impl<'c> GpuRgb<'c> {
     }
 }
 
-/// Group 1 of the RGB kernel.
+/// The RGB kernel's frame group ([`RGB_FRAME`]).
 fn rgb_group(
     ctx: &GpuContext,
     kernels: &Kernels,
@@ -192,8 +193,14 @@ fn rgb_group(
     waves: &wgpu::Buffer,
 ) -> wgpu::BindGroup {
     ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("rgb"),
+        label: Some(RGB_FRAME.label),
         layout: &kernels.rgb_layout,
-        entries: &bind(&[uniform, &outputs[0], &outputs[1], &outputs[2], waves]),
+        entries: &RGB_FRAME.entries(&[
+            ("params", uniform),
+            ("rgb_out", &outputs[0]),
+            ("rgb_depth", &outputs[1]),
+            ("rgb_label", &outputs[2]),
+            ("waves", waves),
+        ]),
     })
 }

@@ -4,12 +4,15 @@
 //! and the IR camera's ground truth, read back together through a staging buffer; sequences
 //! alternate two staging buffers so that read-back overlaps the next frame's kernels.
 
+use super::device::{GpuContext, GpuError};
 use super::kernels::Kernels;
-use super::world::{
-    bind, check_dispatch, check_size, output_buffer, read_back, staging_buffer, storage_buffer,
-    uniform_buffer, GpuWorld, GROUP,
+use super::layout::{
+    FRAME_GROUP, GROUP_SIDE, MATCH, MATCH_GROUP, MAX_SHIFTS, SENSOR_FRAME, WAVE_TABLE, WORLD_GROUP,
 };
-use super::{GpuContext, GpuError};
+use super::world::{
+    check_dispatch, check_size, output_buffer, read_back, staging_buffer, storage_buffer,
+    uniform_buffer, GpuWorld,
+};
 use crate::depth::block_match::shift_range;
 use crate::depth::DepthImage;
 use crate::geometry::FreeSurface;
@@ -20,9 +23,6 @@ use crate::sensor::ir::IrImage;
 use crate::sensor::rgb::grid;
 use crate::sensor::structured_light::{SensorFrame, StructuredLight};
 use crate::world::World;
-
-/// Shifts the block-matching kernel can hold per pixel (`MAX_SHIFTS` in `block_match.wgsl`).
-pub const MAX_SHIFTS: usize = 256;
 
 /// What one GPU capture returns: the sensor frame and the IR camera's ground truth.
 pub struct GpuCapture {
@@ -117,26 +117,22 @@ pub fn wave_samples(surface: Option<&FreeSurface>) -> u32 {
     }
 }
 
-/// The waves buffer of `free_surface.wgsl` (the sensor and RGB kernels) for `surface`: centre x, y, cos θ₀, sin θ₀, the table's
-/// radius, three unused, then the B(r) table (the header alone for a flat surface or none).
+/// The waves buffer of `free_surface.wgsl` (the sensor and RGB kernels) for `surface`: the
+/// header (centre x, y, cos θ₀, sin θ₀, the table's radius, three unused: [`WAVE_TABLE`] floats),
+/// then the B(r) table (the header alone for a flat surface or none).
 pub fn wave_table(surface: Option<&FreeSurface>) -> Vec<f32> {
-    match surface {
-        Some(FreeSurface::Waves { waves, .. }) => {
-            let mut t = vec![
-                waves.centre[0],
-                waves.centre[1],
-                waves.direction.cos(),
-                waves.direction.sin(),
-                waves.radius_m,
-                0.0,
-                0.0,
-                0.0,
-            ];
-            t.extend_from_slice(&waves.b);
-            t
-        }
-        _ => vec![0.0; 8],
+    let mut t = vec![0.0; WAVE_TABLE];
+    if let Some(FreeSurface::Waves { waves, .. }) = surface {
+        t[..5].copy_from_slice(&[
+            waves.centre[0],
+            waves.centre[1],
+            waves.direction.cos(),
+            waves.direction.sin(),
+            waves.radius_m,
+        ]);
+        t.extend_from_slice(&waves.b);
     }
+    t
 }
 
 /// A sensor set up on the GPU for one world.
@@ -204,16 +200,16 @@ impl<'c> GpuSensor<'c> {
             let waves = waves_buffer(ctx, &table);
             let frame_group = frame_group(ctx, kernels, &uniform, &pattern, &outputs, &waves);
             let match_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("match"),
+                label: Some(MATCH.label),
                 layout: &kernels.match_layout,
-                entries: &bind(&[
-                    &uniform,
-                    &outputs[0],
-                    &reference,
-                    &stats_image,
-                    &stats_reference,
-                    &back,
-                    &outputs[1],
+                entries: &MATCH.entries(&[
+                    ("params", &uniform),
+                    ("image", &outputs[0]),
+                    ("reference", &reference),
+                    ("stats_image", &stats_image),
+                    ("stats_reference", &stats_reference),
+                    ("back_shift", &back),
+                    ("depth_out", &outputs[1]),
                 ]),
             });
             GpuSensor {
@@ -304,8 +300,8 @@ impl<'c> GpuSensor<'c> {
                     label: Some("rays"),
                     timestamp_writes: None,
                 });
-                pass.set_bind_group(0, &self.world.group, &[]);
-                pass.set_bind_group(1, &self.frame_group, &[]);
+                pass.set_bind_group(WORLD_GROUP, &self.world.group, &[]);
+                pass.set_bind_group(FRAME_GROUP, &self.frame_group, &[]);
                 pass.set_pipeline(&self.kernels.ground_truth);
                 for _ in 0..repeats {
                     let (gx, gy) = self.kernels.group.groups(w, h);
@@ -354,7 +350,7 @@ impl<'c> GpuSensor<'c> {
         self.params.frame = frame;
         let (w, h) = (self.params.ir.width, self.params.ir.height);
         let traced = self.kernels.group.groups(w, h);
-        let matched = (w.div_ceil(GROUP), h.div_ceil(GROUP));
+        let matched = (w.div_ceil(GROUP_SIDE), h.div_ceil(GROUP_SIDE));
         let ctx = self.ctx;
         let bytes = self.pixels * 4;
         // This frame's dot factors (ir::frame_dot_factors), drawn on the CPU: two Gamma variates
@@ -379,8 +375,8 @@ impl<'c> GpuSensor<'c> {
                     label: Some("sensor"),
                     timestamp_writes: None,
                 });
-                pass.set_bind_group(0, &self.world.group, &[]);
-                pass.set_bind_group(1, &self.frame_group, &[]);
+                pass.set_bind_group(WORLD_GROUP, &self.world.group, &[]);
+                pass.set_bind_group(FRAME_GROUP, &self.frame_group, &[]);
                 let mut run = |p: &wgpu::ComputePipeline| {
                     pass.set_pipeline(p);
                     pass.dispatch_workgroups(traced.0, traced.1, 1);
@@ -396,7 +392,7 @@ impl<'c> GpuSensor<'c> {
                     label: Some("block_match"),
                     timestamp_writes: None,
                 });
-                pass.set_bind_group(0, &self.match_group, &[]);
+                pass.set_bind_group(MATCH_GROUP, &self.match_group, &[]);
                 for p in [
                     &self.kernels.image_stats,
                     &self.kernels.reference_stats,
@@ -496,7 +492,7 @@ pub(super) fn waves_buffer(ctx: &GpuContext, table: &[f32]) -> wgpu::Buffer {
         })
 }
 
-/// Group 1 of the sensor kernels.
+/// The sensor kernels' frame group ([`SENSOR_FRAME`]).
 fn frame_group(
     ctx: &GpuContext,
     kernels: &Kernels,
@@ -506,16 +502,16 @@ fn frame_group(
     waves: &wgpu::Buffer,
 ) -> wgpu::BindGroup {
     ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("frame"),
+        label: Some(SENSOR_FRAME.label),
         layout: &kernels.frame_layout,
-        entries: &bind(&[
-            uniform,
-            pattern,
-            &outputs[0],
-            &outputs[1],
-            &outputs[2],
-            &outputs[3],
-            waves,
+        entries: &SENSOR_FRAME.entries(&[
+            ("params", uniform),
+            ("pattern", pattern),
+            ("ir_out", &outputs[0]),
+            ("depth_out", &outputs[1]),
+            ("gt_depth", &outputs[2]),
+            ("gt_label", &outputs[3]),
+            ("waves", waves),
         ]),
     })
 }

@@ -1,22 +1,18 @@
-//! The World on the GPU: its flat arrays uploaded once as storage buffers (bind group 0 of every
-//! tracing kernel, `shaders/trace.wgsl` and `shaders/rgb.wgsl`), and the small wgpu helpers the
-//! passes share.
+//! The World on the GPU: its flat arrays uploaded once as storage buffers (the bind group
+//! [`layout::WORLD`] of every tracing kernel), and the small wgpu helpers the passes share.
 
-use super::{GpuContext, GpuError};
+use super::device::{GpuContext, GpuError};
+use super::kernels::TraceGroup;
+use super::layout;
 use crate::gpu_types::GpuLight;
 use crate::trace::bvh::MAX_STACK;
 use crate::world::World;
 use wgpu::util::DeviceExt;
 
-/// Threads per workgroup side (`@workgroup_size(8, 8)` in every kernel).
-pub const GROUP: u32 = 8;
-
-use super::kernels::WORLD_BINDINGS;
-
-/// The uploaded world (bind group 0: triangles, tri_info, nodes, materials, media, tri_normals,
-/// lights).
+/// The uploaded world ([`layout::WORLD`]: triangles, tri_info, nodes, materials, media,
+/// tri_normals, lights).
 pub struct GpuWorld {
-    /// Bind group 0.
+    /// The bind group, group [`layout::WORLD_GROUP`] of the tracing and RGB kernels.
     pub group: wgpu::BindGroup,
 }
 
@@ -40,7 +36,7 @@ impl GpuWorld {
         } else {
             world.lights.clone()
         };
-        let arrays: [(&str, &[u8]); WORLD_BINDINGS as usize] = [
+        let arrays: [(&str, &[u8]); layout::WORLD.bindings.len()] = [
             ("triangles", bytemuck::cast_slice(&world.triangles)),
             ("tri_info", bytemuck::cast_slice(&world.tri_info)),
             ("nodes", bytemuck::cast_slice(&world.bvh.nodes)),
@@ -52,16 +48,18 @@ impl GpuWorld {
         for (name, bytes) in &arrays {
             check_size(ctx, name, bytes.len() as u64)?;
         }
-        let layout = &ctx.kernels()?.world_layout;
+        let world_layout = &ctx.kernels()?.world_layout;
         ctx.checked(|| {
-            let buffers: Vec<wgpu::Buffer> = arrays
+            let buffers: Vec<(&str, wgpu::Buffer)> = arrays
                 .iter()
-                .map(|(name, bytes)| storage_buffer(ctx, name, bytes))
+                .map(|(name, bytes)| (*name, storage_buffer(ctx, name, bytes)))
                 .collect();
+            let named: Vec<(&str, &wgpu::Buffer)> =
+                buffers.iter().map(|(name, b)| (*name, b)).collect();
             let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("world"),
-                layout,
-                entries: &bind(&buffers.iter().collect::<Vec<_>>()),
+                label: Some(layout::WORLD.label),
+                layout: world_layout,
+                entries: &layout::WORLD.entries(&named),
             });
             GpuWorld { group }
         })
@@ -124,7 +122,7 @@ pub fn check_size(ctx: &GpuContext, what: &str, bytes: u64) -> Result<(), GpuErr
 
 /// Refuses a frame whose workgroup grid exceeds the adapter's dispatch limit.
 pub fn check_dispatch(ctx: &GpuContext, width: u32, height: u32) -> Result<(), GpuError> {
-    let (gx, gy) = TraceGroup::for_adapter(ctx).groups(width, height);
+    let (gx, gy) = TraceGroup::for_adapter(&ctx.info).groups(width, height);
     let groups = gx.max(gy);
     let max = ctx.limits.max_compute_workgroups_per_dimension;
     if groups > max {
@@ -133,137 +131,6 @@ pub fn check_dispatch(ctx: &GpuContext, width: u32, height: u32) -> Result<(), G
         )));
     }
     Ok(())
-}
-
-/// A compute-visible storage binding.
-pub fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-/// A compute-visible uniform binding.
-pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-/// Bind-group entries 0, 1, … for `buffers`.
-pub fn bind<'a>(buffers: &[&'a wgpu::Buffer]) -> Vec<wgpu::BindGroupEntry<'a>> {
-    buffers
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
-        .collect()
-}
-
-/// A shader module from WGSL source.
-pub fn module(ctx: &GpuContext, label: &str, source: String) -> wgpu::ShaderModule {
-    ctx.device
-        .create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(label),
-            source: wgpu::ShaderSource::Wgsl(source.into()),
-        })
-}
-
-/// A compute pipeline for `entry` of `module` (8x8 workgroups).
-pub fn pipeline(
-    ctx: &GpuContext,
-    layout: &wgpu::PipelineLayout,
-    module: &wgpu::ShaderModule,
-    entry: &str,
-) -> wgpu::ComputePipeline {
-    pipeline_with(ctx, layout, module, entry, &[])
-}
-
-fn pipeline_with(
-    ctx: &GpuContext,
-    layout: &wgpu::PipelineLayout,
-    module: &wgpu::ShaderModule,
-    entry: &str,
-    constants: &[(&str, f64)],
-) -> wgpu::ComputePipeline {
-    ctx.device
-        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(entry),
-            layout: Some(layout),
-            module,
-            entry_point: Some(entry),
-            compilation_options: wgpu::PipelineCompilationOptions {
-                constants,
-                ..Default::default()
-            },
-            cache: None,
-        })
-}
-
-/// The workgroup shape of the tracing kernels (`TRACE_GROUP_X/Y` in `shaders/trace.wgsl`).
-///
-/// 8x8 on real GPUs. On software adapters one invocation per workgroup: Mesa 22.3's llvmpipe
-/// (lavapipe, GL llvmpipe) runs the invocations of a workgroup as SIMD lanes and corrupts the
-/// dynamically indexed traversal stack when their rays diverge, which showed up as whole 8x8
-/// blocks of wrong shadow rays in `tests/gpu_equivalence.rs`; with one lane the kernels agree
-/// with the CPU.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct TraceGroup {
-    /// Threads along x.
-    pub x: u32,
-    /// Threads along y.
-    pub y: u32,
-}
-
-impl TraceGroup {
-    /// The shape for `ctx`'s adapter.
-    pub fn for_adapter(ctx: &GpuContext) -> TraceGroup {
-        if ctx.info.device_type == wgpu::DeviceType::Cpu {
-            TraceGroup { x: 1, y: 1 }
-        } else {
-            TraceGroup { x: GROUP, y: GROUP }
-        }
-    }
-
-    /// Workgroups covering `width × height` pixels.
-    pub fn groups(&self, width: u32, height: u32) -> (u32, u32) {
-        (width.div_ceil(self.x), height.div_ceil(self.y))
-    }
-
-    /// A tracing pipeline for `entry` of `module` with this shape.
-    pub fn pipeline(
-        &self,
-        ctx: &GpuContext,
-        layout: &wgpu::PipelineLayout,
-        module: &wgpu::ShaderModule,
-        entry: &str,
-    ) -> wgpu::ComputePipeline {
-        pipeline_with(
-            ctx,
-            layout,
-            module,
-            entry,
-            &[
-                ("TRACE_GROUP_X", self.x as f64),
-                ("TRACE_GROUP_Y", self.y as f64),
-            ],
-        )
-    }
 }
 
 /// Waits for submission `index` (the latest when `None`) and copies `staging` to the host.

@@ -204,7 +204,7 @@ struct Branch {
 }
 
 /// Reflected branches kept per camera sample; beyond this, interfaces choose stochastically.
-const MAX_BRANCHES: usize = 8;
+pub(crate) const MAX_BRANCHES: usize = 8;
 
 /// Pending branches, stored inline (no allocation, no initialisation of unused slots).
 type Branches = smallvec::SmallVec<[Branch; MAX_BRANCHES]>;
@@ -355,7 +355,7 @@ fn trace_branch(
 
 /// Paths whose remaining weight falls below this are ended (their contribution is invisible in
 /// 8-bit output).
-const MIN_THROUGHPUT: f32 = 1e-3;
+pub(crate) const MIN_THROUGHPUT: f32 = 1e-3;
 
 /// Shading parameters of a non-clear surface at a hit.
 struct Surface {
@@ -534,7 +534,7 @@ fn shade_diffuse(
 }
 
 /// Most clear interfaces an environment ray from the liquid crosses before it counts as trapped.
-const MAX_ENVIRONMENT_INTERFACES: u32 = 8;
+pub(crate) const MAX_ENVIRONMENT_INTERFACES: u32 = 8;
 
 /// Transmittance of the environment ray from `from` (in the liquid) along `dir`: refracted at
 /// clear interfaces (mirrored under total internal reflection), with Fresnel transmittance at
