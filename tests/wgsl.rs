@@ -276,14 +276,18 @@ fn the_contract_check_catches_a_doctored_module() {
         "@group(1) @binding(7) var<storage, read> waves",
     );
     assert!(number.iter().any(|e| e.contains("waves")), "{number:?}");
-    let swapped = errors(
-        "@group(1) @binding(4) var<storage, read_write> gt_depth",
-        "@group(1) @binding(4) var<storage, read_write> gt_depth_moved",
+    // Two buffers trading places.
+    let traded = doctored(
+        &doctored(
+            &source,
+            "@binding(2) var<storage, read_write> ir_out",
+            "@binding(3) var<storage, read_write> ir_out",
+        ),
+        "@binding(3) var<storage, read_write> depth_out",
+        "@binding(2) var<storage, read_write> depth_out",
     );
-    assert!(
-        swapped.iter().any(|e| e.contains("gt_depth")),
-        "{swapped:?}"
-    );
+    let swapped = contract_errors(&parse(name, &traded), groups);
+    assert!(swapped.iter().any(|e| e.contains("ir_out")), "{swapped:?}");
     let access = errors(
         "var<storage, read> pattern",
         "var<storage, read_write> pattern",
