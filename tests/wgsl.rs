@@ -333,3 +333,53 @@ fn no_shader_file_writes_the_contract_by_hand() {
     let bound = format!("{rgb}\n@group(1) @binding(5) var<storage, read> extra: array<f32>;\n");
     assert_eq!(hand_written(&bound).len(), 1);
 }
+
+/// The submodules of `gpu`, bottom to top: each may use only those before it.
+const GPU_LAYERS: [(&str, &str); 7] = [
+    ("layout", include_str!("../src/gpu/layout.rs")),
+    ("shaders", include_str!("../src/gpu/shaders.rs")),
+    ("kernels", include_str!("../src/gpu/kernels.rs")),
+    ("device", include_str!("../src/gpu/device.rs")),
+    ("world", include_str!("../src/gpu/world.rs")),
+    ("sensor", include_str!("../src/gpu/sensor.rs")),
+    ("rgb", include_str!("../src/gpu/rgb.rs")),
+];
+
+/// The sibling modules `source` uses (`super::x` or `crate::gpu::x` outside comments).
+fn siblings_used(source: &str) -> Vec<&'static str> {
+    let code: String = source
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n");
+    GPU_LAYERS
+        .iter()
+        .map(|(name, _)| *name)
+        .filter(|name| {
+            [format!("super::{name}"), format!("crate::gpu::{name}")]
+                .iter()
+                .any(|path| {
+                    code.match_indices(path.as_str()).any(|(i, _)| {
+                        !code[i + path.len()..]
+                            .starts_with(|c: char| c.is_alphanumeric() || c == '_')
+                    })
+                })
+        })
+        .collect()
+}
+
+#[test]
+fn gpu_submodules_depend_one_way() {
+    for (k, (name, source)) in GPU_LAYERS.iter().enumerate() {
+        let below: Vec<&str> = GPU_LAYERS[..k].iter().map(|(n, _)| *n).collect();
+        for used in siblings_used(source) {
+            assert!(
+                below.contains(&used),
+                "gpu::{name} uses gpu::{used}, which is not below it"
+            );
+        }
+    }
+    // The check sees an upward use.
+    assert_eq!(siblings_used("use super::kernels::Kernels;"), ["kernels"]);
+    assert!(siblings_used("// see super::kernels").is_empty());
+}

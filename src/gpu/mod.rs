@@ -12,6 +12,7 @@
 //! [`shaders`] (the WGSL modules and their generated prelude) → [`kernels`] (layouts and
 //! pipelines) → [`device`] (the open device, its kernels built once) → [`world`] (the uploaded
 //! World, buffer helpers) → [`sensor`] → [`rgb`]; this file (backend choice) uses them.
+//! `tests/wgsl.rs` fails when a submodule uses one above it.
 
 pub mod device;
 pub mod kernels;
