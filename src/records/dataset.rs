@@ -3,7 +3,7 @@
 
 use super::{FormatVersion, DATASET_VERSION, MANIFEST_LINE_VERSION};
 use schemars::JsonSchema;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// `dataset.json`: the sweep a dataset folder belongs to (a run refuses a folder of another).
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
@@ -21,7 +21,7 @@ pub struct DatasetRecord {
 }
 
 /// One line of `manifest.jsonl`: a sample's place in the sweep and its headline truth.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ManifestLine {
     /// [`MANIFEST_LINE_VERSION`].
     pub format_version: FormatVersion<MANIFEST_LINE_VERSION>,
@@ -78,7 +78,7 @@ pub struct ManifestLine {
 }
 
 /// A sequence trial's push in the manifest.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ManifestPush {
     /// Distance, metres, as rendered.
     pub distance_m: f64,
