@@ -410,7 +410,7 @@ pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<
         scene::load_text(text, scene_path, dir, &Overrides::default())
             .map_err(|e| anyhow::anyhow!("{e}"))
     };
-    let mut given = load(&text)?;
+    let given = load(&text)?;
     let sensor = given.sensor.as_ref().ok_or_else(|| {
         anyhow::anyhow!(
             "{}: the sequence benchmark needs a [sensor] table",
@@ -426,7 +426,7 @@ pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<
     if let Some(toml::Value::Table(s)) = doc.get_mut("sensor") {
         s.insert("depth_mode".into(), toml::Value::String("ideal".into()));
     }
-    let mut ideal = load(&toml::to_string(&doc)?)?;
+    let ideal = load(&toml::to_string(&doc)?)?;
     // A fresh folder of our own (removed with everything in it when the benchmark ends).
     let scratch_dir = tempfile::Builder::new()
         .prefix("liquidsim-seqbench-")
@@ -439,18 +439,18 @@ pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<
         outputs: SequenceOutputs::Depth,
     };
     let gpu = crate::gpu::select(backend)?;
-    let run = |scene: &mut scene::Scene, name: &str, gpu: Option<&crate::gpu::GpuContext>| {
+    let run = |scene: &scene::Scene, name: &str, gpu: Option<&crate::gpu::GpuContext>| {
         let r = render_sequence(scene, scene_path, &scratch.join(name), &opts, gpu, &|| {});
         if r.is_ok() {
             std::fs::remove_dir_all(scratch.join(name)).ok(); // written by this call
         }
         r
     };
-    let as_given = run(&mut given, "given", None);
-    let ideal_t = run(&mut ideal, "ideal", None);
+    let as_given = run(&given, "given", None);
+    let ideal_t = run(&ideal, "ideal", None);
     let on_gpu = gpu.as_ref().map(|ctx| {
-        let g = run(&mut given, "gpu_given", Some(ctx));
-        let i = run(&mut ideal, "gpu_ideal", Some(ctx));
+        let g = run(&given, "gpu_given", Some(ctx));
+        let i = run(&ideal, "gpu_ideal", Some(ctx));
         (ctx.describe(), g, i)
     });
     drop(scratch_dir);

@@ -40,7 +40,7 @@
 //!   them over datasets and reports against the ground truth.
 //! - [`records`] are the typed, versioned JSON files every command writes; [`schema`] publishes
 //!   their JSON Schemas (`docs/schema/`). Output folders are claimed and replaced only under the
-//!   ownership rules of [`dataset::writer`].
+//!   ownership rules of [`io::output_dir`].
 
 //! ## Example
 //!
@@ -66,6 +66,7 @@ pub mod geometry;
 pub mod gpu;
 pub mod gpu_types;
 pub mod input;
+pub mod io;
 pub mod optics;
 pub mod pipeline;
 pub mod records;

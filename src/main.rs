@@ -1,18 +1,18 @@
 //! The `liquidsim` command line.
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use liquidsim::dataset::generate::{self, GenerateOptions};
 use liquidsim::dataset::shard::Shard;
 use liquidsim::dataset::sweep::Sweep;
-use liquidsim::dataset::writer::{OutputDir, OutputKind};
 use liquidsim::dataset::{inspect, preview};
 use liquidsim::gpu::{self, Backend};
+use liquidsim::io::output_dir::{OutputDir, OutputKind};
 use liquidsim::pipeline::BackendRecord;
 use liquidsim::scene::{self, Overrides};
 use liquidsim::{bench, pipeline};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -29,132 +29,15 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render one sample of a scene: rgb.png, depth_gt.exr, labels.png, meta.json.
-    Render {
-        /// Scene file (TOML).
-        scene: PathBuf,
-        /// Output folder: created, or an empty folder, or an earlier sample liquidsim wrote there
-        /// (replaced whole). A folder holding anything else is refused and left untouched.
-        #[arg(long)]
-        out: PathBuf,
-        /// Image width in pixels (intrinsics scale with it).
-        #[arg(long)]
-        width: Option<u32>,
-        /// Image height in pixels (intrinsics scale with it).
-        #[arg(long)]
-        height: Option<u32>,
-        /// Samples per pixel.
-        #[arg(long)]
-        spp: Option<u32>,
-        /// Seed of all random numbers.
-        #[arg(long)]
-        seed: Option<u32>,
-        /// No progress bar and no summary lines (errors and warnings still go to stderr).
-        #[arg(long, short)]
-        quiet: bool,
-        /// Also write the sensor depth as a point cloud (`cloud.ply`).
-        #[arg(long)]
-        cloud: bool,
-        /// Where the depth sensor renders: `auto` takes a hardware GPU when there is one
-        /// (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME` narrow the choice), else the CPU.
-        #[arg(long, value_enum, default_value_t = Backend::Auto)]
-        backend: Backend,
-    },
+    Render(RenderArgs),
     /// Measure closest-hit rays/s and the time of an RGB frame.
-    Bench {
-        /// Scene file.
-        #[arg(default_value = "scenes/mug_water.toml")]
-        scene: PathBuf,
-        /// Frame width.
-        #[arg(long, default_value_t = 640)]
-        width: u32,
-        /// Frame height.
-        #[arg(long, default_value_t = 480)]
-        height: u32,
-        /// Samples per pixel of the RGB frame.
-        #[arg(long, default_value_t = 16)]
-        spp: u32,
-        /// Runs of each measurement (the best is reported).
-        #[arg(long, default_value_t = 3)]
-        runs: u32,
-        /// Scene with a `[sensor]` for the depth-sensor benchmark.
-        #[arg(long, default_value = "scenes/kinect_mug_water.toml")]
-        sensor_scene: PathBuf,
-        /// Also measure a GPU column: `auto` when a hardware GPU exists, `gpu` for any adapter
-        /// (lavapipe included), `cpu` for the CPU column alone.
-        #[arg(long, value_enum, default_value_t = Backend::Auto)]
-        backend: Backend,
-        /// Instead: samples/s of the first `--samples` samples of this sweep.
-        #[arg(long)]
-        dataset: Option<PathBuf>,
-        /// Samples of the dataset benchmark.
-        #[arg(long, default_value_t = 6)]
-        samples: u64,
-        /// Instead: frames/s of a depth-only sequence of this `[slosh]` scene (as given and in
-        /// ideal depth mode), e.g. scenes/slosh_bench_qvga.toml.
-        #[arg(long, conflicts_with = "dataset")]
-        sequence: Option<PathBuf>,
-        /// Frames of the sequence benchmark (paper 2 records 500 per trial).
-        #[arg(long, default_value_t = 500)]
-        frames: u32,
-    },
+    Bench(BenchArgs),
     /// Render a sweep into a dataset folder (resumable; shardable), or `dataset merge DIR...`.
     #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
-    Dataset {
-        #[command(subcommand)]
-        action: Option<DatasetAction>,
-        /// Sweep file (TOML), e.g. scenes/sweeps/quick.toml.
-        #[arg(required = true)]
-        sweep: Option<PathBuf>,
-        /// Dataset folder: created, or an empty folder, or this sweep's dataset (a re-run skips
-        /// the samples already there). Any other folder is refused and left untouched.
-        #[arg(long, required = true)]
-        out: Option<PathBuf>,
-        /// Render only shard i of N (sample k belongs to shard k mod N).
-        #[arg(long, default_value = "0/1")]
-        shard: Shard,
-        /// Where to render (see `render --backend`).
-        #[arg(long, value_enum, default_value_t = Backend::Auto)]
-        backend: Backend,
-        /// Worker threads for the CPU backend (default: all cores).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// Render a sweep larger than its max_samples.
-        #[arg(long)]
-        yes: bool,
-        /// Render at most this many new samples, then write the manifest and stop (a smoke run;
-        /// re-run without it to finish).
-        #[arg(long)]
-        limit: Option<u64>,
-        /// No progress bar.
-        #[arg(long, short)]
-        quiet: bool,
-    },
+    Dataset(DatasetArgs),
     /// Render the `[slosh]` push of a scene as a frame sequence (CPU; `sequence.json` has the
     /// per-frame truth: modal amplitudes, surface variance, container displacement).
-    Sequence {
-        /// Scene file with a `[slosh]` table.
-        scene: PathBuf,
-        /// Output folder (the same rules as `render --out`: an earlier sequence is replaced
-        /// whole, anything else is refused and left untouched).
-        #[arg(long)]
-        out: PathBuf,
-        /// Frames.
-        #[arg(long, default_value_t = 90)]
-        frames: u32,
-        /// Frames per second (the Kinect records 30).
-        #[arg(long, default_value_t = 30.0)]
-        fps: f64,
-        /// What each frame writes: every sample file, or sensor depth only (`depth.exr` and
-        /// `meta.json`, what paper 2's estimator reads; much faster).
-        #[arg(long, value_enum, default_value_t = pipeline::SequenceOutputs::All)]
-        outputs: pipeline::SequenceOutputs,
-        /// Where to render (see `render --backend`); the surfaces are built on the CPU.
-        #[arg(long, value_enum, default_value_t = Backend::Auto)]
-        backend: Backend,
-        /// No progress bar and no summary line.
-        #[arg(long, short)]
-        quiet: bool,
-    },
+    Sequence(SequenceArgs),
     /// Count what a dataset folder holds and report missing or damaged samples (exit 1 if any).
     Inspect {
         /// Dataset folder.
@@ -186,6 +69,137 @@ enum Command {
         #[arg(long, default_value = "assets/containers")]
         out: PathBuf,
     },
+}
+
+// The arguments of each subcommand (the help texts are the variants' doc comments above).
+
+#[derive(Args)]
+struct RenderArgs {
+    /// Scene file (TOML).
+    scene: PathBuf,
+    /// Output folder: created, or an empty folder, or an earlier sample liquidsim wrote there
+    /// (replaced whole). A folder holding anything else is refused and left untouched.
+    #[arg(long)]
+    out: PathBuf,
+    /// Image width in pixels (intrinsics scale with it).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels (intrinsics scale with it).
+    #[arg(long)]
+    height: Option<u32>,
+    /// Samples per pixel.
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Seed of all random numbers.
+    #[arg(long)]
+    seed: Option<u32>,
+    /// No progress bar and no summary lines (errors and warnings still go to stderr).
+    #[arg(long, short)]
+    quiet: bool,
+    /// Also write the sensor depth as a point cloud (`cloud.ply`).
+    #[arg(long)]
+    cloud: bool,
+    /// Where the depth sensor renders: `auto` takes a hardware GPU when there is one
+    /// (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME` narrow the choice), else the CPU.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Scene file.
+    #[arg(default_value = "scenes/mug_water.toml")]
+    scene: PathBuf,
+    /// Frame width.
+    #[arg(long, default_value_t = 640)]
+    width: u32,
+    /// Frame height.
+    #[arg(long, default_value_t = 480)]
+    height: u32,
+    /// Samples per pixel of the RGB frame.
+    #[arg(long, default_value_t = 16)]
+    spp: u32,
+    /// Runs of each measurement (the best is reported).
+    #[arg(long, default_value_t = 3)]
+    runs: u32,
+    /// Scene with a `[sensor]` for the depth-sensor benchmark.
+    #[arg(long, default_value = "scenes/kinect_mug_water.toml")]
+    sensor_scene: PathBuf,
+    /// Also measure a GPU column: `auto` when a hardware GPU exists, `gpu` for any adapter
+    /// (lavapipe included), `cpu` for the CPU column alone.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+    /// Instead: samples/s of the first `--samples` samples of this sweep.
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// Samples of the dataset benchmark.
+    #[arg(long, default_value_t = 6)]
+    samples: u64,
+    /// Instead: frames/s of a depth-only sequence of this `[slosh]` scene (as given and in
+    /// ideal depth mode), e.g. scenes/slosh_bench_qvga.toml.
+    #[arg(long, conflicts_with = "dataset")]
+    sequence: Option<PathBuf>,
+    /// Frames of the sequence benchmark (paper 2 records 500 per trial).
+    #[arg(long, default_value_t = 500)]
+    frames: u32,
+}
+
+#[derive(Args)]
+struct DatasetArgs {
+    #[command(subcommand)]
+    action: Option<DatasetAction>,
+    /// Sweep file (TOML), e.g. scenes/sweeps/quick.toml.
+    #[arg(required = true)]
+    sweep: Option<PathBuf>,
+    /// Dataset folder: created, or an empty folder, or this sweep's dataset (a re-run skips
+    /// the samples already there). Any other folder is refused and left untouched.
+    #[arg(long, required = true)]
+    out: Option<PathBuf>,
+    /// Render only shard i of N (sample k belongs to shard k mod N).
+    #[arg(long, default_value = "0/1")]
+    shard: Shard,
+    /// Where to render (see `render --backend`).
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+    /// Worker threads for the CPU backend (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Render a sweep larger than its max_samples.
+    #[arg(long)]
+    yes: bool,
+    /// Render at most this many new samples, then write the manifest and stop (a smoke run;
+    /// re-run without it to finish).
+    #[arg(long)]
+    limit: Option<u64>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct SequenceArgs {
+    /// Scene file with a `[slosh]` table.
+    scene: PathBuf,
+    /// Output folder (the same rules as `render --out`: an earlier sequence is replaced
+    /// whole, anything else is refused and left untouched).
+    #[arg(long)]
+    out: PathBuf,
+    /// Frames.
+    #[arg(long, default_value_t = 90)]
+    frames: u32,
+    /// Frames per second (the Kinect records 30).
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// What each frame writes: every sample file, or sensor depth only (`depth.exr` and
+    /// `meta.json`, what paper 2's estimator reads; much faster).
+    #[arg(long, value_enum, default_value_t = pipeline::SequenceOutputs::All)]
+    outputs: pipeline::SequenceOutputs,
+    /// Where to render (see `render --backend`); the surfaces are built on the CPU.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+    /// No progress bar and no summary line.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -316,6 +330,22 @@ fn percent(f: f64) -> String {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Render(args) => render(args),
+        Command::Bench(args) => bench(args),
+        Command::Dataset(DatasetArgs {
+            action: Some(DatasetAction::Merge { dirs }),
+            ..
+        }) => dataset_merge(&dirs),
+        Command::Dataset(args) => dataset(args),
+        Command::Sequence(args) => sequence(args),
+        Command::Inspect { dir } => inspect_dataset(&dir),
+        Command::Preview { sample, out } => {
+            let out = out.unwrap_or_else(|| sample.join("preview.png"));
+            preview::preview(&sample, &out)?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        Command::Assets { out } => assets(&out),
         Command::Estimate {
             what:
                 EstimateWhat::Fill {
@@ -333,6 +363,21 @@ fn run(cli: Cli) -> Result<()> {
                     json,
                 },
         } => estimate_viscosity(&sequence_dir, &model, json),
+        Command::Eval {
+            what:
+                EvalWhat::Fill {
+                    dataset,
+                    train,
+                    out,
+                    quiet,
+                },
+        } => {
+            let out = out.unwrap_or_else(|| dataset.join("eval_fill"));
+            let report = liquidsim::eval::fill::evaluate(&dataset, train.as_deref(), &out, quiet)?;
+            print!("{}", report.summary());
+            println!("report -> {}", out.join("report.md").display());
+            Ok(())
+        }
         Command::Eval {
             what:
                 EvalWhat::Viscosity {
@@ -361,256 +406,231 @@ fn run(cli: Cli) -> Result<()> {
             println!("report -> {}", out.join("report.md").display());
             Ok(())
         }
-        Command::Eval {
-            what:
-                EvalWhat::Fill {
-                    dataset,
-                    train,
-                    out,
-                    quiet,
-                },
-        } => {
-            let out = out.unwrap_or_else(|| dataset.join("eval_fill"));
-            let report = liquidsim::eval::fill::evaluate(&dataset, train.as_deref(), &out, quiet)?;
-            print!("{}", report.summary());
-            println!("report -> {}", out.join("report.md").display());
-            Ok(())
-        }
-        Command::Render {
-            scene: path,
-            out,
-            width,
-            height,
-            spp,
-            seed,
-            quiet,
-            cloud,
-            backend,
-        } => {
-            let ov = Overrides {
-                width_px: width,
-                height_px: height,
-                spp,
-                seed,
-            };
-            let scene = scene::load(&path, &ov)?;
-            let gpu = gpu::select(backend)?;
-            // Claim the output folder first: an unusable one fails before a long render.
-            let sample_dir = OutputDir::create(&out, OutputKind::Sample)?;
-            let rows = scene.camera.intrinsics.height as u64;
-            let bar = if quiet {
-                ProgressBar::hidden()
-            } else {
-                ProgressBar::new(rows).with_style(
-                    ProgressStyle::with_template(
-                        "{spinner} rendering rows {bar:40} {pos}/{len} [{elapsed} < {eta}]",
-                    )
-                    .expect("static template"),
-                )
-            };
-            let (frame, stats) = pipeline::render_rgb_on(&scene, gpu.as_ref(), &|| bar.inc(1))
-                .with_context(|| format!("rendering the RGB camera of {}", path.display()))?;
-            bar.finish_and_clear();
-            let sensor = pipeline::render_sensor(&scene, gpu.as_ref())
-                .with_context(|| format!("rendering the depth sensor of {}", path.display()))?;
-            let on = if gpu.is_some() { "gpu" } else { "cpu" };
-            let record = BackendRecord {
-                rgb: on,
-                sensor: on,
-                adapter: gpu.as_ref().map(|g| g.describe()),
-            };
-            let dir = pipeline::write_sample(
-                &scene,
-                &path,
-                &frame,
-                sensor.as_ref(),
-                sample_dir,
-                cloud,
-                &record,
-            )?;
-            if quiet {
-                return Ok(());
-            }
-            if let Some(s) = &sensor {
-                println!(
-                    "depth sensor frame in {:.2} s ({} valid depth)",
-                    s.seconds,
-                    percent(s.frame.depth.valid_fraction() as f64)
-                );
-            }
-            let rate = if stats.rays > 0 {
-                format!("{:.1} Mrays/s", stats.rays_per_second() / 1e6)
-            } else {
-                format!("on {}", record.adapter.as_deref().unwrap_or("the GPU"))
-            };
-            println!(
-                "rendered {}x{} at {} spp in {:.2} s ({rate}) -> {}",
-                frame.width,
-                frame.height,
-                scene.rgb.spp,
-                stats.seconds,
-                dir.display()
-            );
-            Ok(())
-        }
-        Command::Bench {
-            scene,
-            width,
-            height,
-            spp,
-            runs,
-            sensor_scene,
-            backend,
-            dataset,
-            samples,
-            sequence,
-            frames,
-        } => {
-            if let Some(path) = sequence {
-                println!("{}", bench::run_sequence(&path, frames, backend)?);
-                return Ok(());
-            }
-            if let Some(sweep) = dataset {
-                println!("{}", bench::run_dataset(&sweep, samples, backend)?);
-                return Ok(());
-            }
-            let report = bench::run(&scene, width, height, spp, runs)?;
-            println!("{report}");
-            let sensor = bench::run_sensor(&sensor_scene, runs, backend)?;
-            println!("{sensor}");
-            Ok(())
-        }
-        Command::Dataset {
-            action: Some(DatasetAction::Merge { dirs }),
-            ..
-        } => {
-            let (merged, total) = generate::merge(&dirs)?;
-            println!(
-                "merged {merged} of {total} samples into {}",
-                dirs[0].join("manifest.jsonl").display()
-            );
-            if merged < total {
-                println!(
-                    "{} samples are still missing: render their shards and merge again",
-                    total - merged
-                );
-            }
-            Ok(())
-        }
-        Command::Dataset {
-            action: None,
-            sweep,
-            out,
-            shard,
-            backend,
-            jobs,
-            yes,
-            limit,
-            quiet,
-        } => {
-            let (Some(sweep_path), Some(out)) = (sweep, out) else {
-                anyhow::bail!("dataset needs a SWEEP file and --out DIR");
-            };
-            if let Some(n) = jobs {
-                if n == 0 {
-                    anyhow::bail!("--jobs must be at least 1");
-                }
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(n)
-                    .build_global()
-                    .context("cannot set up the worker threads")?;
-            }
-            let sweep = Sweep::load(&sweep_path)?;
-            let gpu = gpu::select(backend)?;
-            let opts = GenerateOptions {
-                out: out.clone(),
-                shard,
-                yes,
-                quiet,
-                limit,
-            };
-            let summary = generate::generate(&sweep, &opts, gpu.as_ref())?;
-            println!(
-                "{}: shard {shard}: {} samples, {} rendered in {:.1} s ({:.2} samples/s), {} already complete -> {}",
-                sweep.desc.sweep.name,
-                summary.in_shard,
-                summary.rendered,
-                summary.seconds,
-                summary.samples_per_second(),
-                summary.skipped,
-                out.display()
-            );
-            Ok(())
-        }
-        Command::Sequence {
-            scene: path,
-            out,
-            frames,
-            fps,
-            outputs,
-            backend,
-            quiet,
-        } => {
-            let mut scene = scene::load(&path, &Overrides::default())?;
-            let gpu = gpu::select(backend)?;
-            let bar = if quiet {
-                ProgressBar::hidden()
-            } else {
-                ProgressBar::new(frames as u64).with_style(
-                    ProgressStyle::with_template(
-                        "{spinner} frames {bar:40} {pos}/{len} [{elapsed} < {eta}] {per_sec}",
-                    )
-                    .expect("static template"),
-                )
-            };
-            let opts = pipeline::SequenceOptions {
-                frames,
-                fps,
-                outputs,
-            };
-            let t =
-                pipeline::render_sequence(&mut scene, &path, &out, &opts, gpu.as_ref(), &|| {
-                    bar.inc(1)
-                })?;
-            bar.finish_and_clear();
-            if !quiet {
-                println!("{t} -> {}", out.display());
-            }
-            Ok(())
-        }
-        Command::Inspect { dir } => {
-            let report = inspect::inspect(&dir)?;
-            print!("{report}");
-            if !report.is_sound() {
-                anyhow::bail!(
-                    "{}: {} samples missing, {} damaged, {} bad manifest lines, {} stray entries",
-                    dir.display(),
-                    report.missing.len(),
-                    report.damaged.len(),
-                    report.bad_manifest_lines.len(),
-                    report.stray.len()
-                );
-            }
-            Ok(())
-        }
-        Command::Preview { sample, out } => {
-            let out = out.unwrap_or_else(|| sample.join("preview.png"));
-            preview::preview(&sample, &out)?;
-            println!("wrote {}", out.display());
-            Ok(())
-        }
-        Command::Assets { out } => {
-            let dir = OutputDir::create(&out, OutputKind::Assets)?;
-            let written = liquidsim::geometry::assets::write_all(&dir.file(""))
-                .with_context(|| format!("writing containers to {}", out.display()))?;
-            dir.commit()?;
-            for p in written {
-                let name = p.file_name().map(PathBuf::from).unwrap_or_default();
-                println!("wrote {}", out.join(name).display());
-            }
-            Ok(())
-        }
     }
+}
+
+/// A progress bar of `len` steps drawn with `template`, or a hidden one when `quiet`.
+fn progress_bar(quiet: bool, len: u64, template: &'static str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    ProgressBar::new(len)
+        .with_style(ProgressStyle::with_template(template).expect("static template"))
+}
+
+/// `liquidsim render`: one sample of a scene, its output folder claimed before the render.
+fn render(args: RenderArgs) -> Result<()> {
+    let RenderArgs {
+        scene: path,
+        out,
+        width,
+        height,
+        spp,
+        seed,
+        quiet,
+        cloud,
+        backend,
+    } = args;
+    let ov = Overrides {
+        width_px: width,
+        height_px: height,
+        spp,
+        seed,
+    };
+    let scene = scene::load(&path, &ov)?;
+    let gpu = gpu::select(backend)?;
+    // Claim the output folder first: an unusable one fails before a long render.
+    let sample_dir = OutputDir::create(&out, OutputKind::Sample)?;
+    let rows = scene.camera.intrinsics.height as u64;
+    let bar = progress_bar(
+        quiet,
+        rows,
+        "{spinner} rendering rows {bar:40} {pos}/{len} [{elapsed} < {eta}]",
+    );
+    let (frame, stats) = pipeline::render_rgb_on(&scene, gpu.as_ref(), &|| bar.inc(1))
+        .with_context(|| format!("rendering the RGB camera of {}", path.display()))?;
+    bar.finish_and_clear();
+    let sensor = pipeline::render_sensor(&scene, gpu.as_ref())
+        .with_context(|| format!("rendering the depth sensor of {}", path.display()))?;
+    let record = BackendRecord::all_on(gpu.as_ref());
+    let dir = pipeline::write_sample(
+        &scene,
+        &path,
+        &frame,
+        sensor.as_ref(),
+        sample_dir,
+        cloud,
+        &record,
+    )?;
+    if quiet {
+        return Ok(());
+    }
+    if let Some(s) = &sensor {
+        println!(
+            "depth sensor frame in {:.2} s ({} valid depth)",
+            s.seconds,
+            percent(s.frame.depth.valid_fraction() as f64)
+        );
+    }
+    let rate = if stats.rays > 0 {
+        format!("{:.1} Mrays/s", stats.rays_per_second() / 1e6)
+    } else {
+        format!("on {}", record.adapter.as_deref().unwrap_or("the GPU"))
+    };
+    println!(
+        "rendered {}x{} at {} spp in {:.2} s ({rate}) -> {}",
+        frame.width,
+        frame.height,
+        scene.rgb.spp,
+        stats.seconds,
+        dir.display()
+    );
+    Ok(())
+}
+
+/// `liquidsim bench`: the RGB and depth-sensor benchmarks, or a dataset's or a sequence's.
+fn bench(args: BenchArgs) -> Result<()> {
+    if let Some(path) = args.sequence {
+        println!("{}", bench::run_sequence(&path, args.frames, args.backend)?);
+        return Ok(());
+    }
+    if let Some(sweep) = args.dataset {
+        println!(
+            "{}",
+            bench::run_dataset(&sweep, args.samples, args.backend)?
+        );
+        return Ok(());
+    }
+    let report = bench::run(&args.scene, args.width, args.height, args.spp, args.runs)?;
+    println!("{report}");
+    let sensor = bench::run_sensor(&args.sensor_scene, args.runs, args.backend)?;
+    println!("{sensor}");
+    Ok(())
+}
+
+/// `liquidsim dataset merge DIR...`: joins the shards into the first folder.
+fn dataset_merge(dirs: &[PathBuf]) -> Result<()> {
+    let (merged, total) = generate::merge(dirs)?;
+    println!(
+        "merged {merged} of {total} samples into {}",
+        dirs[0].join("manifest.jsonl").display()
+    );
+    if merged < total {
+        println!(
+            "{} samples are still missing: render their shards and merge again",
+            total - merged
+        );
+    }
+    Ok(())
+}
+
+/// `liquidsim dataset SWEEP --out DIR`: renders (a shard of) a sweep.
+fn dataset(args: DatasetArgs) -> Result<()> {
+    let DatasetArgs {
+        action: _,
+        sweep,
+        out,
+        shard,
+        backend,
+        jobs,
+        yes,
+        limit,
+        quiet,
+    } = args;
+    let (Some(sweep_path), Some(out)) = (sweep, out) else {
+        anyhow::bail!("dataset needs a SWEEP file and --out DIR");
+    };
+    if let Some(n) = jobs {
+        if n == 0 {
+            anyhow::bail!("--jobs must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot set up the worker threads")?;
+    }
+    let sweep = Sweep::load(&sweep_path)?;
+    let gpu = gpu::select(backend)?;
+    let opts = GenerateOptions {
+        out: out.clone(),
+        shard,
+        yes,
+        quiet,
+        limit,
+    };
+    let summary = generate::generate(&sweep, &opts, gpu.as_ref())?;
+    println!(
+        "{}: shard {shard}: {} samples, {} rendered in {:.1} s ({:.2} samples/s), {} already complete -> {}",
+        sweep.desc.sweep.name,
+        summary.in_shard,
+        summary.rendered,
+        summary.seconds,
+        summary.samples_per_second(),
+        summary.skipped,
+        out.display()
+    );
+    Ok(())
+}
+
+/// `liquidsim sequence SCENE --out DIR`: the scene's `[slosh]` push, frame by frame.
+fn sequence(args: SequenceArgs) -> Result<()> {
+    let SequenceArgs {
+        scene: path,
+        out,
+        frames,
+        fps,
+        outputs,
+        backend,
+        quiet,
+    } = args;
+    let scene = scene::load(&path, &Overrides::default())?;
+    let gpu = gpu::select(backend)?;
+    let bar = progress_bar(
+        quiet,
+        frames as u64,
+        "{spinner} frames {bar:40} {pos}/{len} [{elapsed} < {eta}] {per_sec}",
+    );
+    let opts = pipeline::SequenceOptions {
+        frames,
+        fps,
+        outputs,
+    };
+    let t = pipeline::render_sequence(&scene, &path, &out, &opts, gpu.as_ref(), &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    if !quiet {
+        println!("{t} -> {}", out.display());
+    }
+    Ok(())
+}
+
+/// `liquidsim inspect DIR`: the dataset's report; an error when anything is missing or damaged.
+fn inspect_dataset(dir: &Path) -> Result<()> {
+    let report = inspect::inspect(dir)?;
+    print!("{report}");
+    if !report.is_sound() {
+        anyhow::bail!(
+            "{}: {} samples missing, {} damaged, {} bad manifest lines, {} stray entries",
+            dir.display(),
+            report.missing.len(),
+            report.damaged.len(),
+            report.bad_manifest_lines.len(),
+            report.stray.len()
+        );
+    }
+    Ok(())
+}
+
+/// `liquidsim assets`: the procedural containers as glTF binaries in a folder of their own.
+fn assets(out: &Path) -> Result<()> {
+    let dir = OutputDir::create(out, OutputKind::Assets)?;
+    let written = liquidsim::geometry::assets::write_all(&dir.file(""))
+        .with_context(|| format!("writing containers to {}", out.display()))?;
+    dir.commit()?;
+    for p in written {
+        let name = p.file_name().map(PathBuf::from).unwrap_or_default();
+        println!("wrote {}", out.join(name).display());
+    }
+    Ok(())
 }
 
 fn estimate_viscosity(dir: &std::path::Path, model: &std::path::Path, json: bool) -> Result<()> {

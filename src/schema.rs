@@ -40,7 +40,7 @@ pub fn schemas() -> Vec<(&'static str, Value)> {
         ),
         (
             "output-marker.schema.json",
-            schema_of::<crate::dataset::writer::Marker>(false),
+            schema_of::<crate::io::output_dir::Marker>(false),
         ),
     ]
 }

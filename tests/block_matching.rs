@@ -44,7 +44,7 @@ fn block_matching_agrees_with_the_ideal_disparity_on_a_flat_scene() {
             "ir_noise = false\nir_spp = 4",
         );
         let sl = s.sensor.as_ref().unwrap();
-        let frame = sl.capture(&s.world, s.surface.as_ref());
+        let frame = sl.capture(&s.rest_frame());
         let oracle = ideal::render(&s.world, s.surface.as_ref(), &sl.rig);
         let (mut both, mut agree) = (0usize, 0usize);
         for (bm, id) in frame.depth.z.iter().zip(&oracle.z) {
@@ -76,7 +76,7 @@ fn wall_depth_is_quantised_and_about_as_noisy_as_the_kinect() {
             let s = flat_scene(z_wall, mode, 0.85, "");
             let sl = s.sensor.as_ref().unwrap();
             let rig = &sl.rig;
-            let frame = sl.capture(&s.world, s.surface.as_ref());
+            let frame = sl.capture(&s.rest_frame());
             let k = rig.ir.intrinsics;
             let mut errors = Vec::new();
             for v in 0..k.height {
@@ -161,7 +161,7 @@ fn the_xtion_profile_has_its_own_focal_length_and_range() {
         let sl = s.sensor.as_ref().unwrap();
         assert_eq!(sl.rig.ir.intrinsics.fx, 570.0);
         assert_eq!(sl.rig.params.profile, "xtion");
-        let frame = sl.capture(&s.world, s.surface.as_ref());
+        let frame = sl.capture(&s.rest_frame());
         let k = sl.rig.ir.intrinsics;
         let centre = frame.depth.z[(k.height / 2 * k.width + k.width / 2) as usize];
         if readable {

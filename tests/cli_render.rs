@@ -73,8 +73,7 @@ fn render_writes_the_sample_files_with_consistent_metadata() {
     assert_eq!(meta["labels"]["5"], "liquid_surface");
     assert_eq!(meta["files"]["depth_gt.exr"], "rgb");
     // The depth EXR reads back with the image size and metric values.
-    let (w, hgt, z) =
-        liquidsim::dataset::formats::read_depth_exr(&out.join("depth_gt.exr")).unwrap();
+    let (w, hgt, z) = liquidsim::io::formats::read_depth_exr(&out.join("depth_gt.exr")).unwrap();
     assert_eq!((w, hgt, z.len()), (96, 72, 96 * 72));
     assert!(z.iter().all(|v| v.is_finite() && *v >= 0.0));
     assert!(z.iter().any(|v| (0.1..2.0).contains(v)));
@@ -413,7 +412,7 @@ fn a_sensor_scene_writes_every_per_sample_file() {
     let along: f64 = dx.iter().zip(&x_axis).map(|(a, b)| a * b).sum();
     assert!((along - 0.075).abs() < 1e-6, "{along}");
     // depth.exr and depth_mm.png agree to the millimetre; the IR image is 16-bit.
-    let (w, h, z) = liquidsim::dataset::formats::read_depth_exr(&out.join("depth.exr")).unwrap();
+    let (w, h, z) = liquidsim::io::formats::read_depth_exr(&out.join("depth.exr")).unwrap();
     assert_eq!((w, h), (640, 480));
     let mm = image::open(out.join("depth_mm.png")).unwrap().to_luma16();
     for (a, b) in z.iter().zip(mm.pixels()) {

@@ -221,7 +221,7 @@ fn estimate_fill_bad_input() {
         format!(r#"{{"cameras": {{"ir": {}, "rgb": {}}}}}"#, cam(4), cam(4)),
     )
     .unwrap();
-    liquidsim::dataset::formats::write_depth_exr(&v.join("depth.exr"), 4, 4, &[0.7; 16]).unwrap();
+    liquidsim::io::formats::write_depth_exr(&v.join("depth.exr"), 4, 4, &[0.7; 16]).unwrap();
     image::RgbImage::new(5, 4).save(v.join("rgb.png")).unwrap();
     let o = liquidsim(&["estimate", "fill", v.to_str().unwrap()]);
     assert!(!o.status.success());

@@ -95,7 +95,7 @@ fn container_meta(mesh: &liquidsim::geometry::Mesh) -> serde_json::Value {
     )
     .unwrap();
     let s = liquidsim::scene::load(&scene, &Default::default()).unwrap_or_else(|e| panic!("{e}"));
-    serde_json::to_value(pipeline::meta(&s, &scene)).unwrap()["container"].clone()
+    serde_json::to_value(pipeline::meta(&s, &scene, 0)).unwrap()["container"].clone()
 }
 
 #[test]

@@ -74,7 +74,7 @@ struct Agreement {
 
 fn compare(ctx: &GpuContext, scene: &Scene) -> Agreement {
     let sl = scene.sensor.as_ref().unwrap();
-    let cpu = sl.capture(&scene.world, scene.surface.as_ref());
+    let cpu = sl.capture(&scene.rest_frame());
     let mut gpu = GpuSensor::new(ctx, &scene.world, sl, scene.surface.as_ref()).unwrap();
     let g = gpu.capture(sl.ir.frame).unwrap();
     let k = sl.rig.ir.intrinsics;
@@ -214,8 +214,7 @@ struct RgbAgreement {
 /// Renders `scene`'s RGB camera (with its free surface, if any) on both backends.
 fn compare_rgb(name: &str, ctx: &GpuContext, scene: &Scene) -> RgbAgreement {
     let cpu = rgb::render(
-        &scene.world,
-        scene.surface.as_ref(),
+        &scene.rest_frame(),
         &scene.camera,
         &scene.rgb,
         &RayCounter::default(),
@@ -317,8 +316,7 @@ fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
         + "\n[environment]\nradiance_rgb = [0.0, 0.0, 0.0]\n";
     let scene = sloshing(common::load_text(&text, 128, 96, 2), 4.0, 0.7);
     let cpu = rgb::render(
-        &scene.world,
-        scene.surface.as_ref(),
+        &scene.rest_frame(),
         &scene.camera,
         &scene.rgb,
         &RayCounter::default(),
@@ -401,7 +399,7 @@ fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
 
 /// `scene` with its flat water surface replaced by a sloshing one: the m = 1 mode's shape
 /// J₁(1.8412 r/R), `wall_mm` high at the wall, crest towards `direction` (radians).
-fn sloshing(mut scene: Scene, wall_mm: f64, direction: f32) -> Scene {
+fn sloshing(scene: Scene, wall_mm: f64, direction: f32) -> Scene {
     let (z, radius) = (scene.fill.surface_z_m, scene.fill.surface_radius_m as f64);
     // J₁ by its series (enough terms for x ≤ 2).
     let j1 = |x: f64| {
@@ -415,12 +413,11 @@ fn sloshing(mut scene: Scene, wall_mm: f64, direction: f32) -> Scene {
     let amplitude = move |r: f64| 1e-3 * wall_mm * j1(1.8412 * r / radius) / j1(1.8412);
     let waves = RadialWaves::from_profile(amplitude, (radius * 1.05) as f32, direction, 512);
     scene
-        .set_surface(FreeSurface::Waves {
+        .with_surface(FreeSurface::Waves {
             z_m: z,
             waves: std::sync::Arc::new(waves),
         })
-        .unwrap();
-    scene
+        .unwrap()
 }
 
 #[test]
@@ -434,7 +431,7 @@ fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
             .sensor
             .as_ref()
             .unwrap()
-            .capture_depth(&flat.world, flat.surface.as_ref());
+            .capture_depth(&flat.rest_frame());
         let scene = sloshing(flat, 4.0, 0.7);
         let a = compare(&ctx, &scene);
         eprintln!(
@@ -447,7 +444,7 @@ fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
         assert!(a.ir_off_by_one <= 1e-3, "{mode}: {}", a.ir_off_by_one);
         // The waves move the refracted pattern: the depth differs from the flat surface's.
         let sl = scene.sensor.as_ref().unwrap();
-        let waved = sl.capture_depth(&scene.world, scene.surface.as_ref());
+        let waved = sl.capture_depth(&scene.rest_frame());
         let changed = waved
             .z
             .iter()
@@ -500,7 +497,7 @@ fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
     // And back to a flat surface (the waves table shrinks to its header).
     let flat = shipped_with_sensor("kinect_mug_water.toml", "ideal");
     moved.set_world(&flat.world, flat.surface.as_ref()).unwrap();
-    let cpu = sl.capture_depth(&flat.world, flat.surface.as_ref());
+    let cpu = sl.capture_depth(&flat.rest_frame());
     let gpu = moved.capture(0).unwrap();
     let equal = cpu
         .z
@@ -576,7 +573,7 @@ fn a_sloshing_water_sequence_renders_rgb_alike_on_both_backends() {
 #[test]
 fn a_sloshing_water_sequence_renders_alike_on_both_backends() {
     let Some(ctx) = gpu() else { return };
-    use liquidsim::dataset::formats::read_depth_exr;
+    use liquidsim::io::formats::read_depth_exr;
     use liquidsim::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
     // Water pushed 5 mm: the pattern reaches the bottom through the moving surface. Frames 12–17
     // (0.4–0.57 s) are after the push, with the waves at full height.
@@ -676,7 +673,7 @@ fn uniform_light(ctx: &GpuContext, mut scene: Scene) -> UniformLight {
     // Below saturation (1023) everywhere on the bottom at ~0.75 m.
     sl.ir.peak_at_1m = 200.0;
     let sl = scene.sensor.as_ref().unwrap();
-    let cpu = sl.capture(&scene.world, scene.surface.as_ref()).ir.values;
+    let cpu = sl.capture(&scene.rest_frame()).ir.values;
     let capture = GpuSensor::new(ctx, &scene.world, sl, scene.surface.as_ref())
         .unwrap()
         .capture(0)

@@ -7,10 +7,10 @@
 mod common;
 
 use common::{expect_ok, run_cli as liquidsim};
-use liquidsim::dataset::formats::{read_depth_exr, write_depth_exr};
 use liquidsim::estimate::viscosity::{
     models::RegressionSelection, surface_motion, LiquidClass, TrainingSignal, ViscosityModel,
 };
+use liquidsim::io::formats::{read_depth_exr, write_depth_exr};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Output;

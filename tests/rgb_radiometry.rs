@@ -793,8 +793,10 @@ fn a_dry_mug_renders_bit_identically_to_the_code_before_the_n2_law() {
     let scene = common::load_text(&text, 64, 48, 4);
     assert!(scene.surface.is_none());
     let frame = rgb::render(
-        &scene.world,
-        None,
+        &liquidsim::sensor::SceneFrame {
+            surface: None,
+            ..scene.rest_frame()
+        },
         &scene.camera,
         &scene.rgb,
         &RayCounter::default(),
@@ -811,16 +813,17 @@ fn table_pixels_of_a_wet_mug_are_unchanged_by_the_refracted_connection() {
     let root = common::root();
     let scene = common::load(&root.join("scenes/mug_water.toml"), 64, 48, 4);
     let straight = rgb::render(
-        &scene.world,
-        None,
+        &liquidsim::sensor::SceneFrame {
+            surface: None,
+            ..scene.rest_frame()
+        },
         &scene.camera,
         &scene.rgb,
         &RayCounter::default(),
         &|| {},
     );
     let through = rgb::render(
-        &scene.world,
-        scene.surface.as_ref(),
+        &scene.rest_frame(),
         &scene.camera,
         &scene.rgb,
         &RayCounter::default(),
@@ -856,8 +859,7 @@ fn the_refracted_connection_follows_a_sloshing_surface_continuously() {
     let flat = common::load_text(&text, 96, 72, 4);
     let render = |scene: &liquidsim::scene::Scene| {
         rgb::render(
-            &scene.world,
-            scene.surface.as_ref(),
+            &scene.rest_frame(),
             &scene.camera,
             &scene.rgb,
             &RayCounter::default(),
@@ -876,7 +878,7 @@ fn the_refracted_connection_follows_a_sloshing_surface_continuously() {
             / liquid.len() as f64
     };
     for (wall_mm, bound) in [(0.2f64, 0.01f64), (3.0, 0.10)] {
-        let mut scene = common::load_text(&text, 96, 72, 4);
+        let scene = common::load_text(&text, 96, 72, 4);
         let (z, radius) = (scene.fill.surface_z_m, scene.fill.surface_radius_m as f64);
         let amplitude = move |r: f64| 1e-3 * wall_mm * r / radius;
         let waves = liquidsim::geometry::free_surface::RadialWaves::from_profile(
@@ -885,8 +887,8 @@ fn the_refracted_connection_follows_a_sloshing_surface_continuously() {
             0.5,
             512,
         );
-        scene
-            .set_surface(FreeSurface::Waves {
+        let scene = scene
+            .with_surface(FreeSurface::Waves {
                 z_m: z,
                 waves: std::sync::Arc::new(waves),
             })

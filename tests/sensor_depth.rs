@@ -169,7 +169,7 @@ fn raw_height_follows_paper_one(mode: &str) {
                     let s = scene(liquid, fill, angle, distance, mode, radius);
                     let sensor = s.sensor.as_ref().unwrap();
                     let rig = sensor.rig;
-                    let depth = sensor.capture(&s.world, s.surface.as_ref()).depth;
+                    let depth = sensor.capture(&s.rest_frame()).depth;
                     let Some((measured, count)) =
                         raw_height(&s, &depth, flat_bottom_radius(radius))
                     else {

@@ -65,11 +65,9 @@ fn a_pushed_liquid_is_rendered_frame_by_frame_with_its_truth() {
     assert!((3.0..4.0).contains(&f), "{f}");
     // The sensor sees the surface move: depth over the liquid differs between frames 0 and 6.
     let read = |k: usize| {
-        liquidsim::dataset::formats::read_depth_exr(
-            &out.join(format!("frames/{k:05}/depth_gt.exr")),
-        )
-        .unwrap()
-        .2
+        liquidsim::io::formats::read_depth_exr(&out.join(format!("frames/{k:05}/depth_gt.exr")))
+            .unwrap()
+            .2
     };
     let labels = image::open(out.join("frames/00000/labels.png"))
         .unwrap()
@@ -161,7 +159,7 @@ fn depth_only_frames_hold_the_same_depth_as_full_frames() {
     // The same seed and frame give the same sensor depth whether or not RGB and IR are written.
     for k in [0, 4] {
         let read = |d: &std::path::Path| {
-            liquidsim::dataset::formats::read_depth_exr(&d.join(format!("frames/{k:05}/depth.exr")))
+            liquidsim::io::formats::read_depth_exr(&d.join(format!("frames/{k:05}/depth.exr")))
                 .unwrap()
                 .2
         };

@@ -86,9 +86,9 @@ fn the_wavy_liquid_is_closed_and_keeps_its_volume() {
 
 #[test]
 fn the_traced_surface_and_the_sensor_follow_the_heightfield() {
-    let mut s = scene("milk"); // opaque: the IR pattern lands on the surface itself
+    let s = scene("milk"); // opaque: the IR pattern lands on the surface itself
     let surface = waves(&s, 0.003);
-    s.set_surface(surface.clone()).unwrap();
+    let s = s.with_surface(surface.clone()).unwrap();
     let sl = s.sensor.as_ref().unwrap();
     let rig = &sl.rig;
     let depth = ideal::render(&s.world, s.surface.as_ref(), rig);
@@ -139,9 +139,9 @@ fn the_traced_surface_and_the_sensor_follow_the_heightfield() {
 
 #[test]
 fn the_projector_connection_obeys_snell_on_the_tilted_surface() {
-    let mut s = scene("water");
+    let s = scene("water");
     let surface = waves(&s, 0.003);
-    s.set_surface(surface.clone()).unwrap();
+    let s = s.with_surface(surface.clone()).unwrap();
     let rig = &s.sensor.as_ref().unwrap().rig;
     let n = s.world.media[1].n_ir;
     let bottom = s.container.inner_bottom_z_m + 0.002;

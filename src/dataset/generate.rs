@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! DIR/dataset.json                        which sweep (name, file hash, sample count): refuses mixing
-//! DIR/samples/000042/                     one sample: scene.toml + the files of design.md
+//! DIR/samples/000042/                     one sample: scene.toml + the files of docs/architecture.md
 //! DIR/manifest.jsonl                      one line per sample, by index (a whole run or a merge)
 //! DIR/manifest.shard-1-of-4.jsonl         what `--shard 1/4` wrote (joined by `dataset merge`)
 //! ```
@@ -13,8 +13,8 @@
 
 use super::shard::Shard;
 use super::sweep::{SampleSpec, Sweep};
-use super::writer::{OutputDir, OutputKind};
 use crate::gpu::GpuContext;
+use crate::io::output_dir::{self, OutputDir, OutputKind};
 use crate::pipeline::{self, BackendRecord};
 use crate::records::dataset::{DatasetRecord, ManifestLine, ManifestPush};
 use crate::records::meta::SequenceSummary;
@@ -89,7 +89,7 @@ fn identity(sweep: &Sweep) -> Value {
 /// Claims `out` for `sweep`: creates it with `dataset.json`, or checks that the one there
 /// belongs to the same sweep.
 fn claim(out: &Path, sweep: &Sweep) -> Result<()> {
-    super::writer::check_destination(out)?;
+    output_dir::check_destination(out)?;
     fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let id_path = out.join("dataset.json");
     let ours = identity(sweep);
@@ -124,11 +124,10 @@ fn claim(out: &Path, sweep: &Sweep) -> Result<()> {
     }
 }
 
-/// Writes `text` to `path` through a temporary file and a rename.
+/// Writes `text` to `path` all or nothing ([`crate::io::write_atomically`]).
 fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
-    fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+    crate::io::write_atomically(path, text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Loads the scene of sample `s`.
@@ -312,16 +311,8 @@ fn render_sample(
     fs::write(dir.file("scene.toml"), &text)
         .with_context(|| format!("cannot write the scene of sample {k}"))?;
     if let Some(opts) = sequence_options(sweep) {
-        let mut scene = scene;
         let root = dir.file("");
-        pipeline::render_sequence_into(
-            &mut scene,
-            Path::new("scene.toml"),
-            &root,
-            &opts,
-            gpu,
-            &|| {},
-        )?;
+        pipeline::render_sequence_into(&scene, Path::new("scene.toml"), &root, &opts, gpu, &|| {})?;
         write_sequence_meta(&scene, &root, &opts)?;
         dir.commit()?;
         return Ok(());
@@ -344,7 +335,9 @@ fn render_sample(
 /// `sequence` with the frame count, rate and outputs, and in `files` every frame's files (so
 /// `liquidsim inspect` checks them all).
 fn write_sequence_meta(scene: &Scene, root: &Path, opts: &pipeline::SequenceOptions) -> Result<()> {
-    let mut meta = pipeline::meta(scene, Path::new("scene.toml"));
+    // The frame the sequence ended on: what `meta.json` has always recorded here.
+    let last = opts.frames.saturating_sub(1);
+    let mut meta = pipeline::meta(scene, Path::new("scene.toml"), last);
     meta.files.insert("scene.toml".into(), None);
     meta.files.insert("sequence.json".into(), None);
     let mut valid = Vec::new();
@@ -384,7 +377,7 @@ fn write_sequence_meta(scene: &Scene, root: &Path, opts: &pipeline::SequenceOpti
     if let Some(depth) = meta.depth.as_mut().filter(|_| !valid.is_empty()) {
         depth.valid_fraction = Some(valid.iter().sum::<f64>() / valid.len() as f64);
     }
-    super::formats::write_json(&root.join("meta.json"), &tidy_json(&meta)?)
+    crate::io::formats::write_json(&root.join("meta.json"), &tidy_json(&meta)?)
 }
 
 /// The manifest line of sample `spec`, from its `meta.json` (`meta_path`, named in errors).
@@ -535,12 +528,10 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(u64, u64)> {
             }
             let path = d.join(&name);
             for (i, line) in fs::read_to_string(&path)?.lines().enumerate() {
-                let v: Value = serde_json::from_str(line).with_context(|| {
+                let record: ManifestLine = serde_json::from_str(line).with_context(|| {
                     format!("{}:{}: damaged manifest line", path.display(), i + 1)
                 })?;
-                let index = v["index"]
-                    .as_u64()
-                    .with_context(|| format!("{}:{}: no index", path.display(), i + 1))?;
+                let index = record.index;
                 if let Some(prev) = lines.insert(index, line.to_string()) {
                     if prev != line {
                         bail!(

@@ -2,7 +2,7 @@
 
 use super::generate::{is_complete, sample_path};
 use super::shard::Shard;
-use super::writer;
+use crate::io::output_dir;
 use anyhow::{Context, Result};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -182,7 +182,7 @@ fn stray_entries(dir: &Path, expected: u64) -> Result<Vec<(PathBuf, String)>> {
             "dataset.json" | "manifest.jsonl" => !is_dir,
             "samples" => is_dir,
             _ if Shard::from_manifest_name(&name).is_some() => !is_dir,
-            _ => is_dir && matches!(writer::read_marker(&entry.path()), Ok(Some(_))),
+            _ => is_dir && matches!(output_dir::read_marker(&entry.path()), Ok(Some(_))),
         };
         if !known {
             stray.push((entry.path(), "not part of a liquidsim dataset".to_string()));
@@ -247,7 +247,7 @@ fn check_sample(dir: &Path) -> Result<(Value, u64)> {
                 .with_context(|| format!("{name} does not decode"))?;
             Some((img.width() as u64, img.height() as u64))
         } else if name.ends_with(".exr") {
-            let (w, h, _) = super::formats::read_depth_exr(&path)
+            let (w, h, _) = crate::io::formats::read_depth_exr(&path)
                 .with_context(|| format!("{name} does not decode"))?;
             Some((w as u64, h as u64))
         } else {

@@ -3,8 +3,8 @@
 //! depth of the same camera, labels. Depths share one colour scale over their 1st–99th
 //! percentile (near = red, far = blue, no reading = black); IR is stretched to its 99th percentile.
 
-use super::formats::read_depth_exr;
-use super::writer;
+use crate::io::formats::read_depth_exr;
+use crate::io::output_dir;
 use anyhow::{Context, Result};
 use image::{imageops, Rgb, RgbImage};
 use std::path::Path;
@@ -86,13 +86,10 @@ pub fn preview(dir: &Path, out: &Path) -> Result<()> {
     };
     let name = out.file_name().map(|n| n.to_string_lossy().into_owned());
     let name = name.unwrap_or_default();
-    let tmp = folder.join(format!(".{name}.partial-{}", std::process::id()));
-    write_marked_png(&tmp, &sheet)?;
-    if let Err(e) = std::fs::rename(&tmp, out) {
-        std::fs::remove_file(&tmp).ok(); // made by write_marked_png above
-        return Err(e).with_context(|| format!("cannot write {}", out.display()));
-    }
-    writer::adopt_file(folder, &name)
+    let png = encode_marked_png(out, &sheet)?;
+    crate::io::write_atomically(out, &png)
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    output_dir::adopt_file(folder, &name)
 }
 
 /// Refuses an `out` that is not a `.png` name or that exists and is not a liquidsim contact sheet.
@@ -131,23 +128,10 @@ fn is_contact_sheet(path: &Path) -> bool {
         .any(|t| t.keyword == SOFTWARE.0 && t.text == SOFTWARE.1)
 }
 
-/// Writes an 8-bit RGB PNG with liquidsim's text chunk into the new file `path` (an existing file
-/// of that name is never truncated); on failure the file is removed again.
-fn write_marked_png(path: &Path, img: &RgbImage) -> Result<()> {
-    let file = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    let written = encode_marked_png(file, path, img);
-    if written.is_err() {
-        std::fs::remove_file(path).ok(); // created just above
-    }
-    written
-}
-
-fn encode_marked_png(file: std::fs::File, path: &Path, img: &RgbImage) -> Result<()> {
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), img.width(), img.height());
+/// Encodes an 8-bit RGB PNG with liquidsim's text chunk (`path` names the file in errors).
+fn encode_marked_png(path: &Path, img: &RgbImage) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    let mut enc = png::Encoder::new(&mut bytes, img.width(), img.height());
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     let fail = |e: png::EncodingError| anyhow::anyhow!("cannot write {}: {e}", path.display());
@@ -155,7 +139,8 @@ fn encode_marked_png(file: std::fs::File, path: &Path, img: &RgbImage) -> Result
         .map_err(fail)?;
     let mut writer = enc.write_header().map_err(fail)?;
     writer.write_image_data(img.as_raw()).map_err(fail)?;
-    writer.finish().map_err(fail)
+    writer.finish().map_err(fail)?;
+    Ok(bytes)
 }
 
 /// Depth colour: red (near) through green to blue (far); black for no reading.

@@ -741,12 +741,30 @@ fn expansion_len(a: &Axes, fills: u64) -> Option<u64> {
 
 /// Checks what serde cannot; returns the fill levels.
 fn validate(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
-    let a = &d.axes;
     if d.sweep.name.trim().is_empty() {
         return Err(invalid(path, "sweep.name", "must not be empty"));
     }
+    check_base(path, &d.base)?;
+    check_axes(path, &d.axes)?;
+    let fills = fill_levels(path, d)?;
+    if let Some(q) = &d.sequence {
+        validate_sequence(path, d, q)?;
+    } else if d.base.contains_key("slosh") {
+        return Err(invalid(
+            path,
+            "base.slosh",
+            "a still-sample sweep renders no pushes; give a [sequence] table to sweep sequences",
+        ));
+    }
+    check_camera_path(path, &d.path)?;
+    Ok(fills)
+}
+
+/// `[base]` leaves to the sweep what the sweep sets per sample: the container and liquid, the
+/// camera pose and the seed.
+fn check_base(path: &SweepSource, base: &toml::Table) -> Result<()> {
     for key in ["container", "liquid"] {
-        if d.base.contains_key(key) {
+        if base.contains_key(key) {
             return Err(invalid(
                 path,
                 &format!("base.{key}"),
@@ -754,7 +772,7 @@ fn validate(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
             ));
         }
     }
-    if let Some(toml::Value::Table(cam)) = d.base.get("camera") {
+    if let Some(toml::Value::Table(cam)) = base.get("camera") {
         for key in [
             "position_m",
             "look_at_m",
@@ -771,7 +789,7 @@ fn validate(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
             }
         }
     }
-    if let Some(toml::Value::Table(render)) = d.base.get("render") {
+    if let Some(toml::Value::Table(render)) = base.get("render") {
         if render.contains_key("seed") {
             return Err(invalid(
                 path,
@@ -780,6 +798,11 @@ fn validate(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
             ));
         }
     }
+    Ok(())
+}
+
+/// Every liquid and sensor profile of `[axes]` is known, and the lighting presets are distinct.
+fn check_axes(path: &SweepSource, a: &Axes) -> Result<()> {
     for (i, name) in a.liquids.iter().enumerate() {
         if crate::scene::liquids::by_name(name).is_none() {
             return Err(invalid(
@@ -814,6 +837,13 @@ fn validate(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
             "preset names must be distinct and not \"base\"",
         ));
     }
+    Ok(())
+}
+
+/// The fill levels of `[axes]` (a list, or `count` uniform draws from the sweep's seed), each a
+/// fraction of full; refused before anything is allocated when the sweep would be too large.
+fn fill_levels(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
+    let a = &d.axes;
     let levels = match &a.fill_fractions {
         FillAxis::List(v) => v.len() as u64,
         FillAxis::Uniform { count, .. } => *count as u64,
@@ -867,16 +897,11 @@ fn validate(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
             ));
         }
     }
-    if let Some(q) = &d.sequence {
-        validate_sequence(path, d, q)?;
-    } else if d.base.contains_key("slosh") {
-        return Err(invalid(
-            path,
-            "base.slosh",
-            "a still-sample sweep renders no pushes; give a [sequence] table to sweep sequences",
-        ));
-    }
-    let p = &d.path;
+    Ok(fills)
+}
+
+/// The camera path's angles, distances and jitters are finite and within their ranges.
+fn check_camera_path(path: &SweepSource, p: &PathDesc) -> Result<()> {
     for (field, v) in [
         ("path.angle_from_vertical_deg", p.angle_from_vertical_deg),
         ("path.distance_m", p.distance_m),
@@ -936,7 +961,7 @@ fn validate(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
             ));
         }
     }
-    Ok(fills)
+    Ok(())
 }
 
 /// Checks a `[sequence]` table and what it implies for the rest of the sweep.

@@ -345,7 +345,7 @@ fn read_exr_depth(path: &Path, cam: &Pinhole) -> Result<Vec<f32>> {
             path.display()
         );
     }
-    let (w, h, values) = crate::dataset::formats::read_depth_exr(path)
+    let (w, h, values) = crate::io::formats::read_depth_exr(path)
         .with_context(|| format!("{}: damaged EXR", path.display()))?;
     check_size(path, (w.into(), h.into()), cam, "cameras.ir")?;
     Ok(values)

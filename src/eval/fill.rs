@@ -6,10 +6,10 @@
 //! when every combination has one run): each fold is estimated by the model trained on the other.
 //! One model serves every container of a training set (the shipped paper sweeps use one mug).
 
-use crate::dataset::writer::{OutputDir, OutputKind};
 use crate::estimate::fill::depth_model::DepthObservation;
 use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
 use crate::estimate::sensor_files;
+use crate::io::output_dir::{OutputDir, OutputKind};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;

@@ -8,12 +8,12 @@
 //! surface found, a trigger that never fires, too short for N_raw) are counted and listed.
 //! Also a physics check the paper could not make: the fitted decay k against the model's 2γ.
 
-use crate::dataset::writer::{OutputDir, OutputKind};
 use crate::estimate::sensor_files::{read_text, MAX_TABLE_BYTES};
 use crate::estimate::viscosity::{
     self, models, models::RegressionSelection, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal,
     Trial, ViscosityModel, TRIGGER_RHO,
 };
+use crate::io::output_dir::{OutputDir, OutputKind};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use serde_json::Value;

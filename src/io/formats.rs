@@ -1,5 +1,5 @@
-//! Per-sample file formats (design.md): 8-bit sRGB PNG, 8- and 16-bit grey PNG, float32 EXR with
-//! one `Z` channel, and pretty JSON.
+//! Per-sample file formats (docs/architecture.md): 8-bit sRGB PNG, 8- and 16-bit grey PNG,
+//! float32 EXR with one `Z` channel, pretty JSON and binary PLY point clouds.
 
 use anyhow::{Context, Result};
 use image::{ImageBuffer, Luma, Rgb};
@@ -54,12 +54,16 @@ pub fn write_depth_exr(path: &Path, width: u32, height: u32, z: &[f32]) -> Resul
         .with_context(|| format!("writing {}", path.display()))
 }
 
+/// Largest depth image [`read_depth_exr`] decodes, pixels: the largest image a scene may have
+/// (8192², `scene::build::MAX_PIXELS`; a unit test holds the two equal).
+pub const MAX_DEPTH_PIXELS: u64 = 8192 * 8192;
+
 /// Most channels [`read_depth_exr`] decodes (it decodes all of them; liquidsim writes `Z` alone).
 pub const MAX_EXR_CHANNELS: usize = 4;
 
 /// Reads the `Z` channel of an EXR written by [`write_depth_exr`]: (width, height, values). The
 /// header is checked before any pixel is decoded: one flat layer of at most
-/// [`crate::scene::build::MAX_PIXELS`] pixels and [`MAX_EXR_CHANNELS`] channels, with a float `Z`.
+/// [`MAX_DEPTH_PIXELS`] pixels and [`MAX_EXR_CHANNELS`] channels, with a float `Z`.
 pub fn read_depth_exr(path: &Path) -> Result<(u32, u32, Vec<f32>)> {
     use exr::prelude::*;
     let meta = exr::meta::MetaData::read_from_file(path, false)
@@ -69,7 +73,7 @@ pub fn read_depth_exr(path: &Path) -> Result<(u32, u32, Vec<f32>)> {
         .first()
         .with_context(|| format!("{}: an EXR file without a layer", path.display()))?;
     let (w, h) = (header.layer_size.0 as u64, header.layer_size.1 as u64);
-    let max = crate::scene::build::MAX_PIXELS;
+    let max = MAX_DEPTH_PIXELS;
     anyhow::ensure!(
         w > 0 && h > 0 && w.saturating_mul(h) <= max,
         "{}: a {w}x{h} EXR; depth images have 1 to {max} pixels",
@@ -127,33 +131,19 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
-/// Writes the valid depth readings as a binary little-endian PLY point cloud (x, y, z float32,
-/// metres, IR camera frame: OpenCV axes).
-pub fn write_ply(
-    path: &Path,
-    depth: &crate::depth::DepthImage,
-    k: &crate::sensor::Intrinsics,
-) -> Result<()> {
+/// Writes `points` (the valid depth readings, x, y, z float32 metres in the IR camera frame:
+/// OpenCV axes) as a binary little-endian PLY point cloud.
+pub fn write_ply(path: &Path, points: &[[f32; 3]]) -> Result<()> {
     use std::io::Write;
-    let mut points = Vec::new();
-    for v in 0..depth.height {
-        for u in 0..depth.width {
-            let z = depth.z[(v * depth.width + u) as usize];
-            if z > 0.0 {
-                let p = k.unproject(u as f32, v as f32) * z;
-                points.extend_from_slice(&[p.x, p.y, p.z]);
-            }
-        }
-    }
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?,
     );
     write!(
         f,
         "ply\nformat binary_little_endian 1.0\ncomment liquidsim sensor depth, IR camera frame, metres\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
-        points.len() / 3
+        points.len()
     )?;
-    for c in points {
+    for c in points.iter().flatten() {
         f.write_all(&c.to_le_bytes())?;
     }
     f.flush()
@@ -185,6 +175,11 @@ mod tests {
             AnyChannels::sort(list),
         );
         Image::from_layer(layer).write().to_file(path).unwrap();
+    }
+
+    #[test]
+    fn the_depth_bound_is_the_scenes_image_bound() {
+        assert_eq!(MAX_DEPTH_PIXELS, crate::scene::build::MAX_PIXELS);
     }
 
     #[test]

@@ -100,10 +100,9 @@ pub fn read_marker(dir: &Path) -> Result<Option<Marker>> {
 
 fn write_marker(dir: &Path, marker: &Marker) -> Result<()> {
     let path = dir.join(MARKER);
-    let tmp = dir.join(format!("{MARKER}.tmp"));
     let text = serde_json::to_string_pretty(marker).expect("a marker always serialises") + "\n";
-    fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))
+    super::write_atomically(&path, text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Records `name` (relative to `dir`) as liquidsim's in the marker of `dir`, when `dir` is a marked

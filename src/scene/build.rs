@@ -104,7 +104,8 @@ pub struct Scene {
     pub container: ContainerInfo,
     /// The fill.
     pub fill: Fill,
-    /// The free surface (flat at rest).
+    /// The free surface (flat at rest); a sequence's frames carry their own
+    /// ([`crate::sensor::SceneFrame`]).
     pub surface: Option<FreeSurface>,
     /// The RGB camera.
     pub camera: PinholeCamera,
@@ -112,7 +113,7 @@ pub struct Scene {
     pub sensor: Option<crate::sensor::structured_light::StructuredLight>,
     /// RGB render settings.
     pub rgb: RgbSettings,
-    /// The flat world.
+    /// The flat world at rest.
     pub world: World,
     /// Where the scene's keys stand in its file (for errors found later, e.g. by `[slosh]`).
     pub source: super::SourceMap,
@@ -683,26 +684,27 @@ fn assemble_world(
 }
 
 impl Scene {
-    /// Replaces the liquid's free surface (a sloshing frame, say) and rebuilds the world around
-    /// it: the container is split again where it meets the new surface.
-    pub fn set_surface(&mut self, surface: FreeSurface) -> Result<(), Invalid> {
-        self.set_surface_at(surface, glam::Vec2::ZERO)
+    /// The scene's one frame when it stands still: frame 0 of its world and its surface at rest.
+    pub fn rest_frame(&self) -> crate::sensor::SceneFrame<'_> {
+        crate::sensor::SceneFrame {
+            index: 0,
+            world: &self.world,
+            surface: self.surface.as_ref(),
+        }
     }
 
-    /// As [`Scene::set_surface`], with the container (and its liquid) moved by `offset` metres
-    /// across the table: a frame of a pushed container. The surface must be centred on the moved
-    /// axis.
-    pub fn set_surface_at(
-        &mut self,
-        surface: FreeSurface,
-        offset: glam::Vec2,
-    ) -> Result<(), Invalid> {
-        self.world = self.world_at(&surface, offset)?;
+    /// The same scene with another still free surface (a wavy one, say): the container is split
+    /// again where it meets `surface`.
+    pub fn with_surface(mut self, surface: FreeSurface) -> Result<Scene, Invalid> {
+        self.world = self.world_at(&surface, glam::Vec2::ZERO)?;
         self.surface = Some(surface);
-        Ok(())
+        Ok(self)
     }
-    /// The world of [`Scene::set_surface_at`] without installing it (a sequence builds the next
-    /// frame's world while the current one renders).
+
+    /// The world with the container (and its liquid) moved by `offset` metres across the table
+    /// and split at `surface`, which must be centred on the moved axis: a frame of a pushed
+    /// container (a sequence builds the next frame's world while the current one renders). The
+    /// scene itself stays as compiled.
     pub fn world_at(&self, surface: &FreeSurface, offset: glam::Vec2) -> Result<World, Invalid> {
         let field = fill_field(&self.desc.liquid);
         let mut moved = self.container.mesh.clone();

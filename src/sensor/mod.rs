@@ -8,9 +8,11 @@ pub mod ir;
 pub mod projector;
 pub mod rgb;
 pub mod rig;
+pub mod scene_frame;
 pub mod structured_light;
 
 pub use camera::{Intrinsics, PinholeCamera};
+pub use scene_frame::SceneFrame;
 
 /// One rendered frame of a camera with its ground truth, row-major, `width × height` pixels.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -74,15 +74,20 @@ type Row = (Vec<[u8; 3]>, Vec<f32>, Vec<u8>);
 /// Renders the RGB image and its ground truth (first-surface depth and labels at pixel centres).
 /// With the liquid's free `surface`, direct light reaches points under it along the refracted
 /// path (specular connection); without one (a dry scene, or to compare), along straight shadow
-/// rays. `on_row` is called once per finished row (for progress bars).
+/// rays. `on_row` is called once per finished row (for progress bars). The scene's `frame` (its
+/// world, surface and index: the noise key) is the one rendered.
 pub fn render(
-    world: &World,
-    surface: Option<&FreeSurface>,
+    frame: &super::SceneFrame,
     camera: &PinholeCamera,
     settings: &RgbSettings,
     rays: &RayCounter,
     on_row: &(dyn Fn() + Sync),
 ) -> Frame {
+    let (world, surface) = (frame.world, frame.surface);
+    let settings = &RgbSettings {
+        frame: frame.index,
+        ..*settings
+    };
     let k = camera.intrinsics;
     let (w, h) = (k.width as usize, k.height as usize);
     let rows: Vec<Row> = (0..h)

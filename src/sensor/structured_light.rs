@@ -7,7 +7,7 @@ use super::projector::{Pattern, PatternSettings, MAX_PATTERN_TEXELS};
 use super::rig::Rig;
 use crate::depth::block_match::{self, MatchSettings};
 use crate::depth::{ideal, DepthImage};
-use crate::geometry::{FreeSurface, Label, Mesh};
+use crate::geometry::{Label, Mesh};
 use crate::gpu_types::{material_kind, GpuMaterial, GpuMedium};
 use crate::scene::desc::{DepthMode, SensorDesc};
 use crate::scene::Invalid;
@@ -179,18 +179,23 @@ impl StructuredLight {
         })
     }
 
-    /// The sensor depth of one frame of `world` alone: in ideal mode the IR image is not
-    /// rendered at all (the triangulation needs none).
-    pub fn capture_depth(&self, world: &World, surface: Option<&FreeSurface>) -> DepthImage {
+    /// The sensor depth of `frame` alone: in ideal mode the IR image is not rendered at all
+    /// (the triangulation needs none).
+    pub fn capture_depth(&self, frame: &super::SceneFrame) -> DepthImage {
         match self.rig.params.depth_mode {
-            DepthMode::Ideal => ideal::render(world, surface, &self.rig),
-            DepthMode::BlockMatching => self.capture(world, surface).depth,
+            DepthMode::Ideal => ideal::render(frame.world, frame.surface, &self.rig),
+            DepthMode::BlockMatching => self.capture(frame).depth,
         }
     }
 
-    /// Captures one frame of `world`.
-    pub fn capture(&self, world: &World, surface: Option<&FreeSurface>) -> SensorFrame {
-        let ir = ir::render(world, surface, &self.rig, &self.pattern, &self.ir);
+    /// Captures `frame` (its index keys the IR noise and the speckle).
+    pub fn capture(&self, frame: &super::SceneFrame) -> SensorFrame {
+        let (world, surface) = (frame.world, frame.surface);
+        let settings = IrSettings {
+            frame: frame.index,
+            ..self.ir
+        };
+        let ir = ir::render(world, surface, &self.rig, &self.pattern, &settings);
         let depth = match self.rig.params.depth_mode {
             DepthMode::Ideal => ideal::render(world, surface, &self.rig),
             DepthMode::BlockMatching => {
