@@ -41,19 +41,19 @@
 //!   them over datasets and reports against the ground truth.
 //! - [`records`] are the typed, versioned JSON files every command writes; [`schema`] publishes
 //!   their JSON Schemas (`docs/schema/`). Output folders are claimed and replaced only under the
-//!   ownership rules of [`dataset::writer`].
+//!   ownership rules of [`io::output_dir`].
 //! - [`validate`] holds the field validators (and their error, [`validate::Invalid`]) that the
 //!   scene compiler and the sensor check their inputs with.
 //!
 //! ## Layers
 //!
 //! The modules depend one way, bottom to top; a module uses only the layers below its own:
-//! leaves ([`rng`], [`optics`], [`input`], [`validate`], [`records`], [`gpu_types`]) →
+//! leaves ([`rng`], [`optics`], [`input`], [`io`], [`validate`], [`records`], [`gpu_types`]) →
 //! [`geometry`] → [`world`] → [`trace`] → [`depth`] → [`sensor`] → [`slosh`] → [`scene`] →
 //! [`gpu`] → [`pipeline`] → [`dataset`] → [`estimate`] → [`eval`] → [`schema`], [`bench`]. Each
 //! lower layer builds from parameters it owns (the sensor from its `[sensor]` table, the sloshing
 //! model from a filled container), so the scene compiler hands parts down and nothing reaches
-//! up. `tests/module_layers.rs` checks this order, and that no module folder's submodules form a
+//! up. `tests/it/module_layers.rs` checks this order, and that no module folder's submodules form a
 //! cycle.
 
 //! ## Example
@@ -80,6 +80,7 @@ pub mod geometry;
 pub mod gpu;
 pub mod gpu_types;
 pub mod input;
+pub mod io;
 pub mod optics;
 pub mod pipeline;
 pub mod records;
