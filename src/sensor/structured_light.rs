@@ -9,7 +9,7 @@ use super::projector::{Pattern, PatternSettings, MAX_PATTERN_TEXELS};
 use super::rig::Rig;
 use crate::depth::block_match::{self, MatchSettings};
 use crate::depth::{DepthImage, IrImage};
-use crate::geometry::{FreeSurface, Label, Mesh};
+use crate::geometry::{Label, Mesh};
 use crate::gpu_types::{material_kind, GpuMaterial, GpuMedium};
 use crate::validate::Invalid;
 use crate::world::{World, WorldPart};
