@@ -3,8 +3,11 @@
 use super::generate::{is_complete, sample_path};
 use super::shard::Shard;
 use super::writer;
+use crate::records::{
+    dataset::{DatasetEntry, ManifestEntry},
+    meta::MetaSummary,
+};
 use anyhow::{Context, Result};
-use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::fs;
@@ -63,7 +66,7 @@ impl Inspection {
 /// Inspects the dataset at `dir`.
 pub fn inspect(dir: &Path) -> Result<Inspection> {
     let id_path = dir.join("dataset.json");
-    let id: Value =
+    let id: DatasetEntry =
         serde_json::from_str(&fs::read_to_string(&id_path).with_context(|| {
             format!("{}: not a dataset folder (no dataset.json)", dir.display())
         })?)
@@ -71,10 +74,10 @@ pub fn inspect(dir: &Path) -> Result<Inspection> {
     let mut out = Inspection {
         sweep: format!(
             "{} ({})",
-            id["sweep"].as_str().unwrap_or("?"),
-            id["sweep_hash"].as_str().unwrap_or("?")
+            id.sweep.as_deref().unwrap_or("?"),
+            id.sweep_hash.as_deref().unwrap_or("?")
         ),
-        expected: id["samples"].as_u64().unwrap_or(0),
+        expected: id.samples.unwrap_or(0),
         ..Default::default()
     };
     let mut valid = Vec::new();
@@ -92,21 +95,20 @@ pub fn inspect(dir: &Path) -> Result<Inspection> {
             Ok((meta, bytes)) => {
                 out.complete += 1;
                 out.bytes += bytes;
-                let name = |v: &Value| {
-                    v.as_str()
-                        .map(str::to_string)
-                        .unwrap_or_else(|| v.to_string())
-                };
+                // As written; `null` for an absent field.
+                let name = |v: Option<&String>| v.map_or_else(|| "null".to_string(), String::clone);
+                let liquid = meta.liquid.as_ref();
                 *out.per_liquid
-                    .entry(name(&meta["liquid"]["name"]))
+                    .entry(name(liquid.and_then(|l| l.name.as_ref())))
                     .or_default() += 1;
+                let level = liquid.and_then(|l| l.fill_fraction.as_ref());
                 *out.per_level
-                    .entry(meta["liquid"]["fill_fraction"].to_string())
+                    .entry(level.map_or_else(|| "null".to_string(), |f| f.to_string()))
                     .or_default() += 1;
                 *out.per_container
-                    .entry(name(&meta["container"]["kind"]))
+                    .entry(name(meta.container.as_ref().and_then(|c| c.kind.as_ref())))
                     .or_default() += 1;
-                if let Some(v) = meta["depth"]["valid_fraction"].as_f64() {
+                if let Some(v) = meta.depth.as_ref().and_then(|d| d.valid_fraction) {
                     valid.push(v);
                 }
             }
@@ -144,9 +146,10 @@ fn check_manifests(dir: &Path, expected: u64) -> Result<Vec<String>> {
         let mut seen = std::collections::BTreeSet::new();
         for (i, line) in text.lines().enumerate() {
             let at = format!("{name}:{}", i + 1);
-            let why = match serde_json::from_str::<Value>(line) {
+            let why = match serde_json::from_str::<ManifestEntry>(line) {
+                Err(e) if e.is_data() => Some(format!("not a manifest line ({e})")),
                 Err(e) => Some(format!("not JSON ({e})")),
-                Ok(v) => match v["index"].as_u64() {
+                Ok(v) => match v.index {
                     None => Some("no sample index".to_string()),
                     Some(k) if k >= expected => Some(format!(
                         "index {k} is not one of the sweep's {expected} samples"
@@ -154,7 +157,7 @@ fn check_manifests(dir: &Path, expected: u64) -> Result<Vec<String>> {
                     Some(k) if !seen.insert(k) => Some(format!("sample {k} is listed twice")),
                     Some(k) => {
                         let want = sample_path(k).to_string_lossy().replace('\\', "/");
-                        (v["path"].as_str() != Some(want.as_str()))
+                        (v.path.as_deref() != Some(want.as_str()))
                             .then(|| format!("sample {k}'s path is not {want}"))
                     }
                 },
@@ -215,15 +218,13 @@ fn stray_entries(dir: &Path, expected: u64) -> Result<Vec<(PathBuf, String)>> {
 
 /// Reads a sample's `meta.json` and checks every file it lists: present, non-empty, and (PNG,
 /// EXR) decodable at the size of its camera. Returns the metadata and the folder's size.
-fn check_sample(dir: &Path) -> Result<(Value, u64)> {
-    let meta: Value = serde_json::from_str(&crate::input::read_text_limited(
+fn check_sample(dir: &Path) -> Result<(MetaSummary, u64)> {
+    let meta: MetaSummary = serde_json::from_str(&crate::input::read_text_limited(
         &dir.join("meta.json"),
         MAX_META_BYTES,
     )?)
     .context("meta.json does not parse")?;
-    let files = meta["files"]
-        .as_object()
-        .context("meta.json lists no files")?;
+    let files = meta.files.as_ref().context("meta.json lists no files")?;
     let mut bytes = 0;
     for (name, camera) in files {
         let path = dir.join(name);
@@ -234,10 +235,13 @@ fn check_sample(dir: &Path) -> Result<(Value, u64)> {
             anyhow::bail!("{name} is empty");
         }
         bytes += len;
-        let Some(cam) = camera.as_str() else { continue };
+        let Some(cam) = camera.as_deref() else {
+            continue;
+        };
+        let camera = meta.cameras.as_ref().and_then(|c| c.get(cam));
         let size = (
-            meta["cameras"][cam]["width"].as_u64(),
-            meta["cameras"][cam]["height"].as_u64(),
+            camera.and_then(|c| c.width.as_ref()?.as_u64()),
+            camera.and_then(|c| c.height.as_ref()?.as_u64()),
         );
         let got = if name.ends_with(".png") {
             // Decoded whole: the header alone would pass a truncated file.

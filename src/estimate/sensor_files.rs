@@ -4,10 +4,12 @@
 //! poses, and depth must be metres inside the sensor's range. Each error names the file, the field
 //! and the problem: an estimator must never turn garbage into a confident number.
 
+use crate::records::meta::{SensorCameras, SensorMeta};
 use anyhow::{bail, Context, Result};
 use glam::{Mat3, Mat4};
 use image::{ColorType, ImageDecoder};
-use serde_json::Value;
+use serde::de::DeserializeOwned;
+use serde_json::Number;
 use std::path::Path;
 
 /// The cameras' model: a pinhole in the OpenCV convention (shared with the renderer).
@@ -52,48 +54,68 @@ pub fn read_text(path: &Path, max_bytes: u64) -> Result<String> {
     })
 }
 
-/// Reads the JSON file `path` (at most `max_bytes`).
-pub fn read_json(path: &Path, max_bytes: u64) -> Result<Value> {
+/// Reads the JSON file `path` (at most `max_bytes`) as the record `T` (one of the readers' types
+/// of [`crate::records`]): text that is no JSON is "not valid JSON"; JSON whose fields have
+/// other types than the record's is named with the serde error (field type, line, column).
+pub fn read_json<T: DeserializeOwned>(path: &Path, max_bytes: u64) -> Result<T> {
     let text = read_text(path, max_bytes)?;
-    serde_json::from_str(&text).with_context(|| format!("{}: not valid JSON", path.display()))
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: {}",
+            path.display(),
+            what_is_wrong(&text).unwrap_or("not valid JSON")
+        )
+    })
+}
+
+/// Why `text` did not read as a record, when it is valid JSON: its fields are not of the
+/// record's types (`None`: it is not valid JSON).
+fn what_is_wrong(text: &str) -> Option<&'static str> {
+    serde_json::from_str::<serde::de::IgnoredAny>(text)
+        .is_ok()
+        .then_some("a field is not of the type liquidsim writes")
+}
+
+/// A number as written, or `null` when absent (for messages).
+fn shown(v: Option<&Number>) -> String {
+    v.map_or_else(|| "null".to_string(), Number::to_string)
 }
 
 /// `cameras.NAME` of a `meta.json` (read from `meta`): checked intrinsics and a rigid pose.
-pub fn camera(cameras: &Value, name: &str, meta: &Path) -> Result<(Pinhole, Mat4)> {
-    let c = &cameras[name];
-    if c.is_null() {
+pub fn camera(cameras: Option<&SensorCameras>, name: &str, meta: &Path) -> Result<(Pinhole, Mat4)> {
+    let Some(c) = cameras.and_then(|c| c.get(name)) else {
         bail!("{}: no cameras.{name}", meta.display());
-    }
+    };
     let field = |f: &str| format!("{}: cameras.{name}.{f}", meta.display());
-    let num = |f: &str| -> Result<f32> {
-        let v = c[f]
-            .as_f64()
+    let num = |f: &str, v: Option<&Number>| -> Result<f32> {
+        let x = v
+            .and_then(Number::as_f64)
             .with_context(|| format!("{} is missing or not a number", field(f)))?
             as f32;
-        if !v.is_finite() {
-            bail!("{} = {} is not a finite f32", field(f), c[f]);
+        if !x.is_finite() {
+            bail!("{} = {} is not a finite f32", field(f), shown(v));
         }
-        Ok(v)
+        Ok(x)
     };
-    let side = |f: &str| -> Result<u32> {
-        c[f].as_u64()
+    let side = |f: &str, v: Option<&Number>| -> Result<u32> {
+        v.and_then(Number::as_u64)
             .filter(|v| (1..=u64::from(u16::MAX)).contains(v))
             .map(|v| v as u32)
             .with_context(|| {
                 format!(
                     "{} must be a whole number of pixels in [1, 65535], got {}",
                     field(f),
-                    c[f]
+                    shown(v)
                 )
             })
     };
     let cam = Pinhole {
-        width: side("width")?,
-        height: side("height")?,
-        fx: num("fx")?,
-        fy: num("fy")?,
-        cx: num("cx")?,
-        cy: num("cy")?,
+        width: side("width", c.width.as_ref())?,
+        height: side("height", c.height.as_ref())?,
+        fx: num("fx", c.fx.as_ref())?,
+        fy: num("fy", c.fy.as_ref())?,
+        cx: num("cx", c.cx.as_ref())?,
+        cy: num("cy", c.cy.as_ref())?,
     };
     let pixels = u64::from(cam.width) * u64::from(cam.height);
     if pixels > MAX_IMAGE_PIXELS {
@@ -130,14 +152,18 @@ pub fn camera(cameras: &Value, name: &str, meta: &Path) -> Result<(Pinhole, Mat4
 
 /// `cameras.NAME.T_world_camera`, if the camera is there: 16 numbers, row-major, a rigid motion
 /// (finite, rotation orthonormal with det +1, last row 0 0 0 1, within [`POSE_TOLERANCE`]).
-pub fn camera_pose(cameras: &Value, name: &str, meta: &Path) -> Result<Option<Mat4>> {
-    let c = &cameras[name];
-    if c.is_null() {
+pub fn camera_pose(
+    cameras: Option<&SensorCameras>,
+    name: &str,
+    meta: &Path,
+) -> Result<Option<Mat4>> {
+    let Some(c) = cameras.and_then(|c| c.get(name)) else {
         return Ok(None);
-    }
+    };
     let field = format!("{}: cameras.{name}.T_world_camera", meta.display());
-    let t = c["T_world_camera"]
-        .as_array()
+    let t = c
+        .t_world_camera
+        .as_ref()
         .filter(|a| a.len() == 16)
         .with_context(|| format!("{field} must be 16 numbers"))?;
     let mut m = [0f32; 16];
@@ -188,17 +214,22 @@ fn check_rigid(m: &[f32; 16]) -> Result<()> {
 
 /// The sensor's depth range `[min, max]` from `meta.json`'s `depth.min_range_m` and
 /// `depth.max_range_m`, or [`DEFAULT_DEPTH_RANGE_M`] when it gives none.
-pub fn depth_range(meta_json: &Value, meta: &Path) -> Result<[f32; 2]> {
-    let d = &meta_json["depth"];
-    let (lo, hi) = (&d["min_range_m"], &d["max_range_m"]);
-    if lo.is_null() && hi.is_null() {
+pub fn depth_range(meta_json: &SensorMeta, meta: &Path) -> Result<[f32; 2]> {
+    let d = meta_json.depth.as_ref();
+    let (lo, hi) = (
+        d.and_then(|d| d.min_range_m.as_ref()),
+        d.and_then(|d| d.max_range_m.as_ref()),
+    );
+    if lo.is_none() && hi.is_none() {
         return Ok(DEFAULT_DEPTH_RANGE_M);
     }
-    match (lo.as_f64(), hi.as_f64()) {
+    match (lo.and_then(Number::as_f64), hi.and_then(Number::as_f64)) {
         (Some(lo), Some(hi)) if lo > 0.0 && hi > lo && hi <= 1000.0 => Ok([lo as f32, hi as f32]),
         _ => bail!(
-            "{}: depth.min_range_m = {lo} and depth.max_range_m = {hi} must satisfy 0 < min < max ≤ 1000 m",
-            meta.display()
+            "{}: depth.min_range_m = {} and depth.max_range_m = {} must satisfy 0 < min < max ≤ 1000 m",
+            meta.display(),
+            shown(lo),
+            shown(hi)
         ),
     }
 }

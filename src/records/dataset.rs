@@ -1,9 +1,11 @@
 //! A dataset folder's records: `dataset.json` (which sweep it holds) and the lines of
-//! `manifest.jsonl` (one per complete sample, by index).
+//! `manifest.jsonl` (one per complete sample, by index), as written ([`DatasetRecord`],
+//! [`ManifestLine`]) and as read back ([`DatasetEntry`], [`ManifestEntry`]: the fields the
+//! readers use, each optional, so that a reader names the one that is missing).
 
 use super::{FormatVersion, DATASET_VERSION, MANIFEST_LINE_VERSION};
 use schemars::JsonSchema;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// `dataset.json`: the sweep a dataset folder belongs to (a run refuses a folder of another).
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
@@ -88,4 +90,135 @@ pub struct ManifestPush {
     pub duration_s: f64,
     /// Direction, degrees from world +x.
     pub direction_deg: f32,
+}
+
+/// `dataset.json` as `inspect` and `eval` read it: the fields of [`DatasetRecord`] they show,
+/// absent or null as `None` (a damaged record is still inspected); others are ignored.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct DatasetEntry {
+    /// See [`DatasetRecord::sweep`].
+    pub sweep: Option<String>,
+    /// See [`DatasetRecord::sweep_hash`].
+    pub sweep_hash: Option<String>,
+    /// See [`DatasetRecord::samples`].
+    pub samples: Option<u64>,
+}
+
+/// A line of `manifest.jsonl` as its readers take it (`inspect`, `eval fill`, `eval
+/// viscosity`, `estimate fill --run`): the fields of [`ManifestLine`] they use, absent or null
+/// as `None`, so that each reader says which field its use needs and a line of another
+/// liquidsim (fields added or left out) still reads; the others are ignored.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct ManifestEntry {
+    /// See [`ManifestLine::index`].
+    pub index: Option<u64>,
+    /// See [`ManifestLine::path`].
+    pub path: Option<String>,
+    /// See [`ManifestLine::container`].
+    pub container: Option<String>,
+    /// See [`ManifestLine::container_index`].
+    pub container_index: Option<u64>,
+    /// See [`ManifestLine::liquid`].
+    pub liquid: Option<String>,
+    /// See [`ManifestLine::fill_fraction`].
+    pub fill_fraction: Option<f64>,
+    /// See [`ManifestLine::fill_height_m`].
+    pub fill_height_m: Option<f64>,
+    /// See [`ManifestLine::opaque_ir`].
+    pub opaque_ir: Option<bool>,
+    /// See [`ManifestLine::n_830nm`].
+    pub n_830nm: Option<f64>,
+    /// See [`ManifestLine::viscosity_cst`].
+    pub viscosity_cst: Option<f64>,
+    /// See [`ManifestLine::run`].
+    pub run: Option<u64>,
+    /// See [`ManifestLine::run_in_combination`].
+    pub run_in_combination: Option<u64>,
+    /// See [`ManifestLine::frames`] (`None`: a still view).
+    pub frames: Option<u64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line() -> ManifestLine {
+        ManifestLine {
+            format_version: FormatVersion,
+            index: 42,
+            path: "samples/000042".into(),
+            container: "mug".into(),
+            container_index: 1,
+            liquid: "milk".into(),
+            fill_fraction: 0.5,
+            level: 1,
+            fill_height_m: 0.04,
+            opaque_ir: true,
+            opaque_visible: true,
+            n_830nm: 1.35,
+            lighting: "lab".into(),
+            sensor_profile: "kinect_v1".into(),
+            run: 7,
+            run_in_combination: 2,
+            view: 0,
+            seed: 3,
+            angle_from_vertical_deg: 30.0,
+            azimuth_deg: 0.0,
+            distance_m: 0.6,
+            valid_depth_fraction: Some(0.9),
+            viscosity_cst: 2.0,
+            push: None,
+            frames: Some(12),
+            files: vec!["meta.json".into()],
+        }
+    }
+
+    /// The readers' fields are the writer's: a written line reads back with every value.
+    #[test]
+    fn a_written_manifest_line_reads_back() {
+        let text = serde_json::to_string(&super::super::tidy_json(&line()).unwrap()).unwrap();
+        let e: ManifestEntry = serde_json::from_str(&text).unwrap();
+        assert_eq!(
+            e,
+            ManifestEntry {
+                index: Some(42),
+                path: Some("samples/000042".into()),
+                container: Some("mug".into()),
+                container_index: Some(1),
+                liquid: Some("milk".into()),
+                fill_fraction: Some(0.5),
+                fill_height_m: Some(0.04),
+                opaque_ir: Some(true),
+                n_830nm: Some(1.35),
+                viscosity_cst: Some(2.0),
+                run: Some(7),
+                run_in_combination: Some(2),
+                frames: Some(12),
+            }
+        );
+        let still: ManifestEntry =
+            serde_json::from_str(r#"{"index": 0, "path": "samples/000000", "frames": null}"#)
+                .unwrap();
+        assert_eq!(
+            (still.index, still.frames, still.run),
+            (Some(0), None, None)
+        );
+        let record = DatasetRecord {
+            format_version: FormatVersion,
+            liquidsim_version: "0.1.0".into(),
+            sweep: "paper".into(),
+            sweep_hash: "ab12".into(),
+            samples: 8,
+        };
+        let read: DatasetEntry =
+            serde_json::from_value(serde_json::to_value(&record).unwrap()).unwrap();
+        assert_eq!(
+            read,
+            DatasetEntry {
+                sweep: Some("paper".into()),
+                sweep_hash: Some("ab12".into()),
+                samples: Some(8),
+            }
+        );
+    }
 }

@@ -1,10 +1,17 @@
 //! `meta.json`: what one sample (or one frame of a sequence) is, in the cameras' and the world's
 //! units: cameras, depth sensor, liquid, container, label table and the map of its files
 //! (design.md's meta.json section; every name there is kept).
+//!
+//! Written as [`SampleMeta`]; read back as [`SensorMeta`] by the estimators (only what a real
+//! sensor's recording gives: the cameras and the depth range) and as [`MetaSummary`] by
+//! `inspect` and `eval` (the truth and the file map). The readers' fields are optional, their
+//! numbers kept as written ([`serde_json::Number`]), so that a reader says which field is
+//! missing or implausible, with its value, rather than that the file does not parse.
 
 use super::{FormatVersion, META_VERSION};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use serde_json::Number;
 use std::collections::BTreeMap;
 
 /// The `meta.json` of a sample, of a sequence frame, or of a dataset's sequence sample.
@@ -295,4 +302,274 @@ pub struct SequenceSummary {
     pub outputs: super::sequence::SequenceOutputs,
     /// The push as rendered (`sequence.json`'s `push`).
     pub push: super::sequence::PushRecord,
+}
+
+/// The part of a `meta.json` that a real sensor's recording gives, as the estimators read it:
+/// the cameras and the sensor's depth range. Nothing of the truth (liquid, container) is in it.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct SensorMeta {
+    /// The cameras ([`SampleMeta::cameras`]).
+    pub cameras: Option<SensorCameras>,
+    /// The depth sensor's range ([`SampleMeta::depth`]).
+    pub depth: Option<SensorDepthRange>,
+}
+
+/// The cameras of a recording ([`Cameras`]).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct SensorCameras {
+    /// The RGB camera.
+    pub rgb: Option<SensorCamera>,
+    /// The IR (depth) camera.
+    pub ir: Option<SensorCamera>,
+    /// The IR projector (its pose only is read).
+    pub projector: Option<SensorCamera>,
+}
+
+impl SensorCameras {
+    /// The camera `name` (`rgb`, `ir`, `projector`), if the recording has it.
+    pub fn get(&self, name: &str) -> Option<&SensorCamera> {
+        match name {
+            "rgb" => self.rgb.as_ref(),
+            "ir" => self.ir.as_ref(),
+            "projector" => self.projector.as_ref(),
+            _ => None,
+        }
+    }
+}
+
+/// A camera as recorded ([`CameraRecord`], [`ProjectorRecord`]), each field as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct SensorCamera {
+    /// Image width, pixels.
+    pub width: Option<Number>,
+    /// Image height, pixels.
+    pub height: Option<Number>,
+    /// Focal length along x, pixels.
+    pub fx: Option<Number>,
+    /// Focal length along y, pixels.
+    pub fy: Option<Number>,
+    /// Principal point x, pixels.
+    pub cx: Option<Number>,
+    /// Principal point y, pixels.
+    pub cy: Option<Number>,
+    /// The camera-to-world matrix, row-major (16 numbers when sound).
+    #[serde(rename = "T_world_camera")]
+    pub t_world_camera: Option<Vec<Number>>,
+}
+
+/// The depth sensor's range ([`DepthRecord::min_range_m`], [`DepthRecord::max_range_m`]).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct SensorDepthRange {
+    /// Nearest reported depth, metres.
+    pub min_range_m: Option<Number>,
+    /// Farthest reported depth, metres.
+    pub max_range_m: Option<Number>,
+}
+
+/// A `meta.json` as `inspect` and `eval` read it: what the sample holds, its cameras' sizes and
+/// the truth they report.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct MetaSummary {
+    /// The sample's files → the camera of their pixels ([`SampleMeta::files`]; a camera name
+    /// this liquidsim does not know is kept, its file's size is not checked).
+    pub files: Option<BTreeMap<String, Option<String>>>,
+    /// The cameras ([`SampleMeta::cameras`]).
+    pub cameras: Option<SensorCameras>,
+    /// The liquid ([`SampleMeta::liquid`]).
+    pub liquid: Option<LiquidSummary>,
+    /// The container ([`SampleMeta::container`]).
+    pub container: Option<ContainerSummary>,
+    /// The depth sensor ([`SampleMeta::depth`]).
+    pub depth: Option<DepthSummary>,
+}
+
+/// The liquid of a [`MetaSummary`] ([`LiquidRecord`]).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct LiquidSummary {
+    /// Library name.
+    pub name: Option<String>,
+    /// Fill height as a fraction of "full", as written (`inspect` counts samples by it).
+    pub fill_fraction: Option<Number>,
+    /// "Full" height above the inner bottom, metres.
+    pub full_height_m: Option<f64>,
+}
+
+/// The container of a [`MetaSummary`] ([`ContainerRecord`]).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct ContainerSummary {
+    /// Container kind.
+    pub kind: Option<String>,
+    /// World z of the inner bottom, metres.
+    pub inner_bottom_z_m: Option<f64>,
+}
+
+/// The depth sensor of a [`MetaSummary`] ([`DepthRecord`]).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct DepthSummary {
+    /// Fraction of depth pixels with a reading, in [0, 1].
+    pub valid_fraction: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::records::sequence::{PushRecord, SequenceOutputs};
+
+    fn camera(width: u32) -> CameraRecord {
+        let mut t = [0f32; 16];
+        for k in [0, 5, 10, 15] {
+            t[k] = 1.0;
+        }
+        t[3] = 0.25;
+        CameraRecord {
+            width,
+            height: 120,
+            fx: 580.5,
+            fy: 581.0,
+            cx: 79.5,
+            cy: 59.5,
+            t_world_camera: t,
+            model: CameraModel::Pinhole,
+        }
+    }
+
+    fn meta() -> SampleMeta {
+        let optics = OpticsRecord::Clear {
+            n: 1.33,
+            sigma_a_per_m: [0.1, 0.2, 0.3],
+        };
+        SampleMeta {
+            format_version: FormatVersion,
+            liquidsim_version: "0.1.0".into(),
+            seed: 1,
+            frame: 0,
+            scene: "scene.toml".into(),
+            cameras: Cameras {
+                rgb: camera(160),
+                ir: Some(camera(640)),
+                projector: Some(ProjectorRecord {
+                    t_world_camera: camera(1).t_world_camera,
+                    pattern: PatternRecord {
+                        seed: 2,
+                        dots: 100,
+                        dot_sigma_px: 0.8,
+                        centre_dot_gain: 1.5,
+                        pincushion: 0.01,
+                        half_extent: [0.5, 0.4],
+                        png: None,
+                    },
+                }),
+            },
+            depth: Some(DepthRecord {
+                mode: DepthModeName::Ideal,
+                profile: "kinect_v1".into(),
+                baseline_m: 0.075,
+                rgb_offset_m: 0.025,
+                disparity_step_px: 0.125,
+                z_ref_m: 1.0,
+                min_range_m: 0.5,
+                max_range_m: 4.0,
+                max_row_mismatch_px: 1.0,
+                window_px: 9,
+                min_correlation: 0.5,
+                ir_spp: 1,
+                ir_peak_at_1m: 1.0,
+                ir_ambient: 0.01,
+                ir_noise: false,
+                speckle_contrast: 0.0,
+                valid_fraction: Some(0.75),
+            }),
+            liquid: LiquidRecord {
+                name: "water".into(),
+                n_589nm: 1.333,
+                n_830nm: 1.329,
+                opaque_ir: false,
+                opaque_visible: false,
+                viscosity_cst: 1.0,
+                density_kg_m3: 998.0,
+                surface_tension_n_m: 0.072,
+                fill_height_m: 0.05,
+                fill_fraction: 0.5,
+                full_height_m: 0.08,
+                surface_z_m: 0.057,
+                visible: optics,
+                ir: optics,
+            },
+            container: ContainerRecord {
+                kind: "mug".into(),
+                inner_bottom_z_m: 0.007,
+                rim_z_m: 0.1,
+                inner_radius_m: Some(0.04),
+                inner_radius_spread: Some(0.0),
+                triangles: 1000,
+                source: None,
+            },
+            labels: BTreeMap::from([("0".into(), "background".into())]),
+            files: BTreeMap::from([
+                ("rgb.png".into(), Some(CameraName::Rgb)),
+                ("depth.exr".into(), Some(CameraName::Ir)),
+                ("meta.json".into(), None),
+            ]),
+            render: RenderRecord {
+                spp: 1,
+                max_bounces: 4,
+                exposure: 1.0,
+                noise_read_std: 0.0,
+                noise_shot_gain: 0.0,
+            },
+            backend: None,
+            sequence: Some(SequenceSummary {
+                frames: 2,
+                fps: 30.0,
+                outputs: SequenceOutputs::All,
+                push: PushRecord {
+                    kind: "human".into(),
+                    distance_m: 0.01,
+                    peak_fraction: None,
+                    duration_s: 0.1,
+                    back_and_forth: false,
+                    direction_deg: 0.0,
+                    surface_factor: 1.0,
+                },
+            }),
+        }
+    }
+
+    /// The readers' fields are the writer's: a written `meta.json` reads back with its values.
+    #[test]
+    fn a_written_meta_reads_back_for_each_reader() {
+        let text = serde_json::to_string(&super::super::tidy_json(&meta()).unwrap()).unwrap();
+        let sensor: SensorMeta = serde_json::from_str(&text).unwrap();
+        let cameras = sensor.cameras.as_ref().unwrap();
+        let ir = cameras.get("ir").unwrap();
+        assert_eq!(ir.width.as_ref().and_then(Number::as_u64), Some(640));
+        assert_eq!(ir.fx.as_ref().and_then(Number::as_f64), Some(580.5));
+        assert_eq!(ir.cy.as_ref().and_then(Number::as_f64), Some(59.5));
+        let pose = ir.t_world_camera.as_ref().unwrap();
+        assert_eq!(pose.len(), 16);
+        assert_eq!(pose[3].as_f64(), Some(0.25));
+        assert!(cameras.get("rgb").is_some() && cameras.get("projector").is_some());
+        let range = sensor.depth.as_ref().unwrap();
+        assert_eq!(
+            range.min_range_m.as_ref().and_then(Number::as_f64),
+            Some(0.5)
+        );
+        assert_eq!(
+            range.max_range_m.as_ref().and_then(Number::as_f64),
+            Some(4.0)
+        );
+
+        let summary: MetaSummary = serde_json::from_str(&text).unwrap();
+        let files = summary.files.unwrap();
+        assert_eq!(files["rgb.png"].as_deref(), Some("rgb"));
+        assert_eq!(files["meta.json"], None);
+        let liquid = summary.liquid.unwrap();
+        assert_eq!(liquid.name.as_deref(), Some("water"));
+        assert_eq!(liquid.fill_fraction.unwrap().to_string(), "0.5");
+        assert_eq!(liquid.full_height_m, Some(0.08));
+        let container = summary.container.unwrap();
+        assert_eq!(container.kind.as_deref(), Some("mug"));
+        assert_eq!(container.inner_bottom_z_m, Some(0.007));
+        assert_eq!(summary.depth.unwrap().valid_fraction, Some(0.75));
+    }
 }

@@ -1,5 +1,8 @@
 //! `sequence.json`: a rendered sequence's modal truth, frame by frame (the push, the modes and
-//! each frame's amplitudes), beside `frames/NNNNN/`.
+//! each frame's amplitudes), beside `frames/NNNNN/`. Written as [`SequenceRecord`]; read back
+//! as [`SensorSequence`] by the viscosity estimator (the frame count alone: a recording's) and
+//! as [`SequenceEntry`] by `eval viscosity` (the truth it reports), their fields optional so
+//! that a record of another liquidsim still reads.
 
 use super::{FormatVersion, SEQUENCE_VERSION};
 use schemars::JsonSchema;
@@ -106,4 +109,80 @@ pub enum SequenceOutputs {
     /// Sensor depth only (`depth.exr` and `meta.json`): what paper 2's estimator reads; the RGB
     /// camera and the IR image are not rendered, and in ideal mode neither is the pattern.
     Depth,
+}
+
+/// The part of `sequence.json` a recording may give, as the viscosity estimator reads it.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct SensorSequence {
+    /// Frames recorded ([`SequenceRecord::frames`]).
+    pub frames: Option<u64>,
+}
+
+/// `sequence.json` as `eval viscosity` reads it: the truth it reports beside the estimate.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct SequenceEntry {
+    /// Frame rate, Hz ([`SequenceRecord::fps`]).
+    pub fps: Option<f64>,
+    /// The driven modes, the fundamental first ([`SequenceRecord::modes`]).
+    pub modes: Option<Vec<ModeEntry>>,
+    /// The push ([`SequenceRecord::push`]).
+    pub push: Option<PushEntry>,
+}
+
+/// A mode of a [`SequenceEntry`] ([`ModeRecord`]).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct ModeEntry {
+    /// Amplitude decay rate γ, 1/s.
+    pub gamma_per_s: Option<f64>,
+}
+
+/// The push of a [`SequenceEntry`] ([`PushRecord`]).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct PushEntry {
+    /// `human` or `robot`.
+    pub kind: Option<String>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The readers' fields are the writer's: a written record reads back with its values.
+    #[test]
+    fn a_written_sequence_record_reads_back() {
+        let record = SequenceRecord {
+            format_version: FormatVersion,
+            scene: "scene.toml".into(),
+            fps: 30.0,
+            frames: 12,
+            outputs: SequenceOutputs::Depth,
+            liquid: "milk".into(),
+            viscosity_cst: 2.0,
+            oscillates: true,
+            push: PushRecord {
+                kind: "robot".into(),
+                distance_m: 0.01,
+                peak_fraction: None,
+                duration_s: 0.2,
+                back_and_forth: false,
+                direction_deg: 0.0,
+                surface_factor: 1.0,
+            },
+            surface_radius_m: 0.04,
+            modes: vec![ModeRecord {
+                lambda: 1.84,
+                frequency_hz: 3.0,
+                gamma_per_s: 0.5,
+                participation: 0.8,
+            }],
+            per_frame: Vec::new(),
+        };
+        let text = serde_json::to_string(&super::super::tidy_json(&record).unwrap()).unwrap();
+        let truth: SequenceEntry = serde_json::from_str(&text).unwrap();
+        assert_eq!(truth.fps, Some(30.0));
+        assert_eq!(truth.modes.unwrap()[0].gamma_per_s, Some(0.5));
+        assert_eq!(truth.push.unwrap().kind.as_deref(), Some("robot"));
+        let sensor: SensorSequence = serde_json::from_str(&text).unwrap();
+        assert_eq!(sensor.frames, Some(12));
+    }
 }

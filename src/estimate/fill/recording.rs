@@ -8,9 +8,9 @@ use crate::estimate::sensor_files::{
     camera, camera_pose, depth_range, read_depth, read_json, read_rgb_gray, read_text,
     MAX_META_BYTES, MAX_TABLE_BYTES,
 };
+use crate::records::{dataset::ManifestEntry, meta::SensorMeta};
 use anyhow::{bail, Context, Result};
 use glam::{Mat4, Vec3};
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 pub use crate::estimate::sensor_files::Pinhole;
@@ -48,8 +48,8 @@ impl View {
 /// Reads the view in the sample folder `dir` (every file checked: see [`crate::estimate::sensor_files`]).
 pub fn read_view(dir: &Path) -> Result<View> {
     let meta_path = dir.join("meta.json");
-    let meta = read_json(&meta_path, MAX_META_BYTES)?;
-    let cameras = &meta["cameras"];
+    let meta: SensorMeta = read_json(&meta_path, MAX_META_BYTES)?;
+    let cameras = meta.cameras.as_ref();
     let (depth_camera, world_from_depth) = camera(cameras, "ir", &meta_path)
         .with_context(|| format!("{}: this sample has no usable depth camera", dir.display()))?;
     let (rgb_camera, world_from_rgb) = camera(cameras, "rgb", &meta_path)?;
@@ -101,11 +101,12 @@ pub fn run_dirs(path: &Path, run: Option<u64>) -> Result<Vec<PathBuf>> {
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty())
         {
-            let v: Value = serde_json::from_str(line)
+            let v: ManifestEntry = serde_json::from_str(line)
                 .with_context(|| format!("{}:{}: not valid JSON", manifest.display(), k + 1))?;
-            if v["run"].as_u64() == Some(run) {
-                let rel = v["path"]
-                    .as_str()
+            if v.run == Some(run) {
+                let rel = v
+                    .path
+                    .as_deref()
                     .with_context(|| format!("{}:{}: no \"path\"", manifest.display(), k + 1))?;
                 dirs.push(path.join(rel));
             }

@@ -11,6 +11,7 @@
 use crate::estimate::sensor_files::{
     camera, depth_range, read_depth, read_json, Pinhole, MAX_META_BYTES, MAX_TABLE_BYTES,
 };
+use crate::records::{meta::SensorMeta, sequence::SensorSequence};
 use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -89,8 +90,8 @@ pub fn read_sequence(dir: &Path) -> Result<DepthSequence> {
     }
     let seq_json = dir.join("sequence.json");
     if seq_json.exists() {
-        let s = read_json(&seq_json, MAX_TABLE_BYTES)?;
-        if let Some(n) = s["frames"].as_u64() {
+        let s: SensorSequence = read_json(&seq_json, MAX_TABLE_BYTES)?;
+        if let Some(n) = s.frames {
             if n != frames.len() as u64 {
                 bail!(
                     "{}: frame {} is missing: sequence.json says {n} frames, frames/ holds {}",
@@ -105,8 +106,8 @@ pub fn read_sequence(dir: &Path) -> Result<DepthSequence> {
     }
     let read_meta = |f: &Path| -> Result<(Pinhole, [f32; 2])> {
         let meta_path = f.join("meta.json");
-        let meta = read_json(&meta_path, MAX_META_BYTES)?;
-        let (cam, _) = camera(&meta["cameras"], "ir", &meta_path)
+        let meta: SensorMeta = read_json(&meta_path, MAX_META_BYTES)?;
+        let (cam, _) = camera(meta.cameras.as_ref(), "ir", &meta_path)
             .with_context(|| format!("{}: no usable depth camera", f.display()))?;
         Ok((cam, depth_range(&meta, &meta_path)?))
     };

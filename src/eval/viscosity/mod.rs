@@ -8,15 +8,17 @@
 //! surface found, a trigger that never fires, too short for N_raw) are counted and listed.
 //! Also a physics check the paper could not make: the fitted decay k against the model's 2γ.
 
+mod figures;
+
 use crate::dataset::writer::{OutputDir, OutputKind};
 use crate::estimate::sensor_files::{read_text, MAX_TABLE_BYTES};
 use crate::estimate::viscosity::{
     self, models, models::RegressionSelection, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal,
     Trial, ViscosityModel, TRIGGER_RHO,
 };
+use crate::records::{dataset::ManifestEntry, sequence::SequenceEntry};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
-use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -75,35 +77,36 @@ pub fn read_dataset(dir: &Path) -> Result<Vec<SequenceTruth>> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let at = || format!("{}:{}", manifest.display(), i + 1);
-        let v: Value = serde_json::from_str(line).with_context(|| format!("{}: damaged", at()))?;
-        if v["frames"].is_null() {
+        let v: ManifestEntry =
+            serde_json::from_str(line).with_context(|| format!("{}: damaged", at()))?;
+        if v.frames.is_none() {
             bail!(
                 "{}: sample {} is a still view, not a sequence: evaluate a sequence sweep",
                 at(),
-                v["index"]
+                v.index.map_or("null".to_string(), |k| k.to_string())
             );
         }
         let path = dir.join(
-            v["path"]
-                .as_str()
+            v.path
+                .as_deref()
                 .with_context(|| format!("{}: no path", at()))?,
         );
         let seq_path = path.join("sequence.json");
-        let seq: Value = serde_json::from_str(&read_text(&seq_path, MAX_TABLE_BYTES)?)
+        let seq: SequenceEntry = serde_json::from_str(&read_text(&seq_path, MAX_TABLE_BYTES)?)
             .with_context(|| format!("{}: damaged", seq_path.display()))?;
-        let num =
-            |x: &Value, what: &str| x.as_f64().with_context(|| format!("{}: no {what}", at()));
+        let num = |x: Option<f64>, what: &str| x.with_context(|| format!("{}: no {what}", at()));
+        let fundamental = seq.modes.as_ref().and_then(|m| m.first());
         out.push(SequenceTruth {
             dir: path.clone(),
-            liquid: v["liquid"].as_str().unwrap_or("?").to_string(),
-            viscosity_cst: num(&v["viscosity_cst"], "viscosity_cst")?,
-            container: v["container"].as_str().unwrap_or("?").to_string(),
-            container_index: v["container_index"].as_u64().unwrap_or(0),
-            fill_fraction: num(&v["fill_fraction"], "fill_fraction")?,
-            trial: v["run_in_combination"].as_u64().unwrap_or(0),
-            gamma_per_s: seq["modes"][0]["gamma_per_s"].as_f64().unwrap_or(f64::NAN),
-            fps: seq["fps"].as_f64().unwrap_or(30.0),
-            push: seq["push"]["kind"].as_str().unwrap_or("?").to_string(),
+            liquid: v.liquid.unwrap_or_else(|| "?".into()),
+            viscosity_cst: num(v.viscosity_cst, "viscosity_cst")?,
+            container: v.container.unwrap_or_else(|| "?".into()),
+            container_index: v.container_index.unwrap_or(0),
+            fill_fraction: num(v.fill_fraction, "fill_fraction")?,
+            trial: v.run_in_combination.unwrap_or(0),
+            gamma_per_s: fundamental.and_then(|m| m.gamma_per_s).unwrap_or(f64::NAN),
+            fps: seq.fps.unwrap_or(30.0),
+            push: seq.push.and_then(|p| p.kind).unwrap_or_else(|| "?".into()),
         });
     }
     if out.is_empty() {
@@ -196,7 +199,7 @@ impl DatasetResults {
             .into_iter()
             .map(|(k, v)| {
                 let nus: Vec<f64> = v.iter().filter_map(|s| s.viscosity_cst).collect();
-                let (m, sd) = super::fill::mean_std(&nus);
+                let (m, sd) = super::stats::mean_std(&nus);
                 let correct = v.iter().filter(|s| s.nn_correct() == Some(true)).count();
                 (k, (correct, v.len(), m, sd, v[0].truth.viscosity_cst))
             })
@@ -293,9 +296,49 @@ pub fn evaluate(
     let dir = OutputDir::create(out, OutputKind::EvalViscosity)?;
     let truths = read_dataset(train)?;
     let sig = signals(&truths, settings.window, quiet);
-    // Classes: the training liquids, by viscosity.
+    let classes = training_classes(&truths, train)?;
+    let label = |name: &str| classes.iter().position(|c| c.name == name).unwrap_or(0);
+    let training_signals: Vec<TrainingSignal> = sig
+        .iter()
+        .zip(&truths)
+        .filter(|(s, _)| s.is_ok())
+        .map(|(s, t)| TrainingSignal {
+            sigma: s.clone().unwrap_or_default(),
+            label: label(&t.liquid),
+        })
+        .collect();
+    let (model, trials) = ViscosityModel::train(
+        &training_signals,
+        classes,
+        settings.window,
+        viscosity::crop::N_RAW,
+        settings.trigger_rho,
+        selection,
+    )?;
+    let loo = leave_one_out(&model, train, &truths, &sig, &trials);
+    let tests = tests
+        .iter()
+        .map(|dir| test_results(&model, dir, quiet))
+        .collect::<Result<Vec<_>>>()?;
+    let report = ViscosityReport {
+        format_version: crate::records::FormatVersion,
+        e_nn: model.search.nn.best_error,
+        e_r_cst: loo.e_r_cst,
+        training: loo.results,
+        tests,
+        k_over_2gamma: loo.k_over_2gamma,
+        model,
+        examples: loo.examples,
+    };
+    write(&report, &dir.file(""))?;
+    dir.commit()?;
+    Ok(report)
+}
+
+/// The training liquids, by viscosity (at least two).
+fn training_classes(truths: &[SequenceTruth], train: &Path) -> Result<Vec<LiquidClass>> {
     let mut classes: Vec<LiquidClass> = Vec::new();
-    for t in &truths {
+    for t in truths {
         if !classes.iter().any(|c| c.name == t.liquid) {
             classes.push(LiquidClass {
                 name: t.liquid.clone(),
@@ -310,24 +353,33 @@ pub fn evaluate(
             train.display()
         );
     }
-    let label = |name: &str| classes.iter().position(|c| c.name == name).unwrap_or(0);
-    let usable: Vec<usize> = (0..truths.len()).filter(|&i| sig[i].is_ok()).collect();
-    let training_signals: Vec<TrainingSignal> = usable
-        .iter()
-        .map(|&i| TrainingSignal {
-            sigma: sig[i].clone().unwrap_or_default(),
-            label: label(&truths[i].liquid),
-        })
-        .collect();
-    let (model, trials) = ViscosityModel::train(
-        &training_signals,
-        classes.clone(),
-        settings.window,
-        viscosity::crop::N_RAW,
-        settings.trigger_rho,
-        selection,
-    )?;
-    // Leave-one-out predictions over the trials that trained the model (in its order).
+    Ok(classes)
+}
+
+/// The training set's leave-one-out evaluation.
+struct LeaveOneOut {
+    /// Per training sequence.
+    results: DatasetResults,
+    /// The chosen regression's E_R, cSt.
+    e_r_cst: f64,
+    /// Per liquid, the mean fitted k over the model's 2γ/fps.
+    k_over_2gamma: BTreeMap<String, f64>,
+    /// The first trial of each liquid, for the plots.
+    examples: Vec<(String, Trial)>,
+}
+
+/// Leave-one-out predictions of `model` over its training sequences (`truths` of the dataset
+/// `train`, their signals `sig` and the trials training made of the usable ones): NN classes
+/// and regression viscosities, each trial's decay against the model's, and E_R.
+fn leave_one_out(
+    model: &ViscosityModel,
+    train: &Path,
+    truths: &[SequenceTruth],
+    sig: &[Result<Vec<f64>, String>],
+    trials: &[Result<Trial, String>],
+) -> LeaveOneOut {
+    let classes = &model.classes;
+    // The trials that trained the model, in its order.
     let proj: Vec<_> = model.training.iter().map(|t| t.0.clone()).collect();
     let labels: Vec<usize> = model.training.iter().map(|t| t.1).collect();
     let nn_pred = models::nn_loo(&models::features_all(&proj, &model.nn), &labels);
@@ -340,14 +392,15 @@ pub fn evaluate(
     let mut seqs = Vec::new();
     let mut k_ratio: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut examples: Vec<(String, Trial)> = Vec::new();
+    // `next` counts the sequences that trained the model, `usable` those with a signal.
     let mut next = 0;
-    let mut usable_k = 0;
+    let mut usable = 0;
     for (i, t) in truths.iter().enumerate() {
         let err = match &sig[i] {
             Err(e) => Some(e.clone()),
             Ok(_) => {
-                let tr = &trials[usable_k];
-                usable_k += 1;
+                let tr = &trials[usable];
+                usable += 1;
                 tr.as_ref().err().cloned()
             }
         };
@@ -355,7 +408,7 @@ pub fn evaluate(
             seqs.push(SequenceResult::failed(t, e));
             continue;
         }
-        let tr = trials[usable_k - 1].as_ref().expect("checked");
+        let tr = trials[usable - 1].as_ref().expect("checked");
         let nu = targets[next] - loo[next];
         let expect_k = 2.0 * t.gamma_per_s / t.fps;
         k_ratio
@@ -375,54 +428,47 @@ pub fn evaluate(
         });
         next += 1;
     }
-    let training = DatasetResults {
-        dataset: train.to_path_buf(),
-        sequences: seqs,
-    };
-    let mut test_results = Vec::new();
-    for dir in tests {
-        let truths = read_dataset(dir)?;
-        let sig = signals(&truths, model.window, quiet);
-        let sequences = truths
-            .iter()
-            .zip(sig)
-            .map(|(t, s)| {
-                let est = s.and_then(|s| model.estimate(&s).map_err(|e| format!("{e:#}")));
-                match est {
-                    Ok(e) => SequenceResult {
-                        truth: t.clone(),
-                        nn_class: Some(e.nn_class),
-                        viscosity_cst: Some(e.viscosity_cst),
-                        regression_class: Some(classes[e.regression_label].name.clone()),
-                        k: Some((e.k_per_frame, 2.0 * t.gamma_per_s / t.fps)),
-                        error: None,
-                    },
-                    Err(e) => SequenceResult::failed(t, e),
-                }
-            })
-            .collect();
-        test_results.push(DatasetResults {
-            dataset: dir.clone(),
-            sequences,
-        });
-    }
-    let report = ViscosityReport {
-        format_version: crate::records::FormatVersion,
-        e_nn: model.search.nn.best_error,
+    LeaveOneOut {
+        results: DatasetResults {
+            dataset: train.to_path_buf(),
+            sequences: seqs,
+        },
         // The chosen regression's E_R (the map's minimum only under the paper's rule).
         e_r_cst: (loo.iter().map(|e| e * e).sum::<f64>() / loo.len().max(1) as f64).sqrt(),
-        training,
-        tests: test_results,
         k_over_2gamma: k_ratio
             .into_iter()
             .map(|(l, v)| (l, v.iter().sum::<f64>() / v.len() as f64))
             .collect(),
-        model,
         examples,
-    };
-    write(&report, &dir.file(""))?;
-    dir.commit()?;
-    Ok(report)
+    }
+}
+
+/// The test dataset `dir` classified and regressed by `model`.
+fn test_results(model: &ViscosityModel, dir: &Path, quiet: bool) -> Result<DatasetResults> {
+    let truths = read_dataset(dir)?;
+    let sig = signals(&truths, model.window, quiet);
+    let sequences = truths
+        .iter()
+        .zip(sig)
+        .map(|(t, s)| {
+            let est = s.and_then(|s| model.estimate(&s).map_err(|e| format!("{e:#}")));
+            match est {
+                Ok(e) => SequenceResult {
+                    truth: t.clone(),
+                    nn_class: Some(e.nn_class),
+                    viscosity_cst: Some(e.viscosity_cst),
+                    regression_class: Some(model.classes[e.regression_label].name.clone()),
+                    k: Some((e.k_per_frame, 2.0 * t.gamma_per_s / t.fps)),
+                    error: None,
+                },
+                Err(e) => SequenceResult::failed(t, e),
+            }
+        })
+        .collect();
+    Ok(DatasetResults {
+        dataset: dir.to_path_buf(),
+        sequences,
+    })
 }
 
 impl ViscosityReport {
@@ -595,7 +641,7 @@ fn write(rep: &ViscosityReport, out: &Path) -> Result<()> {
     let put = |name: &str, bytes: &[u8]| super::write_atomically(out, name, bytes);
     put("report.json", serde_json::to_string_pretty(rep)?.as_bytes())?;
     put("model.json", serde_json::to_string(&rep.model)?.as_bytes())?;
-    super::plot::viscosity_plots(rep, out)?;
+    figures::write_all(rep, out)?;
     put("report.md", rep.markdown().as_bytes())?;
     Ok(())
 }

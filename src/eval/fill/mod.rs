@@ -6,15 +6,21 @@
 //! when every combination has one run): each fold is estimated by the model trained on the other.
 //! One model serves every container of a training set (the shipped paper sweeps use one mug).
 
+mod figures;
+
+use super::stats::mean_std;
 use crate::dataset::writer::{OutputDir, OutputKind};
 use crate::estimate::fill::depth_model::DepthObservation;
 use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
 use crate::estimate::sensor_files;
+use crate::records::{
+    dataset::{DatasetEntry, ManifestEntry},
+    meta::MetaSummary,
+};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
-use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -127,16 +133,6 @@ impl RunResult {
     }
 }
 
-/// Mean and (population) standard deviation.
-pub fn mean_std(v: &[f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    let s = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
-    (m, s)
-}
-
 /// Level → method → (mean, std) of |error| in % of full.
 pub type LevelTable = BTreeMap<String, BTreeMap<String, (f64, f64)>>;
 
@@ -170,8 +166,8 @@ pub struct FillReport {
     pub model: FillModel,
 }
 
-/// A JSON file of the dataset, bounded ([`sensor_files::MAX_TABLE_BYTES`]).
-fn read_json(path: &Path) -> Result<Value> {
+/// A JSON file of the dataset as the record `T`, bounded ([`sensor_files::MAX_TABLE_BYTES`]).
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     sensor_files::read_json(path, sensor_files::MAX_TABLE_BYTES)
 }
 
@@ -185,9 +181,9 @@ pub fn read_runs(dataset: &Path) -> Result<(String, Vec<RunTruth>)> {
         );
     }
     let text = sensor_files::read_text(&manifest, sensor_files::MAX_TABLE_BYTES)?;
-    let sweep = read_json(&dataset.join("dataset.json"))
+    let sweep = read_json::<DatasetEntry>(&dataset.join("dataset.json"))
         .ok()
-        .and_then(|v| v["sweep"].as_str().map(str::to_string))
+        .and_then(|v| v.sweep)
         .unwrap_or_default();
     let mut runs: BTreeMap<u64, RunTruth> = BTreeMap::new();
     for (k, line) in text
@@ -196,53 +192,49 @@ pub fn read_runs(dataset: &Path) -> Result<(String, Vec<RunTruth>)> {
         .filter(|(_, l)| !l.trim().is_empty())
     {
         let at = || format!("{}:{}", manifest.display(), k + 1);
-        let v: Value =
+        let v: ManifestEntry =
             serde_json::from_str(line).with_context(|| format!("{}: not valid JSON", at()))?;
-        let field = |name: &str| -> Result<&Value> {
-            let f = &v[name];
-            if f.is_null() {
-                bail!("{}: no \"{name}\"", at());
-            }
-            Ok(f)
+        let field = |name: &str, f: Option<f64>| -> Result<f64> {
+            f.with_context(|| format!("{}: no \"{name}\"", at()))
         };
-        let num = |name: &str| -> Result<f64> {
-            field(name)?
-                .as_f64()
-                .with_context(|| format!("{}: \"{name}\" is not a number", at()))
-        };
-        let run = field("run")?
-            .as_u64()
-            .with_context(|| format!("{}: \"run\" is not an integer", at()))?;
+        let run = v.run.with_context(|| format!("{}: no \"run\"", at()))?;
         let dir = dataset.join(
-            field("path")?
-                .as_str()
-                .with_context(|| format!("{}: \"path\" is not a string", at()))?,
+            v.path
+                .as_deref()
+                .with_context(|| format!("{}: no \"path\"", at()))?,
         );
-        let meta = read_json(&dir.join("meta.json"))?;
-        let inner_bottom = meta["container"]["inner_bottom_z_m"]
-            .as_f64()
-            .with_context(|| {
-                format!(
-                    "{}: no container.inner_bottom_z_m",
-                    dir.join("meta.json").display()
-                )
-            })?;
-        let full = meta["liquid"]["full_height_m"].as_f64().with_context(|| {
-            format!(
-                "{}: no liquid.full_height_m",
-                dir.join("meta.json").display()
-            )
-        })?;
-        let opaque = field("opaque_ir")?.as_bool().unwrap_or(false);
+        let meta_path = dir.join("meta.json");
+        let meta: MetaSummary = read_json(&meta_path)?;
+        let inner_bottom = meta
+            .container
+            .as_ref()
+            .and_then(|c| c.inner_bottom_z_m)
+            .with_context(|| format!("{}: no container.inner_bottom_z_m", meta_path.display()))?;
+        let full = meta
+            .liquid
+            .as_ref()
+            .and_then(|l| l.full_height_m)
+            .with_context(|| format!("{}: no liquid.full_height_m", meta_path.display()))?;
+        let opaque = v
+            .opaque_ir
+            .with_context(|| format!("{}: no \"opaque_ir\"", at()))?;
+        let liquid = v
+            .liquid
+            .as_deref()
+            .with_context(|| format!("{}: no \"liquid\"", at()))?;
         let entry = runs.entry(run).or_insert(RunTruth {
             run,
-            run_in_combination: v["run_in_combination"].as_u64().unwrap_or(0),
-            liquid: field("liquid")?.as_str().unwrap_or("?").to_string(),
-            container: v["container"].as_str().unwrap_or("?").to_string(),
-            fill_fraction: num("fill_fraction")?,
-            fill_height_m: num("fill_height_m")?,
+            run_in_combination: v.run_in_combination.unwrap_or(0),
+            liquid: liquid.to_string(),
+            container: v.container.as_deref().unwrap_or("?").to_string(),
+            fill_fraction: field("fill_fraction", v.fill_fraction)?,
+            fill_height_m: field("fill_height_m", v.fill_height_m)?,
             full_height_m: full,
-            n_ir: if opaque { None } else { Some(num("n_830nm")?) },
+            n_ir: if opaque {
+                None
+            } else {
+                Some(field("n_830nm", v.n_830nm)?)
+            },
             samples: Vec::new(),
         });
         entry.samples.push((dir, inner_bottom));
@@ -731,7 +723,7 @@ fn write(rep: &FillReport, out: &Path) -> Result<()> {
         "model.json",
         serde_json::to_string_pretty(&rep.model)?.as_bytes(),
     )?;
-    super::plot::fill_plots(rep, out)?;
+    figures::write_all(rep, out)?;
     put("report.md", rep.markdown().as_bytes())?;
     Ok(())
 }
