@@ -621,7 +621,10 @@ fn estimate_viscosity(dir: &std::path::Path, model: &std::path::Path, json: bool
         .estimate(&motion.sigma)
         .with_context(|| format!("{}: no viscosity estimate", dir.display()))?;
     if json {
-        let v = serde_json::json!({ "sequence": dir, "estimate": est });
+        let v = serde_json::to_value(liquidsim::records::estimate::ViscosityEstimateOutput {
+            sequence: dir.to_path_buf(),
+            estimate: est,
+        })?;
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
@@ -661,10 +664,18 @@ fn estimate_fill(
         .estimate_run(&views, &failed)
         .with_context(|| format!("{}: no fill level", run_dir.display()))?;
     if json {
-        let v = serde_json::json!({
-            "run": run_dir, "estimate": est,
-            "failed_views": failed.iter().map(|(d, e)| serde_json::json!({"dir": d, "error": e})).collect::<Vec<_>>(),
-        });
+        use liquidsim::records::estimate::{FailedView, FillEstimateOutput};
+        let v = serde_json::to_value(FillEstimateOutput {
+            run: run_dir.to_path_buf(),
+            estimate: est,
+            failed_views: failed
+                .iter()
+                .map(|(d, e)| FailedView {
+                    dir: d.clone(),
+                    error: e.clone(),
+                })
+                .collect(),
+        })?;
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }

@@ -1,6 +1,7 @@
 //! The published JSON Schemas (`docs/schema/`), generated from the record types ([`crate::records`]
-//! and the estimators' models and reports, hence a module above all of them): one per kind
-//! of file, JSON Schema draft 2020-12, describing what liquidsim writes. Objects allow further
+//! and the estimators' models, estimates and reports, hence a module above all of them): one per
+//! kind of file (and per `--json` output of `estimate`), JSON Schema draft 2020-12, describing
+//! what liquidsim writes. Objects allow further
 //! properties: later versions may add fields without changing `format_version`.
 
 use schemars::generate::SchemaSettings;
@@ -9,8 +10,10 @@ use serde_json::Value;
 
 /// Every published schema: (file name under `docs/schema/`, the schema).
 pub fn schemas() -> Vec<(&'static str, Value)> {
-    use crate::estimate::{fill::FillModel, viscosity::ViscosityModel};
+    use crate::estimate::fill::{FillEstimate, FillModel};
+    use crate::estimate::viscosity::{ViscosityEstimate, ViscosityModel};
     use crate::eval::{fill::FillReport, viscosity::ViscosityReport};
+    use crate::records::estimate::{FillEstimateOutput, ViscosityEstimateOutput};
     vec![
         (
             "meta.schema.json",
@@ -42,6 +45,14 @@ pub fn schemas() -> Vec<(&'static str, Value)> {
             "output-marker.schema.json",
             schema_of::<crate::dataset::writer::Marker>(false),
         ),
+        (
+            "estimate-fill.schema.json",
+            schema_of::<FillEstimateOutput<FillEstimate>>(false),
+        ),
+        (
+            "estimate-viscosity.schema.json",
+            schema_of::<ViscosityEstimateOutput<ViscosityEstimate>>(false),
+        ),
     ]
 }
 
@@ -59,6 +70,8 @@ fn schema_of<T: JsonSchema>(statistics: bool) -> Value {
     }
     v
 }
+
+// The schemas are JSON Schema documents, not records: they are edited as `Value`s.
 
 /// Removes schemars' Rust-type `format`s (`uint32`, `float`, `double`, ...): they are no JSON
 /// Schema formats, and strict validators (ajv) refuse a schema with unknown ones. An unsigned

@@ -8,7 +8,12 @@
 //! sequence.json        sequence::SequenceRecord a sequence's modal truth, frame by frame
 //! report.json          eval::fill::FillReport, eval::viscosity::ViscosityReport
 //! model.json           estimate::fill::FillModel, estimate::viscosity::ViscosityModel
+//! estimate … --json    estimate::FillEstimateOutput, estimate::ViscosityEstimateOutput
 //! ```
+//!
+//! Each file liquidsim reads back also has a reader's type here, next to its writer's
+//! (`meta::SensorMeta`, `dataset::ManifestEntry`, ...): the fields that reader uses, optional,
+//! under the writer's names (a test reads each written record back through them).
 //!
 //! Every record carries a `format_version` ([`FormatVersion`]), an integer per kind of file,
 //! from the constants below: it goes up by one when a field is renamed, removed or changes its
@@ -17,6 +22,7 @@
 //! version 1.
 
 pub mod dataset;
+pub mod estimate;
 pub mod meta;
 pub mod sequence;
 mod version;
@@ -40,7 +46,7 @@ pub const FILL_MODEL_VERSION: u32 = 1;
 /// `model.json` of `eval viscosity` (`estimate viscosity --model`).
 pub const VISCOSITY_MODEL_VERSION: u32 = 1;
 
-/// Rewrites every number of `v` that came from an f32 with the shortest decimal that reads back
+/// Rewrites (formatting only: see [`tidy_json`]) every number of `v` that came from an f32 with the shortest decimal that reads back
 /// as the same f32 (`1.3333`, not `1.333299994468689`); f64 numbers are written at f32
 /// precision too (7 significant digits, far finer than any quantity a record holds).
 pub fn shortest_floats(v: &mut serde_json::Value) {
@@ -62,6 +68,10 @@ pub fn shortest_floats(v: &mut serde_json::Value) {
 
 /// `record` as a JSON value with [`shortest_floats`] applied: what `meta.json`, `sequence.json`
 /// and the manifest lines hold (keys sorted, so the same record gives the same bytes).
+///
+/// The value is formatting only, never a record built by hand: serde writes a struct's fields
+/// in declaration order and an f32 widened to f64 with all its digits, and the files have
+/// always held sorted keys and short numbers.
 pub fn tidy_json<T: serde::Serialize>(record: &T) -> serde_json::Result<serde_json::Value> {
     let mut v = serde_json::to_value(record)?;
     shortest_floats(&mut v);

@@ -561,7 +561,7 @@ pub const MAX_THETA_SIGMA: f64 = 1e4;
 pub const MAX_VISCOSITY_CST: f64 = 1e6;
 
 /// What `estimate viscosity` says of one recording.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ViscosityEstimate {
     /// The nearest neighbour's class.
     pub nn_class: String,
