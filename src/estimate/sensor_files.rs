@@ -427,6 +427,37 @@ mod tests {
     }
 
     #[test]
+    fn a_meta_json_of_other_types_names_the_field_or_the_syntax() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("meta.json");
+        let read = |text: &str| {
+            std::fs::write(&p, text).unwrap();
+            read_json::<SensorMeta>(&p, MAX_META_BYTES)
+        };
+        let e = format!("{:#}", read("{\"cameras\": ").unwrap_err());
+        assert!(e.contains("meta.json: not valid JSON"), "{e}");
+        let e = format!(
+            "{:#}",
+            read(r#"{"cameras": {"ir": {"fx": "580"}}}"#).unwrap_err()
+        );
+        assert!(
+            e.contains("meta.json: a field is not of the type liquidsim writes")
+                && e.contains("line 1 column"),
+            "{e}"
+        );
+        // Absent and null fields read, for the checks to name them.
+        let meta = read(r#"{"cameras": {"ir": {"fx": null}}, "depth": null}"#).unwrap();
+        let e = format!("{:#}", camera(meta.cameras.as_ref(), "ir", &p).unwrap_err());
+        assert!(
+            e.contains("cameras.ir.width must be a whole number of pixels in [1, 65535], got null"),
+            "{e}"
+        );
+        assert_eq!(depth_range(&meta, &p).unwrap(), DEFAULT_DEPTH_RANGE_M);
+        let e = format!("{:#}", camera(None, "rgb", &p).unwrap_err());
+        assert!(e.contains("no cameras.rgb"), "{e}");
+    }
+
+    #[test]
     fn a_pose_must_be_a_rigid_motion() {
         let (c, s) = (0.6f32, 0.8f32); // a rotation by atan2(0.8, 0.6) about z
         let good = pose([

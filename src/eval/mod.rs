@@ -1,6 +1,6 @@
 //! Evaluation: the only place where estimates meet the ground truth. [`fill`] runs paper 1's
 //! estimators over a dataset and writes the analogues of its tables, [`viscosity`] paper 2's
-//! protocol; each draws its own figures with [`plot`]'s frame, and both summarise with
+//! protocol; each draws its own figures in `plot`'s frame, and both summarise with
 //! [`stats`]. The submodules depend one way: `fill` and `viscosity` on `plot` and `stats`, never
 //! on each other.
 
@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use std::path::Path;
 
 pub mod fill;
-pub mod plot;
+mod plot;
 pub mod stats;
 pub mod viscosity;
 

@@ -59,7 +59,7 @@ mod tests {
             alpha: None,
         };
         let dir = PathBuf::from("runs/a");
-        let failed = vec![(PathBuf::from("runs/a/1"), "bad".to_string())];
+        let failed = [(PathBuf::from("runs/a/1"), "bad".to_string())];
         let former = serde_json::json!({
             "run": dir, "estimate": est(),
             "failed_views": failed.iter().map(|(d, e)| serde_json::json!({"dir": d, "error": e})).collect::<Vec<_>>(),
