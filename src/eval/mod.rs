@@ -12,11 +12,10 @@ mod plot;
 pub mod stats;
 pub mod viscosity;
 
-/// Writes `bytes` to `out/name` through a hidden temporary file and a rename, so a report folder
-/// never holds a half-written file.
+/// Writes `bytes` to `out/name` all or nothing ([`crate::io::write_atomically`]), so a report
+/// folder never holds a half-written file.
 pub(crate) fn write_atomically(out: &Path, name: &str, bytes: &[u8]) -> Result<()> {
-    let tmp = out.join(format!(".{name}.tmp"));
-    std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, out.join(name))
-        .with_context(|| format!("{}: cannot write", out.join(name).display()))
+    let path = out.join(name);
+    crate::io::write_atomically(&path, bytes)
+        .with_context(|| format!("{}: cannot write", path.display()))
 }

@@ -55,10 +55,11 @@ pub(super) fn png(path: &Path, draw: impl FnOnce(Figure) -> Result<()>) -> Resul
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, buf).context("plot buffer")?;
-    let tmp = path.with_extension("png.tmp");
-    img.save_with_format(&tmp, image::ImageFormat::Png)
-        .with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
+    let mut encoded = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut encoded, image::ImageFormat::Png)
+        .with_context(|| format!("{}: cannot encode", path.display()))?;
+    crate::io::write_atomically(path, encoded.get_ref())
+        .with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// A plotting error as an [`anyhow::Error`].

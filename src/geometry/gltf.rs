@@ -11,9 +11,8 @@
 
 use std::borrow::Cow;
 use std::fs;
-use std::io::{self, Write};
+use std::io;
 use std::path::{Component, Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use base64::engine::{DecodePaddingMode, GeneralPurpose, GeneralPurposeConfig};
 use base64::Engine as _;
@@ -1012,7 +1011,7 @@ fn complete_normals(mesh: &mut Mesh, has_normal: &[bool]) {
 /// one buffer. World z-up becomes glTF y-up: world (x, y, z) is written as (x, z, −y).
 pub fn export_glb(mesh: &Mesh, path: &Path) -> io::Result<()> {
     let (json, bin) = build_gltf(mesh)?;
-    write_atomic(path, &glb_bytes(&json, &bin)?)
+    crate::io::write_atomically(path, &glb_bytes(&json, &bin)?)
 }
 
 /// An `InvalidInput` error.
@@ -1168,30 +1167,6 @@ fn glb_bytes(json: &Value, bin: &[u8]) -> io::Result<Vec<u8>> {
         }
     }
     Ok(out)
-}
-
-/// Writes `bytes` to a temporary file beside `path`, syncs it, then renames it over `path`.
-fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path
-        .file_name()
-        .ok_or_else(|| invalid(format!("{} has no file name", path.display())))?;
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp_name = format!(".{}.{}.{n}.tmp", name.to_string_lossy(), std::process::id());
-    let tmp = asset_dir(path).join(tmp_name);
-    let result = (|| {
-        let mut file = fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
 }
 
 #[cfg(test)]
