@@ -1,6 +1,9 @@
 //! Scene files: the serde types of the TOML format. Every table rejects unknown keys, every length
 //! carries its unit in its name, and each field's default and meaning sit beside it. The README's
-//! scene-file reference is written from these comments.
+//! scene-file reference is written from these comments. The `[sensor]` and `[slosh]` tables live
+//! with the models that build from them ([`crate::sensor::desc`], [`crate::slosh::desc`]) and
+//! are re-exported here; the container defaults are the lathe profiles' own
+//! ([`CupProfile::MUG`], [`CupProfile::POT`], [`BowlProfile::CEREAL_BOWL`]).
 //!
 //! ```toml
 //! [container]
