@@ -50,7 +50,7 @@
 //! The modules depend one way, bottom to top; a module uses only the layers below its own:
 //! leaves ([`rng`], [`optics`], [`input`], [`validate`], [`records`], [`gpu_types`]) →
 //! [`geometry`] → [`world`] → [`trace`] → [`depth`] → [`sensor`] → [`slosh`] → [`scene`] →
-//! [`gpu`] → [`pipeline`] → [`dataset`] → [`estimate`] → [`eval`] → [`schema`], [`bench`]. Each
+//! [`gpu`] → [`pipeline`] → [`dataset`] → [`estimate`] → [`eval`] → [`schema`], [`bench`](mod@bench). Each
 //! lower layer builds from parameters it owns (the sensor from its `[sensor]` table, the sloshing
 //! model from a filled container), so the scene compiler hands parts down and nothing reaches
 //! up. `tests/module_layers.rs` checks this order, and that no module folder's submodules form a
