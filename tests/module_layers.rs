@@ -47,22 +47,6 @@ const LAYERS: &[&[&str]] = &[
     &["schema", "bench"],
 ];
 
-/// Cycles that other branches of issue 25 break; each entry names the modules of one cycle
-/// (`folder::module`). Reported, not failed, until those branches are merged: THE LEAD REMOVES
-/// THESE ENTRIES AT MERGE, and the test must pass without them.
-const CYCLES_BEING_FIXED: &[&[&str]] = &[
-    // eval's shared statistics move into eval/stats.rs.
-    &["eval::fill", "eval::plot", "eval::viscosity"],
-    // The GPU binding layout moves into one module.
-    &["gpu::kernels", "gpu::world"],
-    // Formats and atomic writing move into the leaf `io`.
-    &["dataset", "pipeline"],
-];
-
-/// Top-level edges against the layer order that other branches of issue 25 remove (the other
-/// half of the `dataset` ↔ `pipeline` cycle above). THE LEAD REMOVES THESE AT MERGE.
-const UPWARD_EDGES_BEING_FIXED: &[(&str, &str)] = &[("pipeline", "dataset")];
-
 /// Where a path was written: file (relative to the crate root) and 1-based line.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 struct Site {
@@ -822,16 +806,15 @@ fn the_modules_form_no_cycle_and_go_down_the_layers() {
     );
 
     let graphs = folder_graphs(&krate);
-    let (mut failures, known) = cycle_report(&graphs, CYCLES_BEING_FIXED);
+    // No exceptions: every cycle and every edge up the layers fails.
+    let (mut failures, known) = cycle_report(&graphs, &[]);
     let empty = Graph::new();
     failures.extend(layer_report(
         graphs.get("").unwrap_or(&empty),
         LAYERS,
-        UPWARD_EDGES_BEING_FIXED,
+        &[],
     ));
-    for k in &known {
-        eprintln!("known {k}\n    (allowed by CYCLES_BEING_FIXED until its branch is merged)");
-    }
+    assert!(known.is_empty());
     assert!(
         failures.is_empty(),
         "the module layering is broken:\n\n{}\n",
