@@ -197,7 +197,7 @@ fn renders_with_and_without_a_sensor_write_valid_meta() {
             &out.join(".liquidsim-output.json"),
         );
         assert_eq!(marker["kind"], "sample");
-        // The shape design.md documents is kept.
+        // The shape docs/architecture.md documents is kept.
         assert_eq!(meta["liquid"]["name"], "water");
         assert_eq!(meta["cameras"]["rgb"]["width"], 32);
         assert_eq!(meta["backend"]["rgb"], "cpu");

@@ -1,6 +1,6 @@
 //! `meta.json`: what one sample (or one frame of a sequence) is, in the cameras' and the world's
 //! units: cameras, depth sensor, liquid, container, label table and the map of its files
-//! (design.md's meta.json section; every name there is kept).
+//! (docs/architecture.md's `meta.json` section; every name there is kept).
 //!
 //! Written as [`SampleMeta`]; read back as [`SensorMeta`] by the estimators (only what a real
 //! sensor's recording gives: the cameras and the depth range) and as [`MetaSummary`] by

@@ -103,7 +103,7 @@ pub struct FrameTruth {
 )]
 #[serde(rename_all = "snake_case")]
 pub enum SequenceOutputs {
-    /// Every file of a sample (design.md): RGB, IR, sensor depth, both cameras' truth.
+    /// Every file of a sample (docs/architecture.md, per-sample files): RGB, IR, sensor depth, both cameras' truth.
     #[default]
     All,
     /// Sensor depth only (`depth.exr` and `meta.json`): what paper 2's estimator reads; the RGB

@@ -3,7 +3,7 @@
 //! Each liquid has two optical descriptions, one for visible light (the RGB camera) and one at
 //! 830 nm (the Kinect's IR projector), because the two differ in kind: cola is dark brown in RGB
 //! yet clear in IR; milk and orange juice scatter so strongly that they act as diffuse surfaces in
-//! both. Sources: `shared/reference/physics.md` §3 and the values cited there; absorption
+//! both. Sources: `docs/physics.md` §3 and the values cited there; absorption
 //! coefficients of the tinted liquids are chosen to reproduce their look through a few centimetres
 //! (estimates, marked as such).
 
@@ -232,7 +232,7 @@ pub const LIQUIDS: [Liquid; 12] = [
         n_830nm: 1.3440,
         visible: diffuse(1.3480, [0.92, 0.91, 0.87]),
         ir: diffuse(1.3440, [0.88; 3]),
-        // Stirred yogurt: thousands of cSt with a yield stress (physics.md §3): overdamped, it
+        // Stirred yogurt: thousands of cSt with a yield stress (docs/physics.md §3): overdamped, it
         // creeps back without ringing.
         viscosity_cst: 3000.0,
         density_kg_m3: 1050.0,

@@ -2,7 +2,7 @@
 //! point P, possibly through the liquid's free surface.
 //!
 //! A path tracer that only traces from the camera can never carry a point source's light through
-//! a smooth dielectric onto a diffuse surface, so the connection is solved explicitly (physics.md
+//! a smooth dielectric onto a diffuse surface, so the connection is solved explicitly (docs/physics.md
 //! §1): the refraction point X on the surface minimises the optical path n·|P − X| + |X − S|
 //! (Fermat). For a flat surface this is a 1-D problem in the plane of incidence; the solver below
 //! runs Newton on the surface coordinates (x, y) of X, which is exact in one step family for flat

@@ -584,7 +584,7 @@ struct LightConnection {
 }
 
 /// Connects the light point `q` (in air) to `p` (in the liquid, shading normal `ns`) through
-/// `surface` by Fermat's refraction point (physics.md §1): `None` where no path exists or the
+/// `surface` by Fermat's refraction point (docs/physics.md §1): `None` where no path exists or the
 /// wall, the bottom or anything opaque in the air blocks it.
 fn connected_light(
     world: &World,

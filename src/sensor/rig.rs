@@ -1,6 +1,6 @@
 //! The structured-light rig: IR camera at the rig origin, projector `baseline_m` along the IR
 //! camera's +x axis, RGB camera `rgb_offset_m` along the same axis, all with the IR camera's
-//! orientation (design.md, Kinect v1 defaults).
+//! orientation (docs/architecture.md, rig and camera conventions; Kinect v1 defaults).
 
 use super::camera::{Intrinsics, PinholeCamera};
 use super::desc::{DepthMode, SensorDesc, SensorProfile};

@@ -1,4 +1,4 @@
-//! Viscous damping of sloshing modes (physics.md §2): the Stokes boundary layer on the wetted
+//! Viscous damping of sloshing modes (docs/physics.md §2): the Stokes boundary layer on the wetted
 //! walls and bottom of an upright cylinder plus the bulk dissipation 2νk², and the regime beyond
 //! which a liquid no longer oscillates.
 //!

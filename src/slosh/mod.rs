@@ -1,5 +1,5 @@
 //! Sloshing: linear potential-flow modes of the liquid in its container and their viscous damping
-//! (physics.md §2, paper 2).
+//! (docs/physics.md §2, paper 2).
 //!
 //! - [`modes`]: the exact cases (upright cylinder: Bessel modes; rectangular tank) and the
 //!   dispersion relation with surface tension.

@@ -148,7 +148,7 @@ mod tests {
 
     #[test]
     fn bessel_derivative_zeros_match_the_tables() {
-        // Abramowitz & Stegun table 9.5 (physics.md §2).
+        // Abramowitz & Stegun table 9.5 (docs/physics.md §2).
         for (m, n, z) in [
             (1, 1, 1.8412),
             (1, 2, 5.3314),
@@ -173,7 +173,7 @@ mod tests {
             sigma_n_m: sigma,
             rho_kg_m3: 998.0,
         };
-        // physics.md's figures are rounded to 1 mHz (and use g = 9.81; we use standard gravity,
+        // docs/physics.md's figures are rounded to 1 mHz (and use g = 9.81; we use standard gravity,
         // 9.80665, which is 0.3 mHz lower): allow 1 mHz.
         let f = water(0.0).mode(1, 1).frequency_hz();
         assert!((f - 2.950).abs() < 1e-3, "{f}");

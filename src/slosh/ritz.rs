@@ -397,7 +397,7 @@ mod tests {
 
     #[test]
     fn ritz_follows_the_sphere_table_at_other_fills() {
-        // physics.md: λ = ω² R / g with R the sphere radius, for h/R = 0.6 and 1.4.
+        // docs/physics.md: λ = ω² R / g with R the sphere radius, for h/R = 0.6 and 1.4.
         let r = 0.05;
         let sphere = |z: f64| (r * r - (r - z) * (r - z)).max(0.0).sqrt();
         for (fill, expect) in [(0.6, 1.263), (1.4, 2.123)] {
