@@ -1,4 +1,4 @@
-// Mirrors src/sensor/{ir,connection}.rs, src/depth/ideal.rs and sensor::rgb::ground_truth for the
+// Mirrors src/sensor/{ir,connection,ideal_depth}.rs and sensor::rgb::ground_truth for the
 // IR camera: one thread per IR pixel.
 //
 // Group 1, declared by the prelude from gpu::layout::SENSOR_FRAME: `params: SensorParams`;
@@ -107,7 +107,7 @@ struct PixelPath {
     light: Connection,
 }
 
-// depth::ideal::trace_pixel.
+// sensor::ideal_depth::trace_pixel.
 fn trace_pixel(u: f32, v: f32) -> PixelPath {
     let cam = params.ir;
     let dir = ray_direction(cam, u, v);
@@ -184,7 +184,7 @@ fn ir_image(@builtin(global_invocation_id) id: vec3<u32>) {
     }
 }
 
-// depth::ideal::pixel_depth.
+// sensor::ideal_depth::pixel_depth.
 @compute @workgroup_size(TRACE_GROUP_X, TRACE_GROUP_Y)
 fn ideal_depth(@builtin(global_invocation_id) id: vec3<u32>) {
     let cam = params.ir;

@@ -177,7 +177,7 @@ fn gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes() {
     let Some(ctx) = gpu() else { return };
     let root = common::root();
     // 4 spp on every scene; 16 spp on the one whose shadow rays graze the inner wall under
-    // water (where llvmpipe's SIMD lanes once diverged: see gpu::world::TraceGroup). 240x180
+    // water (where llvmpipe's SIMD lanes once diverged: see gpu::kernels::TraceGroup). 240x180
     // (formerly 320x240) keeps the CI run well inside its 30 minutes on lavapipe.
     for (name, spp) in [
         ("mug_water.toml", 4),

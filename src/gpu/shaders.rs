@@ -38,7 +38,7 @@
 //! infinity), `NO_HIT` (no triangle) and `NO_SCORE` (block matching's "no score", −2, inline in
 //! `depth::block_match`); and the literals of a mirrored formula that the Rust side writes inline
 //! too (the PCG multipliers, 2⁻²⁴, the 10-bit full scale 1023, the solvers' iteration counts and
-//! tolerances, the stratification primes, the 8 interfaces of `depth::ideal`, the sRGB curve):
+//! tolerances, the stratification primes, the 8 interfaces of `sensor::ideal_depth`, the sRGB curve):
 //! they are the mirrored code itself, held to the CPU by `tests/gpu_equivalence.rs`. The GPU's
 //! Fermat solver has its own f32 step and tolerances (`free_surface.wgsl`), not the CPU's f64
 //! ones.
