@@ -2,7 +2,7 @@
 //! and leaves it exactly as it was; paths that name no folder of their own are refused; an
 //! output liquidsim wrote is replaced whole; `--backend auto` says what it chose in one notice.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

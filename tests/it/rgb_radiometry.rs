@@ -5,7 +5,7 @@
 //!
 //! Derivations and the measured figures: docs/radiometry.md §6.
 
-mod common;
+use crate::common;
 
 use glam::{DVec2, DVec3, Vec3};
 use liquidsim::geometry::FreeSurface;
@@ -787,9 +787,11 @@ fn a_dry_mug_renders_bit_identically_to_the_code_before_the_n2_law() {
     // image rendered by the code before issue 24 (commit 75e3309) on this machine's libm; with
     // and without the surface argument alike.
     let root = common::root();
-    let text = std::fs::read_to_string(root.join("scenes/mug_water.toml"))
-        .unwrap()
-        .replace("fill_fraction = 0.75", "fill_height_m = 0.0");
+    let text = common::edit(
+        &std::fs::read_to_string(root.join("scenes/mug_water.toml")).unwrap(),
+        "fill_fraction = 0.75",
+        "fill_height_m = 0.0",
+    );
     let scene = common::load_text(&text, 64, 48, 4);
     assert!(scene.surface.is_none());
     let frame = rgb::render(

@@ -6,10 +6,10 @@
 //! sloshing surface.
 //!
 //! Needs a GPU adapter: in CI (`LIQUIDSIM_CI` set by `.ci/run`, which installs lavapipe and sets
-//! `WGPU_BACKEND=vulkan`) a missing adapter fails the test; elsewhere the test prints a notice and
-//! returns.
+//! `WGPU_BACKEND=vulkan`) a missing adapter fails the test; elsewhere the test writes a visible
+//! skip line and returns ([`crate::common::gpu`]).
 
-mod common;
+use crate::common;
 
 use liquidsim::geometry::free_surface::RadialWaves;
 use liquidsim::geometry::{FreeSurface, Label};
@@ -19,22 +19,6 @@ use liquidsim::gpu::GpuContext;
 use liquidsim::scene::Scene;
 use liquidsim::sensor::rgb::{self, ground_truth, RayCounter};
 use liquidsim::sensor::Frame;
-
-fn gpu() -> Option<GpuContext> {
-    match GpuContext::open(false) {
-        Ok(ctx) => {
-            eprintln!("GPU tests on {}", ctx.describe());
-            Some(ctx)
-        }
-        Err(e) if std::env::var_os("LIQUIDSIM_CI").is_some() => {
-            panic!("LIQUIDSIM_CI is set but the GPU backend is unavailable: {e}")
-        }
-        Err(e) => {
-            eprintln!("notice: GPU equivalence tests skipped ({e})");
-            None
-        }
-    }
-}
 
 /// A shipped scene with the Kinect v1 added (if it has no sensor) in `mode`.
 fn shipped_with_sensor(name: &str, mode: &str) -> Scene {
@@ -46,13 +30,19 @@ fn shipped_with_sensor_keys(name: &str, mode: &str, keys: &str) -> Scene {
     let root = common::root();
     let mut text = std::fs::read_to_string(root.join("scenes").join(name)).unwrap();
     // Absolute asset paths: the scene is loaded from a temporary folder.
-    text = text.replace(
-        "path = \"../assets/",
-        &format!("path = \"{}/assets/", root.display()),
-    );
+    if text.contains("path = \"../assets/") {
+        text = common::edit(
+            &text,
+            "path = \"../assets/",
+            &format!("path = \"{}/assets/", root.display()),
+        );
+    }
     if text.contains("[sensor]") {
-        text = text.replace("depth_mode = \"block_matching\"", "");
-        text = text.replace(
+        if text.contains("depth_mode = ") {
+            text = common::edit(&text, "depth_mode = \"block_matching\"", "");
+        }
+        text = common::edit(
+            &text,
             "[sensor]",
             &format!("[sensor]\ndepth_mode = \"{mode}\"\n{keys}"),
         );
@@ -131,7 +121,7 @@ fn compare(ctx: &GpuContext, scene: &Scene) -> Agreement {
 
 #[test]
 fn gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let scenes = [
         ("kinect_mug_water.toml", "block_matching"),
         ("kinect_mug_water.toml", "ideal"),
@@ -174,7 +164,7 @@ fn gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes() {
 
 #[test]
 fn gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let root = common::root();
     // 4 spp on every scene; 16 spp on the one whose shadow rays graze the inner wall under
     // water (where llvmpipe's SIMD lanes once diverged: see gpu::world::TraceGroup). 240x180
@@ -312,7 +302,7 @@ fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
     // mug_water under the m = 1 mode, 4 mm at the wall: the lights reach the wetted bottom
     // through the tabulated heightfield (f32 Newton on the GPU, f64 on the CPU) on both
     // backends. No sky, so the liquid's pixels read the connected direct light alone.
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let text = std::fs::read_to_string(common::root().join("scenes/mug_water.toml")).unwrap()
         + "\n[environment]\nradiance_rgb = [0.0, 0.0, 0.0]\n";
     let scene = sloshing(common::load_text(&text, 128, 96, 2), 4.0, 0.7);
@@ -346,7 +336,7 @@ fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
 fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
     // GpuRgb::set_world across sloshing frames and back to the flat surface (the waves table
     // shrinks to its header): bit-identical to a kernel built for that frame.
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let path = common::root().join("scenes/mug_water.toml");
     let flat = common::load(&path, 48, 36, 1);
     let first = sloshing(common::load(&path, 48, 36, 1), 3.0, 0.0);
@@ -378,7 +368,7 @@ fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
 
 #[test]
 fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let scene = shipped_with_sensor("kinect_mug_water.toml", "ideal");
     let sl = scene.sensor.as_ref().unwrap();
     let mut kernels = GpuSensor::new(&ctx, &scene.world, sl, scene.surface.as_ref()).unwrap();
@@ -425,7 +415,7 @@ fn sloshing(mut scene: Scene, wall_mm: f64, direction: f32) -> Scene {
 
 #[test]
 fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     // Water (the pattern refracts through the moving surface onto the bottom) with waves of
     // 4 mm at the wall: the connection's Newton solve on both backends.
     for mode in ["ideal", "block_matching"] {
@@ -471,7 +461,7 @@ fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
 
 #[test]
 fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let first = sloshing(
         shipped_with_sensor("kinect_mug_water.toml", "ideal"),
         3.0,
@@ -520,20 +510,24 @@ fn a_sloshing_water_sequence_renders_rgb_alike_on_both_backends() {
     // Water pushed 5 mm, full frames (RGB and sensor) at 64 × 48, 2 spp: the GPU sequence reuses
     // one GpuRgb (GpuRgb::set_world per frame), each frame's lights reach the bottom through
     // that frame's surface. Frames 0, 3 and 6 (0, 0.1, 0.2 s: from calm into the push).
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     use liquidsim::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
-    let text = std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml"))
-        .unwrap()
-        .replace("name = \"milk\"", "name = \"water\"")
-        .replace(
+    let mut text =
+        std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml")).unwrap();
+    for (from, to) in [
+        ("name = \"milk\"", "name = \"water\""),
+        (
             "ir_width_px = 320\nir_height_px = 240",
             "ir_width_px = 80\nir_height_px = 60",
-        )
-        .replace("depth_mode = \"block_matching\"", "depth_mode = \"ideal\"")
-        .replace(
+        ),
+        ("depth_mode = \"block_matching\"", "depth_mode = \"ideal\""),
+        (
             "width_px = 320\nheight_px = 240\nspp = 1",
             "width_px = 64\nheight_px = 48\nspp = 2",
-        );
+        ),
+    ] {
+        text = common::edit(&text, from, to);
+    }
     let (dir, path) = common::scene_file("scene.toml", &text);
     let opts = SequenceOptions {
         frames: 7,
@@ -575,19 +569,23 @@ fn a_sloshing_water_sequence_renders_rgb_alike_on_both_backends() {
 
 #[test]
 fn a_sloshing_water_sequence_renders_alike_on_both_backends() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     use liquidsim::dataset::formats::read_depth_exr;
     use liquidsim::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
     // Water pushed 5 mm: the pattern reaches the bottom through the moving surface. Frames 12–17
     // (0.4–0.57 s) are after the push, with the waves at full height.
-    let text = std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml"))
-        .unwrap()
-        .replace("name = \"milk\"", "name = \"water\"")
-        .replace(
+    let mut text =
+        std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml")).unwrap();
+    for (from, to) in [
+        ("name = \"milk\"", "name = \"water\""),
+        (
             "ir_width_px = 320\nir_height_px = 240",
             "ir_width_px = 160\nir_height_px = 120",
-        )
-        .replace("depth_mode = \"block_matching\"", "depth_mode = \"ideal\"");
+        ),
+        ("depth_mode = \"block_matching\"", "depth_mode = \"ideal\""),
+    ] {
+        text = common::edit(&text, from, to);
+    }
     let (dir, path) = common::scene_file("scene.toml", &text);
     let opts = SequenceOptions {
         frames: 18,
@@ -796,7 +794,7 @@ fn relative_spread(pairs: impl Iterator<Item = (f64, f64)>) -> (f64, f64, f64) {
 
 #[test]
 fn gpu_ir_under_flat_water_is_the_ray_tube_irradiance_times_fresnel_over_n_squared() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let lit = uniform_light(&ctx, kinect_mug_water_qvga());
     let at = |(u, v, _): &(u32, u32, f32)| {
         (v * lit.scene.sensor.as_ref().unwrap().rig.ir.intrinsics.width + u) as usize
@@ -842,7 +840,7 @@ fn gpu_ir_under_flat_water_is_the_ray_tube_irradiance_times_fresnel_over_n_squar
 
 #[test]
 fn gpu_ir_under_sloshing_water_matches_the_cpu() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     // The m = 1 mode 4 mm high at the wall: slopes to ~0.1 and curvatures of a few 1/m.
     let lit = uniform_light(&ctx, sloshing(kinect_mug_water_qvga(), 4.0, 0.7));
     let width = lit.scene.sensor.as_ref().unwrap().rig.ir.intrinsics.width;

@@ -1,6 +1,6 @@
 //! The `liquidsim render` command end to end: files, determinism, and refusal of bad scenes.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

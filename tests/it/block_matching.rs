@@ -1,7 +1,7 @@
 //! The block matcher against the ideal-mode oracle, and the depth quantisation and noise of a
 //! flat wall against the sensor's published behaviour.
 
-mod common;
+use crate::common;
 
 use liquidsim::depth::ideal;
 use liquidsim::geometry::Label;

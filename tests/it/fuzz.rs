@@ -738,8 +738,14 @@ fn mutations_are_seeded_and_structure_aware() {
             .map(|_| mutate_text(&text, &mut rng, std::slice::from_ref(&text)))
             .collect::<Vec<_>>()
     };
+    // Two generators on the same seed, each fresh: equal sequences; another seed: another one.
     assert_eq!(run(7), run(7));
     assert_ne!(run(7), run(8));
+    let changed = run(7).iter().filter(|m| **m != text).count();
+    assert!(
+        changed >= 45,
+        "only {changed} of 50 mutations changed the input"
+    );
     assert_eq!(numbers(&text), vec![(23, 24), (26, 30), (32, 36), (46, 51)]);
     // A mutated PNG header keeps a valid CRC, so the decoder reaches the new size.
     let png = tiny_png();

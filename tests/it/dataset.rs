@@ -2,7 +2,7 @@
 //! the same bytes, bad sweeps and arguments are refused with the file and field named, and
 //! `inspect` finds damage.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -226,17 +226,18 @@ fn refused(sweep_text: &str, extra: &[&str], expect: &[&str]) {
 fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
     let good = RESUMABLE;
     refused(
-        &good.replace("seed = 3", "seed = 3\ncolour = 1"),
+        &common::edit(&good, "seed = 3", "seed = 3\ncolour = 1"),
         &[],
         &["bad.toml", "unknown field `colour`"],
     );
     refused(
-        &good.replace("runs = 1", "runs = 0"),
+        &common::edit(&good, "runs = 1", "runs = 0"),
         &[],
         &["expands to no samples", "axes.runs"],
     );
     refused(
-        &good.replace(
+        &common::edit(
+            &good,
             "liquids = [\"water\", \"olive_oil\", \"milk\"]",
             "liquids = []",
         ),
@@ -244,32 +245,37 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
         &["axes.liquids"],
     );
     refused(
-        &good.replace("\"olive_oil\"", "\"ketchup\""),
+        &common::edit(&good, "\"olive_oil\"", "\"ketchup\""),
         &[],
         &["axes.liquids[1]", "unknown liquid \"ketchup\""],
     );
     refused(
-        &good.replace("fill_fractions = [0.5, 1.0]", "fill_fractions = [0.5, 1.5]"),
+        &common::edit(
+            &good,
+            "fill_fractions = [0.5, 1.0]",
+            "fill_fractions = [0.5, 1.5]",
+        ),
         &[],
         &["axes.fill_fractions[1]"],
     );
     refused(
-        &good.replace("seed = 3", "seed = 3\nmax_samples = 5"),
+        &common::edit(&good, "seed = 3", "seed = 3\nmax_samples = 5"),
         &[],
         &["12 samples", "max_samples = 5", "--yes"],
     );
     refused(
-        &good.replace("[base]", "[base]\ncontainer = { kind = \"pot\" }"),
+        &common::edit(&good, "[base]", "[base]\ncontainer = { kind = \"pot\" }"),
         &[],
         &["base.container"],
     );
     refused(
-        &good.replace("[base]", "[base]\ncamera = { distance_m = 1.0 }"),
+        &common::edit(&good, "[base]", "[base]\ncamera = { distance_m = 1.0 }"),
         &[],
         &["base.camera.distance_m"],
     );
     refused(
-        &good.replace(
+        &common::edit(
+            &good,
             "angle_from_vertical_deg = [25.0, 40.0]",
             "angle_from_vertical_deg = [25.0, 95.0]",
         ),
@@ -277,7 +283,8 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
         &["path.angle_from_vertical_deg"],
     );
     refused(
-        &good.replace(
+        &common::edit(
+            &good,
             "containers = [{ kind = \"mug\" }]",
             "containers = [{ kind = \"mug\", height_m = -1.0 }]",
         ),
@@ -290,7 +297,8 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
         .position(|l| l.starts_with("containers"))
         .unwrap();
     refused(
-        &good.replace(
+        &common::edit(
+            &good,
             "containers = [{ kind = \"mug\" }]",
             "containers = [{ kind = \"mug\" }, { kind = \"cup\" }]",
         ),
@@ -353,7 +361,40 @@ fn the_paper_presets_expand_as_section_iv_describes() {
         .collect();
     let sd = (jittered.iter().map(|d| d * d).sum::<f32>() / 50.0).sqrt();
     assert!((1.0..3.5).contains(&sd), "jitter σ {sd}° (2° asked)");
-    assert_eq!(two.sample(123), two.sample(123));
+    // Deterministic per index: a second, independent expansion of the same file, asked for
+    // sample 123 first (the first one already drew samples 0–49), gives the same sample and the
+    // same scene text; the file under another seed jitters it differently.
+    let two_path = root.join("scenes/sweeps/paper_fill_dataset_two.toml");
+    let again = Sweep::load(&two_path).unwrap();
+    assert_eq!(again.sample(123), two.sample(123));
+    assert_eq!(
+        again.scene_text(&again.sample(123)),
+        two.scene_text(&two.sample(123))
+    );
+    let tmp = tempfile::tempdir().unwrap();
+    let reseeded = tmp.path().join("two_seed_3.toml");
+    std::fs::write(
+        &reseeded,
+        common::edit(
+            &std::fs::read_to_string(&two_path).unwrap(),
+            "seed = 2\n",
+            "seed = 3\n",
+        ),
+    )
+    .unwrap();
+    let other = Sweep::load(&reseeded).unwrap().sample(123);
+    let same = two.sample(123);
+    assert_eq!(
+        (&other.liquid, other.level, other.run_index, other.view),
+        (&same.liquid, same.level, same.run_index, same.view),
+        "the seed moves the jitter, not the grid"
+    );
+    assert!(
+        (other.angle_deg - same.angle_deg).abs() > 1e-3,
+        "seed 3 jitters sample 123 as seed 2 does: {} and {}°",
+        other.angle_deg,
+        same.angle_deg
+    );
     // Every combination appears exactly runs × views times.
     let mut counts = BTreeMap::new();
     for k in 0..one.len() {
@@ -489,9 +530,15 @@ fn a_sequence_sweep_renders_one_pushed_trial_per_run() {
 fn a_sweep_by_peak_fraction_records_the_distance_each_trial_resolved_to() {
     let tmp = tempfile::tempdir().unwrap();
     let sweep = tmp.path().join("seq.toml");
-    let text = SEQUENCES
-        .replace("distance_m = [0.002, 0.004]", "peak_fraction = [0.5, 0.9]")
-        .replace("frames = 6", "frames = 30");
+    let text = common::edit(
+        &common::edit(
+            SEQUENCES,
+            "distance_m = [0.002, 0.004]",
+            "peak_fraction = [0.5, 0.9]",
+        ),
+        "frames = 6",
+        "frames = 30",
+    );
     std::fs::write(&sweep, text).unwrap();
     let out = tmp.path().join("out");
     ok(&dataset(&sweep, &out, &[]));
@@ -533,32 +580,37 @@ fn a_sweep_by_peak_fraction_records_the_distance_each_trial_resolved_to() {
 #[test]
 fn bad_sequence_sweeps_are_refused_with_the_field_named() {
     refused(
-        &SEQUENCES.replace("views_per_run = 1", "views_per_run = 2"),
+        &common::edit(&SEQUENCES, "views_per_run = 1", "views_per_run = 2"),
         &[],
         &["bad.toml", "axes.views_per_run", "must be 1"],
     );
     refused(
-        &SEQUENCES.replace("[base]", "[base]\nslosh = { push = \"human\" }"),
+        &common::edit(&SEQUENCES, "[base]", "[base]\nslosh = { push = \"human\" }"),
         &[],
         &["base.slosh", "[sequence]"],
     );
     refused(
-        &SEQUENCES.replace("distance_m = [0.002, 0.004]", "distance_m = [0.004, 0.002]"),
+        &common::edit(
+            &SEQUENCES,
+            "distance_m = [0.002, 0.004]",
+            "distance_m = [0.004, 0.002]",
+        ),
         &[],
         &["sequence.distance_m", "lo <= hi"],
     );
     refused(
-        &SEQUENCES.replace("frames = 6", "frames = 0"),
+        &common::edit(&SEQUENCES, "frames = 6", "frames = 0"),
         &[],
         &["sequence.frames"],
     );
     refused(
-        &SEQUENCES.replace("push = \"human\"", "push = \"shove\""),
+        &common::edit(&SEQUENCES, "push = \"human\"", "push = \"shove\""),
         &[],
         &["unknown variant `shove`"],
     );
     refused(
-        &SEQUENCES.replace(
+        &common::edit(
+            &SEQUENCES,
             "distance_m = [0.002, 0.004]",
             "distance_m = [0.002, 0.004]\npeak_fraction = [0.5, 0.9]",
         ),
@@ -566,18 +618,26 @@ fn bad_sequence_sweeps_are_refused_with_the_field_named() {
         &["sequence.peak_fraction", "not both"],
     );
     refused(
-        &SEQUENCES.replace("distance_m = [0.002, 0.004]\n", ""),
+        &common::edit(&SEQUENCES, "distance_m = [0.002, 0.004]\n", ""),
         &[],
         &["sequence.distance_m", "missing"],
     );
     refused(
-        &SEQUENCES.replace("distance_m = [0.002, 0.004]", "peak_fraction = [0.5, 1.2]"),
+        &common::edit(
+            &SEQUENCES,
+            "distance_m = [0.002, 0.004]",
+            "peak_fraction = [0.5, 1.2]",
+        ),
         &[],
         &["sequence.peak_fraction", "(0, 1)"],
     );
     // A trial whose push would leave the linear regime is named before anything renders.
     refused(
-        &SEQUENCES.replace("distance_m = [0.002, 0.004]", "distance_m = [0.002, 0.05]"),
+        &common::edit(
+            &SEQUENCES,
+            "distance_m = [0.002, 0.004]",
+            "distance_m = [0.002, 0.05]",
+        ),
         &[],
         &["sample", "run", "linear model"],
     );

@@ -2,7 +2,7 @@
 //! size, the traced surface matches the analytic heightfield, the sensor reads it to within its
 //! quantisation, and the projector connection obeys Snell's law across the tilted surface.
 
-mod common;
+use crate::common;
 
 use liquidsim::depth::ideal;
 use liquidsim::geometry::free_surface::RadialWaves;

@@ -1,7 +1,7 @@
 //! Hostile scene and sweep input (issue 23, item 2): every bad value is refused with
 //! file:line:col: field: problem, before anything large is allocated, and no input panics.
 
-mod common;
+use crate::common;
 
 use liquidsim::dataset::sweep::Sweep;
 use liquidsim::scene::{self, Overrides};
@@ -97,7 +97,7 @@ fn every_float_of_the_scene_has_a_physical_range() {
             "each value must lie in [0, 1000000] W/sr",
         ),
         (
-            area("size_m", "[1e-30, 0.2]").replace("size_m = [0.2, 0.2]\n", ""),
+            common::edit(&area("size_m", "[1e-30, 0.2]"), "size_m = [0.2, 0.2]\n", ""),
             "size_m",
             "light[0].size_m",
             "must lie in [0.0001, 100] m (got 0.000000000000000000000000000001)",
@@ -158,7 +158,11 @@ fn every_float_of_the_scene_has_a_physical_range() {
             "must lie in [-3600, 3600] degrees",
         ),
     ] {
-        let text = BASE.replace("distance_m = 0.4\n", &format!("distance_m = 0.4\n{line}\n"));
+        let text = common::edit(
+            &BASE,
+            "distance_m = 0.4\n",
+            &format!("distance_m = 0.4\n{line}\n"),
+        );
         let e = refuse(&text);
         let key = line.split(' ').next().unwrap();
         let at = format!("hostile.toml:{}:1: {field}: ", line_of(&text, key));
@@ -190,7 +194,7 @@ fn container_lengths_and_scales_have_physical_ranges() {
             "must lie in [0.000001, 1000] m per model unit",
         ),
     ] {
-        let text = BASE.replace("kind = \"mug\"", table);
+        let text = common::edit(&BASE, "kind = \"mug\"", table);
         let e = refuse(&text);
         let key = field.rsplit('.').next().unwrap();
         let at = format!("hostile.toml:{}:1: {field}: ", line_of(&text, key));
@@ -302,7 +306,11 @@ fn nonsense_sensor_and_rgb_camera_numbers_are_refused() {
         ),
         ("fy_px = 5000", "camera.fy_px", "is no real pixel"),
     ] {
-        let text = BASE.replace("distance_m = 0.4\n", &format!("distance_m = 0.4\n{line}\n"));
+        let text = common::edit(
+            &BASE,
+            "distance_m = 0.4\n",
+            &format!("distance_m = 0.4\n{line}\n"),
+        );
         let e = refuse(&text);
         let key = line.split(' ').next().unwrap();
         let at = format!("hostile.toml:{}:1: {field}: ", line_of(&text, key));
@@ -313,8 +321,13 @@ fn nonsense_sensor_and_rgb_camera_numbers_are_refused() {
 #[test]
 fn fixed_size_arrays_of_the_wrong_length_are_refused() {
     // Were: the extra elements silently dropped (16 of 16 cases).
-    let camera =
-        |line: &str| BASE.replace("angle_from_vertical_deg = 30\ndistance_m = 0.4\n", line);
+    let camera = |line: &str| {
+        common::edit(
+            &BASE,
+            "angle_from_vertical_deg = 30\ndistance_m = 0.4\n",
+            line,
+        )
+    };
     let cases = [
         camera("position_m = [0, -0.3, 0.35, 99]\n"),
         camera("position_m = [0, -0.3]\n"),
@@ -393,7 +406,8 @@ fn sweep_arrays_of_the_wrong_length_and_unknown_keys_are_refused() {
             "invalid length 3",
         ),
         (
-            SWEEP.replace(
+            common::edit(
+                &SWEEP,
                 "fill_fractions = [0.5]",
                 "fill_fractions = { uniform = [0.2, 0.4, 1.0], count = 2 }",
             ),
@@ -401,7 +415,8 @@ fn sweep_arrays_of_the_wrong_length_and_unknown_keys_are_refused() {
             "invalid length 3",
         ),
         (
-            SWEEP.replace(
+            common::edit(
+                &SWEEP,
                 "fill_fractions = [0.5]",
                 "fill_fractions = { uniform = [0.2, 1.0], count = 4, seed = 3 }",
             ),
@@ -428,7 +443,8 @@ fn sweep_arrays_of_the_wrong_length_and_unknown_keys_are_refused() {
 fn sweep_counts_are_checked_before_any_allocation() {
     // Was: 16 GB allocated (SIGABRT) before max_samples was looked at; 3e8 spent 1.2 GB.
     for count in ["4000000000", "300000000"] {
-        let text = SWEEP.replace(
+        let text = common::edit(
+            &SWEEP,
             "fill_fractions = [0.5]",
             &format!("fill_fractions = {{ uniform = [0.2, 1.0], count = {count} }}"),
         );
@@ -444,9 +460,11 @@ fn sweep_counts_are_checked_before_any_allocation() {
         assert!(t.elapsed() < Duration::from_secs(2), "{:?}", t.elapsed());
     }
     // The product of the axes, with checked multiplication: 2·2·1·4e9·4e9 overflows u64.
-    let text = SWEEP
-        .replace("runs = 1", "runs = 4000000000")
-        .replace("views_per_run = 1", "views_per_run = 4000000000");
+    let text = common::edit(
+        &common::edit(SWEEP, "views_per_run = 1", "views_per_run = 4000000000"),
+        "runs = 1\n",
+        "runs = 4000000000\n",
+    );
     let e = sweep_error(&text);
     assert!(
         e.contains(
@@ -454,7 +472,7 @@ fn sweep_counts_are_checked_before_any_allocation() {
         ),
         "{e}"
     );
-    let text = SWEEP.replace("runs = 1", "runs = 2000000000");
+    let text = common::edit(&SWEEP, "runs = 1", "runs = 2000000000");
     let e = sweep_error(&text);
     assert!(e.contains("expand to 8000000000 samples"), "{e}");
 }
@@ -462,7 +480,7 @@ fn sweep_counts_are_checked_before_any_allocation() {
 #[test]
 fn a_per_sample_error_names_the_sweep_file_and_the_line_of_its_key() {
     // Was: reported at `:7:8` of the generated scene.
-    let text = SWEEP.replace("{ kind = \"pot\" }", "{ kind = \"cup\" }");
+    let text = common::edit(&SWEEP, "{ kind = \"pot\" }", "{ kind = \"cup\" }");
     let (_dir, _path, s) = load_sweep(&text);
     let s = s.unwrap();
     // Sample 2 is the second container with the first liquid.
@@ -514,7 +532,7 @@ fn slosh_errors_carry_line_and_column() {
         "{e}"
     );
     // Errors the model finds later (an empty container) point at the [slosh] table.
-    let text = BASE.replace("fill_fraction = 0.5", "fill_fraction = 0.0")
+    let text = common::edit(&BASE, "fill_fraction = 0.5", "fill_fraction = 0.0")
         + "\n[slosh]\npush = \"human\"\n";
     let scene = scene::load_text(
         &text,
@@ -539,7 +557,7 @@ fn slosh_errors_carry_line_and_column() {
 fn user_strings_are_echoed_short_and_escaped() {
     // Was: a 900 KB liquid name echoed whole, control and bidi characters printed raw.
     let long = "x".repeat(900_000);
-    let e = refuse(&BASE.replace("\"water\"", &format!("\"{long}\"")));
+    let e = refuse(&common::edit(&BASE, "\"water\"", &format!("\"{long}\"")));
     assert!(e.len() < 600, "{} bytes", e.len());
     assert!(
         e.contains(&format!(
@@ -549,7 +567,11 @@ fn user_strings_are_echoed_short_and_escaped() {
         "{}",
         &e[..e.len().min(300)]
     );
-    let e = refuse(&BASE.replace("\"water\"", "\"wa\\u202Eter\\u001b[2J\""));
+    let e = refuse(&common::edit(
+        &BASE,
+        "\"water\"",
+        "\"wa\\u202Eter\\u001b[2J\"",
+    ));
     assert!(
         e.contains("unknown liquid `wa\\u{202e}ter\\u{1b}[2J`"),
         "{e}"
@@ -563,7 +585,7 @@ fn user_strings_are_echoed_short_and_escaped() {
     assert!(e.contains("unknown field `\\u{202e}kkkk"), "{e}");
     assert!(e.contains("… (101 characters)`"), "{e}");
     // In a sweep as well.
-    let e = sweep_error(&SWEEP.replace("\"milk\"", "\"mi\\u202Elk\""));
+    let e = sweep_error(&common::edit(&SWEEP, "\"milk\"", "\"mi\\u202Elk\""));
     assert!(e.contains("unknown liquid \"mi\\u{202e}lk\""), "{e}");
 }
 

@@ -2,7 +2,7 @@
 //! (f32 Möller–Trumbore, `trace::bvh::intersect_triangle`) against the exact intersection in f64,
 //! over every pixel of full 640×480 views that sees the surface first.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use liquidsim::geometry::free_surface::RadialWaves;
@@ -31,12 +31,17 @@ fn shipped(name: &str, segments: Option<u32>) -> Scene {
 /// As [`shipped`], with an IR camera of (width, height) pixels (the profile's focal length).
 fn shipped_ir(name: &str, segments: Option<u32>, (w, h): (u32, u32)) -> Scene {
     let text = std::fs::read_to_string(common::root().join("scenes").join(name)).unwrap();
-    let mut text = text.replace("\"block_matching\"", "\"ideal\"").replace(
+    let mut text = common::edit(
+        &common::edit(&text, "\"block_matching\"", "\"ideal\""),
         "[sensor]",
         &format!("[sensor]\nir_width_px = {w}\nir_height_px = {h}"),
     );
     if let Some(n) = segments {
-        text = text.replace("kind = \"mug\"", &format!("kind = \"mug\"\nsegments = {n}"));
+        text = common::edit(
+            &text,
+            "kind = \"mug\"",
+            &format!("kind = \"mug\"\nsegments = {n}"),
+        );
     }
     common::load_text(&text, 640, 480, 1)
 }
@@ -251,20 +256,10 @@ fn depth_image_error(
 /// The GPU ground-truth kernel (shaders/trace.wgsl's `intersect_triangle` on the same mesh)
 /// against the exact surface, flat and sloshing, through the IR camera's `depth_gt`; the CPU's
 /// `depth_gt` through the same measurement alongside. Skips without an adapter unless
-/// `LIQUIDSIM_CI` is set (as tests/gpu_equivalence.rs).
+/// `LIQUIDSIM_CI` is set ([`crate::common::gpu`]).
 #[test]
 fn gpu_ground_truth_hits_lie_on_the_surface_within_half_a_micrometre() {
-    let ctx = match liquidsim::gpu::GpuContext::open(false) {
-        Ok(ctx) => ctx,
-        Err(e) if std::env::var_os("LIQUIDSIM_CI").is_some() => {
-            panic!("LIQUIDSIM_CI is set but the GPU backend is unavailable: {e}")
-        }
-        Err(e) => {
-            eprintln!("notice: GPU surface precision test skipped ({e})");
-            return;
-        }
-    };
-    eprintln!("GPU: {}", ctx.describe());
+    let ctx = gpu_or_skip!();
     // The IR image the capture also renders costs 5 s at 640×480 on lavapipe: a 256×192 IR
     // camera of the same focal length sees the same surface pixels (a narrower view).
     let small = || shipped_ir("kinect_mug_water.toml", None, (256, 192));

@@ -1,7 +1,7 @@
 //! A mug of water seen at a known angle: ground-truth depth and labels against closed-form
 //! geometry, and the refracted view of the inner bottom against Snell's law.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use liquidsim::geometry::Label;

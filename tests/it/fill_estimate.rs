@@ -2,12 +2,10 @@
 //! seeds (train, test), `liquidsim eval fill TEST --train TRAIN`, and `estimate fill` on one run;
 //! plus the clear errors on bad input.
 
-mod common;
-
 use serde_json::Value;
 use std::path::Path;
 
-use common::{expect_ok as ok, run_cli as liquidsim};
+use crate::common::{expect_ok as ok, run_cli as liquidsim};
 
 /// A reduced dataset one: water, olive oil and milk at half and full, one run of four views
 /// (20°–50° from vertical at 0.6–0.8 m), the Kinect at 640x480 with one IR sample per pixel.
@@ -174,16 +172,32 @@ fn eval_fill_on_reduced_dataset_one() {
     ])))
     .unwrap();
     let h = est["estimate"]["rgb_depth_m"].as_f64().unwrap();
-    let truth = run_json(&report, "water", 0.5)[0]["truth"]["fill_height_m"]
-        .as_f64()
-        .unwrap();
     let same = runs.iter().find(|r| r["truth"]["run"] == 0).unwrap();
+    assert_eq!(
+        (
+            &same["truth"]["liquid"],
+            same["truth"]["fill_fraction"].as_f64()
+        ),
+        (&Value::from("water"), Some(0.5)),
+        "run 0 is water at half"
+    );
+    let truth = same["truth"]["fill_height_m"].as_f64().unwrap();
     assert_eq!(
         h,
         same["estimate"]["Ok"]["rgb_depth_m"].as_f64().unwrap(),
         "CLI and eval agree"
     );
-    assert!(truth > 0.0);
+    // The truth is the scene's: half of the default mug's "full" (2 cm below its 95 mm rim,
+    // over its 7 mm bottom), and the estimate of this water run lies within 5 mm of it.
+    let half_full = 0.5 * (0.095 - 0.02 - 0.007);
+    assert!(
+        (truth - half_full).abs() < 1e-6,
+        "water 0.5: truth {truth} m, half of full {half_full} m"
+    );
+    assert!(
+        (h - truth).abs() < 0.005,
+        "estimate fill: {h} m against the truth {truth} m"
+    );
 }
 
 #[test]

@@ -4,9 +4,9 @@
 //! estimator can go on (a run of several views, a dataset), a broken view is a counted failure
 //! with its reason.
 
-mod common;
+use crate::common;
 
-use common::{expect_ok, run_cli as liquidsim};
+use crate::common::{expect_ok, run_cli as liquidsim};
 use liquidsim::dataset::formats::{read_depth_exr, write_depth_exr};
 use liquidsim::estimate::viscosity::{
     models::RegressionSelection, surface_motion, LiquidClass, TrainingSignal, ViscosityModel,
@@ -145,7 +145,7 @@ fn write_json(p: &Path, v: &Value) {
 /// A viscosity model trained on synthetic σ[t] (700 frames: a push to a peak at frame 40, then a
 /// decay at a rate per class over a settled floor with a deterministic ripple), enough for
 /// `estimate viscosity` to load.
-fn synthetic_model(path: &Path) -> ViscosityModel {
+pub(crate) fn synthetic_model(path: &Path) -> ViscosityModel {
     let classes: Vec<LiquidClass> = [("thin", 1.0), ("medium", 10.0), ("thick", 100.0)]
         .iter()
         .map(|(n, v)| LiquidClass {

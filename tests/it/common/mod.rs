@@ -1,5 +1,12 @@
-//! Helpers shared by the integration tests.
-#![allow(dead_code)]
+//! Helpers shared by the integration tests: scene files, the CLI, checked edits of scene text,
+//! and the visible skips of paper-scale tests and of GPU tests without an adapter.
+
+#[macro_use]
+mod skip;
+mod edit;
+
+pub use edit::edit;
+pub use skip::{full_tests, gpu, notice, test_name};
 
 use liquidsim::scene::{self, Overrides, Scene};
 use std::path::{Path, PathBuf};

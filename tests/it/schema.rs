@@ -4,9 +4,9 @@
 //! independent validator (the `jsonschema` crate). Renders are tiny (32x24 to 160x120, one
 //! sample per pixel, ideal depth).
 
-mod common;
+use crate::common;
 
-use common::{expect_ok as ok, run_cli as liquidsim};
+use crate::common::{expect_ok as ok, run_cli as liquidsim};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -421,7 +421,7 @@ fn a_damaged_meta_json_is_named_when_the_manifest_is_written() {
 }
 
 /// A dataset a fill model can be trained on (a clear and an opaque liquid, four views at
-/// 160x120: large enough for the cup fits), trained on itself.
+/// 160x120: large enough for the cup fits); the same sweep under another seed is the test set.
 const FILL_SWEEP: &str = r#"
 [sweep]
 name = "schema_fill"
@@ -444,14 +444,20 @@ render = { width_px = 160, height_px = 120, spp = 1 }
 #[test]
 fn eval_fill_writes_a_valid_report_and_model() {
     let tmp = tempfile::tempdir().unwrap();
-    let data = dataset(FILL_SWEEP, tmp.path(), "fill", &[]);
+    let train = dataset(FILL_SWEEP, tmp.path(), "fill", &[]);
+    let test_sweep = common::edit(
+        &common::edit(FILL_SWEEP, "seed = 5", "seed = 6"),
+        "name = \"schema_fill\"",
+        "name = \"schema_fill_test\"",
+    );
+    let data = dataset(&test_sweep, tmp.path(), "fill_test", &[]);
     let out = tmp.path().join("report");
     ok(&liquidsim(&[
         "eval",
         "fill",
         data.to_str().unwrap(),
         "--train",
-        data.to_str().unwrap(),
+        train.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "--quiet",

@@ -13,7 +13,7 @@
 //! - the dry pixels (table, empty mug) bit-identical to the former inverse-square formula, in
 //!   the former code's f32 order.
 
-mod common;
+use crate::common;
 
 use glam::{DVec3, Vec3};
 use liquidsim::geometry::free_surface::RadialWaves;
@@ -782,17 +782,7 @@ fn ir_pixels_under_flat_water_equal_the_ray_tube_irradiance_times_fresnel_over_n
 
 #[test]
 fn gpu_ir_pixels_under_flat_water_equal_the_oracle() {
-    let ctx = match liquidsim::gpu::GpuContext::open(false) {
-        Ok(ctx) => ctx,
-        Err(e) if std::env::var_os("LIQUIDSIM_CI").is_some() => {
-            panic!("LIQUIDSIM_CI is set but the GPU backend is unavailable: {e}")
-        }
-        Err(e) => {
-            eprintln!("notice: GPU IR radiometry test skipped ({e})");
-            return;
-        }
-    };
-    eprintln!("GPU radiometry on {}", ctx.describe());
+    let ctx = gpu_or_skip!();
     for (name, pose) in POSES {
         let scene = full_mug(pose);
         let sl = scene.sensor.as_ref().unwrap();

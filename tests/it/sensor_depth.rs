@@ -2,7 +2,7 @@
 //! in the simulated depth matches h_r = h·(1 − cos α/√(n² − sin² α)) for clear liquids and the
 //! true height for opaque ones.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use liquidsim::depth::DepthImage;

@@ -1,7 +1,7 @@
 //! glTF containers in scenes: the shipped assets are what `liquidsim assets` generates, a glTF
 //! mug renders the same ground truth as the procedural one, and bad assets are refused.
 
-mod common;
+use crate::common;
 
 use liquidsim::geometry::assets;
 use liquidsim::pipeline;
@@ -27,7 +27,8 @@ fn gltf_mug_renders_the_same_ground_truth_as_the_procedural_mug() {
     let (w, h) = (160, 120);
     let gltf = common::load(&common::root().join("scenes/gltf_mug_water.toml"), w, h, 1);
     let text = std::fs::read_to_string(common::root().join("scenes/mug_water.toml")).unwrap();
-    let text = text.replace(
+    let text = common::edit(
+        &text,
         "kind = \"mug\"",
         &format!("kind = \"mug\"\nsegments = {}", assets::ASSET_SEGMENTS),
     );

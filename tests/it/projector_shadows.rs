@@ -1,7 +1,7 @@
 //! Projector shadows become holes in the depth image exactly where the geometry says: checked
 //! against the test's own brute-force visibility of the projector from each seen point.
 
-mod common;
+use crate::common;
 
 use liquidsim::depth::ideal;
 use obvhs::ray::Ray;
