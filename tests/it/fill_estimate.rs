@@ -50,7 +50,6 @@ fn run_json(report: &Value, liquid: &str, level: f64) -> Vec<Value> {
         .collect()
 }
 
-#[test]
 fn eval_fill_on_reduced_dataset_one() {
     let tmp = tempfile::tempdir().unwrap();
     let (train, test) = (tmp.path().join("train"), tmp.path().join("test"));
@@ -355,4 +354,14 @@ render = {{ width_px = 160, height_px = 120, spp = 1 }}
             .unwrap(),
         100.0
     );
+}
+
+/// The paper-scale tests of this file: they run with `LIQUIDSIM_FULL_TESTS=1`
+/// (`LIQUIDSIM_FULL_TESTS=1 cargo test --test it paper_scale`) and otherwise skip with a notice.
+mod paper_scale {
+    #[test]
+    fn eval_fill_on_reduced_dataset_one() {
+        skip_unless_full!();
+        super::eval_fill_on_reduced_dataset_one();
+    }
 }

@@ -30,12 +30,15 @@ fn shipped(name: &str, segments: Option<u32>) -> Scene {
 
 /// As [`shipped`], with an IR camera of (width, height) pixels (the profile's focal length).
 fn shipped_ir(name: &str, segments: Option<u32>, (w, h): (u32, u32)) -> Scene {
-    let text = std::fs::read_to_string(common::root().join("scenes").join(name)).unwrap();
-    let mut text = common::edit(
-        &common::edit(&text, "\"block_matching\"", "\"ideal\""),
-        "[sensor]",
-        &format!("[sensor]\nir_width_px = {w}\nir_height_px = {h}"),
-    );
+    let mut text = std::fs::read_to_string(common::root().join("scenes").join(name)).unwrap();
+    // Scenes without a sensor (mug_water.toml) are measured through their RGB camera alone.
+    if text.contains("[sensor]") {
+        text = common::edit(
+            &common::edit(&text, "\"block_matching\"", "\"ideal\""),
+            "[sensor]",
+            &format!("[sensor]\nir_width_px = {w}\nir_height_px = {h}"),
+        );
+    }
     if let Some(n) = segments {
         text = common::edit(
             &text,

@@ -5,6 +5,10 @@
 //! Fresnel, the n² law) against a closed form under flat water and against the CPU under a
 //! sloshing surface.
 //!
+//! The comparisons on every shipped scene and those of the Kinect scene at its 640×480 are
+//! paper-scale (`paper_scale`, run with `LIQUIDSIM_FULL_TESTS=1`); the quick suite runs the same
+//! Kinect comparisons with a 160×120 IR camera, and each kernel at a small size.
+//!
 //! Needs a GPU adapter: in CI (`LIQUIDSIM_CI` set by `.ci/run`, which installs lavapipe and sets
 //! `WGPU_BACKEND=vulkan`) a missing adapter fails the test; elsewhere the test writes a visible
 //! skip line and returns ([`crate::common::gpu`]).
@@ -19,6 +23,10 @@ use liquidsim::gpu::GpuContext;
 use liquidsim::scene::Scene;
 use liquidsim::sensor::rgb::{self, ground_truth, RayCounter};
 use liquidsim::sensor::Frame;
+
+/// `[sensor]` keys of a 160×120 IR camera at the profile's focal length (a narrower view of the
+/// same scene): the quick suite's size for the Kinect scenes; the paper-scale tests run 640×480.
+const SMALL_IR: &str = "ir_width_px = 160\nir_height_px = 120";
 
 /// A shipped scene with the Kinect v1 added (if it has no sensor) in `mode`.
 fn shipped_with_sensor(name: &str, mode: &str) -> Scene {
@@ -119,7 +127,6 @@ fn compare(ctx: &GpuContext, scene: &Scene) -> Agreement {
     }
 }
 
-#[test]
 fn gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes() {
     let ctx = gpu_or_skip!();
     let scenes = [
@@ -162,7 +169,6 @@ fn gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes() {
     }
 }
 
-#[test]
 fn gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes() {
     let ctx = gpu_or_skip!();
     let root = common::root();
@@ -366,10 +372,9 @@ fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
     }
 }
 
-#[test]
-fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
-    let ctx = gpu_or_skip!();
-    let scene = shipped_with_sensor("kinect_mug_water.toml", "ideal");
+/// [`a_gpu_sequence_equals_its_frames_captured_one_by_one`] with the IR camera's `[sensor]` keys `ir` ("" for the profile's 640×480).
+fn a_gpu_sequence_equals_its_frames_captured_one_by_one_at(ctx: &GpuContext, ir: &str) {
+    let scene = shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir);
     let sl = scene.sensor.as_ref().unwrap();
     let mut kernels = GpuSensor::new(&ctx, &scene.world, sl, scene.surface.as_ref()).unwrap();
     kernels.set_ir_spp(1);
@@ -387,6 +392,12 @@ fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
     }
     // The noise is keyed by the frame: consecutive frames differ.
     assert_ne!(streamed[0].1.frame.ir.values, streamed[1].1.frame.ir.values);
+}
+
+#[test]
+fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
+    let ctx = gpu_or_skip!();
+    a_gpu_sequence_equals_its_frames_captured_one_by_one_at(&ctx, SMALL_IR);
 }
 
 /// `scene` with its flat water surface replaced by a sloshing one: the m = 1 mode's shape
@@ -413,13 +424,12 @@ fn sloshing(mut scene: Scene, wall_mm: f64, direction: f32) -> Scene {
     scene
 }
 
-#[test]
-fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
-    let ctx = gpu_or_skip!();
+/// [`gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface`] with the IR camera's `[sensor]` keys `ir` ("" for the profile's 640×480).
+fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface_at(ctx: &GpuContext, ir: &str) {
     // Water (the pattern refracts through the moving surface onto the bottom) with waves of
     // 4 mm at the wall: the connection's Newton solve on both backends.
     for mode in ["ideal", "block_matching"] {
-        let flat = shipped_with_sensor("kinect_mug_water.toml", mode);
+        let flat = shipped_with_sensor_keys("kinect_mug_water.toml", mode, ir);
         let flat_depth = flat
             .sensor
             .as_ref()
@@ -460,15 +470,20 @@ fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
 }
 
 #[test]
-fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
+fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
     let ctx = gpu_or_skip!();
+    gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface_at(&ctx, SMALL_IR);
+}
+
+/// [`a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one`] with the IR camera's `[sensor]` keys `ir` ("" for the profile's 640×480).
+fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one_at(ctx: &GpuContext, ir: &str) {
     let first = sloshing(
-        shipped_with_sensor("kinect_mug_water.toml", "ideal"),
+        shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir),
         3.0,
         0.0,
     );
     let second = sloshing(
-        shipped_with_sensor("kinect_mug_water.toml", "ideal"),
+        shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir),
         -2.0,
         1.2,
     );
@@ -488,7 +503,7 @@ fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
     assert_eq!(after.labels, fresh.labels);
     assert_ne!(before.frame.depth.z, after.frame.depth.z);
     // And back to a flat surface (the waves table shrinks to its header).
-    let flat = shipped_with_sensor("kinect_mug_water.toml", "ideal");
+    let flat = shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir);
     moved.set_world(&flat.world, flat.surface.as_ref()).unwrap();
     let cpu = sl.capture_depth(&flat.world, flat.surface.as_ref());
     let gpu = moved.capture(0).unwrap();
@@ -503,6 +518,12 @@ fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
         "{equal} of {}",
         cpu.z.len()
     );
+}
+
+#[test]
+fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
+    let ctx = gpu_or_skip!();
+    a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one_at(&ctx, SMALL_IR);
 }
 
 #[test]
@@ -867,4 +888,41 @@ fn gpu_ir_under_sloshing_water_matches_the_cpu() {
     );
     assert!(max <= 1e-3, "max {max}");
     assert!(mean <= 1e-4, "mean {mean}");
+}
+
+/// The paper-scale tests of this file: they run with `LIQUIDSIM_FULL_TESTS=1`
+/// (`LIQUIDSIM_FULL_TESTS=1 cargo test --test it paper_scale`) and otherwise skip with a notice.
+mod paper_scale {
+    #[test]
+    fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
+        skip_unless_full!();
+        let ctx = gpu_or_skip!();
+        super::a_gpu_sequence_equals_its_frames_captured_one_by_one_at(&ctx, "");
+    }
+
+    #[test]
+    fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
+        skip_unless_full!();
+        let ctx = gpu_or_skip!();
+        super::a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one_at(&ctx, "");
+    }
+
+    #[test]
+    fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
+        skip_unless_full!();
+        let ctx = gpu_or_skip!();
+        super::gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface_at(&ctx, "");
+    }
+
+    #[test]
+    fn gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes() {
+        skip_unless_full!();
+        super::gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes();
+    }
+
+    #[test]
+    fn gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes() {
+        skip_unless_full!();
+        super::gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes();
+    }
 }

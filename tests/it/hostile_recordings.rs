@@ -4,8 +4,6 @@
 //! estimator can go on (a run of several views, a dataset), a broken view is a counted failure
 //! with its reason.
 
-use crate::common;
-
 use crate::common::{expect_ok, run_cli as liquidsim};
 use liquidsim::dataset::formats::{read_depth_exr, write_depth_exr};
 use liquidsim::estimate::viscosity::{

@@ -142,12 +142,10 @@ fn expected_raw_height(h: f32, n: f32, alpha_deg: f32) -> f32 {
     h * (1.0 - a.cos() / (n * n - a.sin().powi(2)).sqrt())
 }
 
-#[test]
 fn ideal_mode_raw_height_follows_paper_one() {
     raw_height_follows_paper_one("ideal");
 }
 
-#[test]
 fn block_matching_raw_height_follows_paper_one() {
     raw_height_follows_paper_one("block_matching");
 }
@@ -278,4 +276,20 @@ fn ir_image_equals_the_per_pixel_oracle() {
         }
     }
     assert!(lit > 1000, "{lit} pixels brighter than 50 units");
+}
+
+/// The paper-scale tests of this file: they run with `LIQUIDSIM_FULL_TESTS=1`
+/// (`LIQUIDSIM_FULL_TESTS=1 cargo test --test it paper_scale`) and otherwise skip with a notice.
+mod paper_scale {
+    #[test]
+    fn ideal_mode_raw_height_follows_paper_one() {
+        skip_unless_full!();
+        super::ideal_mode_raw_height_follows_paper_one();
+    }
+
+    #[test]
+    fn block_matching_raw_height_follows_paper_one() {
+        skip_unless_full!();
+        super::block_matching_raw_height_follows_paper_one();
+    }
 }
