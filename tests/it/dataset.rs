@@ -226,18 +226,18 @@ fn refused(sweep_text: &str, extra: &[&str], expect: &[&str]) {
 fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
     let good = RESUMABLE;
     refused(
-        &common::edit(&good, "seed = 3", "seed = 3\ncolour = 1"),
+        &common::edit(good, "seed = 3", "seed = 3\ncolour = 1"),
         &[],
         &["bad.toml", "unknown field `colour`"],
     );
     refused(
-        &common::edit(&good, "runs = 1", "runs = 0"),
+        &common::edit(good, "runs = 1", "runs = 0"),
         &[],
         &["expands to no samples", "axes.runs"],
     );
     refused(
         &common::edit(
-            &good,
+            good,
             "liquids = [\"water\", \"olive_oil\", \"milk\"]",
             "liquids = []",
         ),
@@ -245,13 +245,13 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
         &["axes.liquids"],
     );
     refused(
-        &common::edit(&good, "\"olive_oil\"", "\"ketchup\""),
+        &common::edit(good, "\"olive_oil\"", "\"ketchup\""),
         &[],
         &["axes.liquids[1]", "unknown liquid \"ketchup\""],
     );
     refused(
         &common::edit(
-            &good,
+            good,
             "fill_fractions = [0.5, 1.0]",
             "fill_fractions = [0.5, 1.5]",
         ),
@@ -259,23 +259,23 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
         &["axes.fill_fractions[1]"],
     );
     refused(
-        &common::edit(&good, "seed = 3", "seed = 3\nmax_samples = 5"),
+        &common::edit(good, "seed = 3", "seed = 3\nmax_samples = 5"),
         &[],
         &["12 samples", "max_samples = 5", "--yes"],
     );
     refused(
-        &common::edit(&good, "[base]", "[base]\ncontainer = { kind = \"pot\" }"),
+        &common::edit(good, "[base]", "[base]\ncontainer = { kind = \"pot\" }"),
         &[],
         &["base.container"],
     );
     refused(
-        &common::edit(&good, "[base]", "[base]\ncamera = { distance_m = 1.0 }"),
+        &common::edit(good, "[base]", "[base]\ncamera = { distance_m = 1.0 }"),
         &[],
         &["base.camera.distance_m"],
     );
     refused(
         &common::edit(
-            &good,
+            good,
             "angle_from_vertical_deg = [25.0, 40.0]",
             "angle_from_vertical_deg = [25.0, 95.0]",
         ),
@@ -284,7 +284,7 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
     );
     refused(
         &common::edit(
-            &good,
+            good,
             "containers = [{ kind = \"mug\" }]",
             "containers = [{ kind = \"mug\", height_m = -1.0 }]",
         ),
@@ -298,7 +298,7 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
         .unwrap();
     refused(
         &common::edit(
-            &good,
+            good,
             "containers = [{ kind = \"mug\" }]",
             "containers = [{ kind = \"mug\" }, { kind = \"cup\" }]",
         ),
@@ -580,18 +580,18 @@ fn a_sweep_by_peak_fraction_records_the_distance_each_trial_resolved_to() {
 #[test]
 fn bad_sequence_sweeps_are_refused_with_the_field_named() {
     refused(
-        &common::edit(&SEQUENCES, "views_per_run = 1", "views_per_run = 2"),
+        &common::edit(SEQUENCES, "views_per_run = 1", "views_per_run = 2"),
         &[],
         &["bad.toml", "axes.views_per_run", "must be 1"],
     );
     refused(
-        &common::edit(&SEQUENCES, "[base]", "[base]\nslosh = { push = \"human\" }"),
+        &common::edit(SEQUENCES, "[base]", "[base]\nslosh = { push = \"human\" }"),
         &[],
         &["base.slosh", "[sequence]"],
     );
     refused(
         &common::edit(
-            &SEQUENCES,
+            SEQUENCES,
             "distance_m = [0.002, 0.004]",
             "distance_m = [0.004, 0.002]",
         ),
@@ -599,18 +599,18 @@ fn bad_sequence_sweeps_are_refused_with_the_field_named() {
         &["sequence.distance_m", "lo <= hi"],
     );
     refused(
-        &common::edit(&SEQUENCES, "frames = 6", "frames = 0"),
+        &common::edit(SEQUENCES, "frames = 6", "frames = 0"),
         &[],
         &["sequence.frames"],
     );
     refused(
-        &common::edit(&SEQUENCES, "push = \"human\"", "push = \"shove\""),
+        &common::edit(SEQUENCES, "push = \"human\"", "push = \"shove\""),
         &[],
         &["unknown variant `shove`"],
     );
     refused(
         &common::edit(
-            &SEQUENCES,
+            SEQUENCES,
             "distance_m = [0.002, 0.004]",
             "distance_m = [0.002, 0.004]\npeak_fraction = [0.5, 0.9]",
         ),
@@ -618,13 +618,13 @@ fn bad_sequence_sweeps_are_refused_with_the_field_named() {
         &["sequence.peak_fraction", "not both"],
     );
     refused(
-        &common::edit(&SEQUENCES, "distance_m = [0.002, 0.004]\n", ""),
+        &common::edit(SEQUENCES, "distance_m = [0.002, 0.004]\n", ""),
         &[],
         &["sequence.distance_m", "missing"],
     );
     refused(
         &common::edit(
-            &SEQUENCES,
+            SEQUENCES,
             "distance_m = [0.002, 0.004]",
             "peak_fraction = [0.5, 1.2]",
         ),
@@ -634,7 +634,7 @@ fn bad_sequence_sweeps_are_refused_with_the_field_named() {
     // A trial whose push would leave the linear regime is named before anything renders.
     refused(
         &common::edit(
-            &SEQUENCES,
+            SEQUENCES,
             "distance_m = [0.002, 0.004]",
             "distance_m = [0.002, 0.05]",
         ),

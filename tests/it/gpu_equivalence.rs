@@ -377,7 +377,7 @@ fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
 fn a_gpu_sequence_equals_its_frames_captured_one_by_one_at(ctx: &GpuContext, ir: &str) {
     let scene = shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir);
     let sl = scene.sensor.as_ref().unwrap();
-    let mut kernels = GpuSensor::new(&ctx, &scene.world, sl, scene.surface.as_ref()).unwrap();
+    let mut kernels = GpuSensor::new(ctx, &scene.world, sl, scene.surface.as_ref()).unwrap();
     kernels.set_ir_spp(1);
     let frames = [3u32, 7, 11];
     let mut streamed = Vec::new();
@@ -439,7 +439,7 @@ fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface_at(ctx: &GpuContext
             .unwrap()
             .capture_depth(&flat.world, flat.surface.as_ref());
         let scene = sloshing(flat, 4.0, 0.7);
-        let a = compare(&ctx, &scene);
+        let a = compare(ctx, &scene);
         eprintln!(
             "sloshing water {mode}: gt {:.5}, labels {:.5}, depth equal {:.5} (cpu valid {:.3}), IR MAE {:.4} of mean {:.1}, {:.5} of pixels off by > 1",
             a.gt_close, a.labels_equal, a.depth_equal, a.depth_valid_cpu, a.ir_mae, a.ir_mean, a.ir_off_by_one
@@ -486,13 +486,13 @@ fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one_at(ctx: &GpuCo
         1.2,
     );
     let sl = first.sensor.as_ref().unwrap();
-    let mut moved = GpuSensor::new(&ctx, &first.world, sl, first.surface.as_ref()).unwrap();
+    let mut moved = GpuSensor::new(ctx, &first.world, sl, first.surface.as_ref()).unwrap();
     let before = moved.capture(0).unwrap();
     moved
         .set_world(&second.world, second.surface.as_ref())
         .unwrap();
     let after = moved.capture(0).unwrap();
-    let fresh = GpuSensor::new(&ctx, &second.world, sl, second.surface.as_ref())
+    let fresh = GpuSensor::new(ctx, &second.world, sl, second.surface.as_ref())
         .unwrap()
         .capture(0)
         .unwrap();

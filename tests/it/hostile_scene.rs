@@ -159,7 +159,7 @@ fn every_float_of_the_scene_has_a_physical_range() {
         ),
     ] {
         let text = common::edit(
-            &BASE,
+            BASE,
             "distance_m = 0.4\n",
             &format!("distance_m = 0.4\n{line}\n"),
         );
@@ -194,7 +194,7 @@ fn container_lengths_and_scales_have_physical_ranges() {
             "must lie in [0.000001, 1000] m per model unit",
         ),
     ] {
-        let text = common::edit(&BASE, "kind = \"mug\"", table);
+        let text = common::edit(BASE, "kind = \"mug\"", table);
         let e = refuse(&text);
         let key = field.rsplit('.').next().unwrap();
         let at = format!("hostile.toml:{}:1: {field}: ", line_of(&text, key));
@@ -307,7 +307,7 @@ fn nonsense_sensor_and_rgb_camera_numbers_are_refused() {
         ("fy_px = 5000", "camera.fy_px", "is no real pixel"),
     ] {
         let text = common::edit(
-            &BASE,
+            BASE,
             "distance_m = 0.4\n",
             &format!("distance_m = 0.4\n{line}\n"),
         );
@@ -323,7 +323,7 @@ fn fixed_size_arrays_of_the_wrong_length_are_refused() {
     // Were: the extra elements silently dropped (16 of 16 cases).
     let camera = |line: &str| {
         common::edit(
-            &BASE,
+            BASE,
             "angle_from_vertical_deg = 30\ndistance_m = 0.4\n",
             line,
         )
@@ -407,7 +407,7 @@ fn sweep_arrays_of_the_wrong_length_and_unknown_keys_are_refused() {
         ),
         (
             common::edit(
-                &SWEEP,
+                SWEEP,
                 "fill_fractions = [0.5]",
                 "fill_fractions = { uniform = [0.2, 0.4, 1.0], count = 2 }",
             ),
@@ -416,7 +416,7 @@ fn sweep_arrays_of_the_wrong_length_and_unknown_keys_are_refused() {
         ),
         (
             common::edit(
-                &SWEEP,
+                SWEEP,
                 "fill_fractions = [0.5]",
                 "fill_fractions = { uniform = [0.2, 1.0], count = 4, seed = 3 }",
             ),
@@ -444,7 +444,7 @@ fn sweep_counts_are_checked_before_any_allocation() {
     // Was: 16 GB allocated (SIGABRT) before max_samples was looked at; 3e8 spent 1.2 GB.
     for count in ["4000000000", "300000000"] {
         let text = common::edit(
-            &SWEEP,
+            SWEEP,
             "fill_fractions = [0.5]",
             &format!("fill_fractions = {{ uniform = [0.2, 1.0], count = {count} }}"),
         );
@@ -472,7 +472,7 @@ fn sweep_counts_are_checked_before_any_allocation() {
         ),
         "{e}"
     );
-    let text = common::edit(&SWEEP, "runs = 1", "runs = 2000000000");
+    let text = common::edit(SWEEP, "runs = 1", "runs = 2000000000");
     let e = sweep_error(&text);
     assert!(e.contains("expand to 8000000000 samples"), "{e}");
 }
@@ -480,7 +480,7 @@ fn sweep_counts_are_checked_before_any_allocation() {
 #[test]
 fn a_per_sample_error_names_the_sweep_file_and_the_line_of_its_key() {
     // Was: reported at `:7:8` of the generated scene.
-    let text = common::edit(&SWEEP, "{ kind = \"pot\" }", "{ kind = \"cup\" }");
+    let text = common::edit(SWEEP, "{ kind = \"pot\" }", "{ kind = \"cup\" }");
     let (_dir, _path, s) = load_sweep(&text);
     let s = s.unwrap();
     // Sample 2 is the second container with the first liquid.
@@ -532,7 +532,7 @@ fn slosh_errors_carry_line_and_column() {
         "{e}"
     );
     // Errors the model finds later (an empty container) point at the [slosh] table.
-    let text = common::edit(&BASE, "fill_fraction = 0.5", "fill_fraction = 0.0")
+    let text = common::edit(BASE, "fill_fraction = 0.5", "fill_fraction = 0.0")
         + "\n[slosh]\npush = \"human\"\n";
     let scene = scene::load_text(
         &text,
@@ -557,7 +557,7 @@ fn slosh_errors_carry_line_and_column() {
 fn user_strings_are_echoed_short_and_escaped() {
     // Was: a 900 KB liquid name echoed whole, control and bidi characters printed raw.
     let long = "x".repeat(900_000);
-    let e = refuse(&common::edit(&BASE, "\"water\"", &format!("\"{long}\"")));
+    let e = refuse(&common::edit(BASE, "\"water\"", &format!("\"{long}\"")));
     assert!(e.len() < 600, "{} bytes", e.len());
     assert!(
         e.contains(&format!(
@@ -568,7 +568,7 @@ fn user_strings_are_echoed_short_and_escaped() {
         &e[..e.len().min(300)]
     );
     let e = refuse(&common::edit(
-        &BASE,
+        BASE,
         "\"water\"",
         "\"wa\\u202Eter\\u001b[2J\"",
     ));
@@ -585,7 +585,7 @@ fn user_strings_are_echoed_short_and_escaped() {
     assert!(e.contains("unknown field `\\u{202e}kkkk"), "{e}");
     assert!(e.contains("… (101 characters)`"), "{e}");
     // In a sweep as well.
-    let e = sweep_error(&common::edit(&SWEEP, "\"milk\"", "\"mi\\u202Elk\""));
+    let e = sweep_error(&common::edit(SWEEP, "\"milk\"", "\"mi\\u202Elk\""));
     assert!(e.contains("unknown liquid \"mi\\u{202e}lk\""), "{e}");
 }
 

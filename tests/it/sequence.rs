@@ -114,7 +114,7 @@ fn bad_slosh_tables_and_spilling_pushes_are_refused() {
         ("duration_s = 0.3", "duration_s = -1.0"),
     ]
     .iter()
-    .map(|(a, b)| (common::edit(&SCENE, a, b), *b))
+    .map(|(a, b)| (common::edit(SCENE, a, b), *b))
     {
         let (o, dir) = run(&edit, "30");
         let err = String::from_utf8_lossy(&o.stderr).to_string();
@@ -186,7 +186,7 @@ fn depth_only_frames_hold_the_same_depth_as_full_frames() {
 #[test]
 fn a_depth_only_sequence_needs_a_sensor() {
     let no_sensor = common::edit(
-        &SCENE,
+        SCENE,
         "[sensor]\ndepth_mode = \"ideal\"\nir_spp = 1\nir_noise = false\n",
         "",
     );

@@ -191,7 +191,7 @@ distance_m = 0.6
 
 #[test]
 fn shadow_rays_through_the_liquid_follow_beer_lambert_and_fresnel() {
-    let text = common::edit(&MUG_WATER, "\"water\"", "\"cola\"");
+    let text = common::edit(MUG_WATER, "\"water\"", "\"cola\"");
     let scene = common::load_text(&text, 32, 24, 1);
     let z_s = scene.fill.surface_z_m;
     let depth = 0.02;
