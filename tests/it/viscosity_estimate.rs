@@ -283,6 +283,9 @@ fn eval_viscosity_on_the_reduced_sweep() {
     assert_eq!(tm, 6, "kefir is no training class");
     eprintln!("test set: NN errors {tnn}/{tm}, regression-class errors {trc}/{tm}");
     assert_eq!(figure_after(&summary, "NN errors"), (tnn, tm), "{summary}");
+    // The nearest neighbour carries over to the unseen pot and bowl (measured 0 of 12 on both
+    // trials of the test sweep): at most one of the six known-liquid sequences wrong.
+    assert!(tnn <= 1, "{tnn} of {tm} NN errors on the unseen containers");
     for f in [
         "report.md",
         "report.json",
