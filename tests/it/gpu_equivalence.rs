@@ -5,11 +5,15 @@
 //! Fresnel, the n² law) against a closed form under flat water and against the CPU under a
 //! sloshing surface.
 //!
+//! The comparisons on every shipped scene and those of the Kinect scene at its 640×480 are
+//! paper-scale (`paper_scale`, run with `LIQUIDSIM_FULL_TESTS=1`); the quick suite runs the Kinect
+//! sequence and world-change comparisons with a 160×120 IR camera, and each kernel at a small size.
+//!
 //! Needs a GPU adapter: in CI (`LIQUIDSIM_CI` set by `.ci/run`, which installs lavapipe and sets
-//! `WGPU_BACKEND=vulkan`) a missing adapter fails the test; elsewhere the test prints a notice and
-//! returns.
+//! `WGPU_BACKEND=vulkan`) a missing adapter fails the test; elsewhere the test writes a visible
+//! skip line and returns ([`crate::common::gpu`]).
 
-mod common;
+use crate::common;
 
 use liquidsim::geometry::free_surface::RadialWaves;
 use liquidsim::geometry::{FreeSurface, Label};
@@ -20,21 +24,9 @@ use liquidsim::scene::Scene;
 use liquidsim::sensor::rgb::{self, ground_truth, RayCounter};
 use liquidsim::sensor::Frame;
 
-fn gpu() -> Option<GpuContext> {
-    match GpuContext::open(false) {
-        Ok(ctx) => {
-            eprintln!("GPU tests on {}", ctx.describe());
-            Some(ctx)
-        }
-        Err(e) if std::env::var_os("LIQUIDSIM_CI").is_some() => {
-            panic!("LIQUIDSIM_CI is set but the GPU backend is unavailable: {e}")
-        }
-        Err(e) => {
-            eprintln!("notice: GPU equivalence tests skipped ({e})");
-            None
-        }
-    }
-}
+/// `[sensor]` keys of a 160×120 IR camera at the profile's focal length (a narrower view of the
+/// same scene): the quick suite's size for the Kinect scenes; the paper-scale tests run 640×480.
+const SMALL_IR: &str = "ir_width_px = 160\nir_height_px = 120";
 
 /// A shipped scene with the Kinect v1 added (if it has no sensor) in `mode`.
 fn shipped_with_sensor(name: &str, mode: &str) -> Scene {
@@ -46,13 +38,19 @@ fn shipped_with_sensor_keys(name: &str, mode: &str, keys: &str) -> Scene {
     let root = common::root();
     let mut text = std::fs::read_to_string(root.join("scenes").join(name)).unwrap();
     // Absolute asset paths: the scene is loaded from a temporary folder.
-    text = text.replace(
-        "path = \"../assets/",
-        &format!("path = \"{}/assets/", root.display()),
-    );
+    if text.contains("path = \"../assets/") {
+        text = common::edit(
+            &text,
+            "path = \"../assets/",
+            &format!("path = \"{}/assets/", root.display()),
+        );
+    }
     if text.contains("[sensor]") {
-        text = text.replace("depth_mode = \"block_matching\"", "");
-        text = text.replace(
+        if text.contains("depth_mode = ") {
+            text = common::edit(&text, "depth_mode = \"block_matching\"", "");
+        }
+        text = common::edit(
+            &text,
             "[sensor]",
             &format!("[sensor]\ndepth_mode = \"{mode}\"\n{keys}"),
         );
@@ -129,9 +127,8 @@ fn compare(ctx: &GpuContext, scene: &Scene) -> Agreement {
     }
 }
 
-#[test]
 fn gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let scenes = [
         ("kinect_mug_water.toml", "block_matching"),
         ("kinect_mug_water.toml", "ideal"),
@@ -172,9 +169,8 @@ fn gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes() {
     }
 }
 
-#[test]
 fn gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let root = common::root();
     // 4 spp on every scene; 16 spp on the one whose shadow rays graze the inner wall under
     // water (where llvmpipe's SIMD lanes once diverged: see gpu::kernels::TraceGroup). 240x180
@@ -311,7 +307,7 @@ fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
     // mug_water under the m = 1 mode, 4 mm at the wall: the lights reach the wetted bottom
     // through the tabulated heightfield (f32 Newton on the GPU, f64 on the CPU) on both
     // backends. No sky, so the liquid's pixels read the connected direct light alone.
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let text = std::fs::read_to_string(common::root().join("scenes/mug_water.toml")).unwrap()
         + "\n[environment]\nradiance_rgb = [0.0, 0.0, 0.0]\n";
     let scene = sloshing(common::load_text(&text, 128, 96, 2), 4.0, 0.7);
@@ -344,7 +340,7 @@ fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
 fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
     // GpuRgb::set_world across sloshing frames and back to the flat surface (the waves table
     // shrinks to its header): bit-identical to a kernel built for that frame.
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let path = common::root().join("scenes/mug_water.toml");
     let flat = common::load(&path, 48, 36, 1);
     let first = sloshing(common::load(&path, 48, 36, 1), 3.0, 0.0);
@@ -374,12 +370,12 @@ fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
     }
 }
 
-#[test]
-fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
-    let Some(ctx) = gpu() else { return };
-    let scene = shipped_with_sensor("kinect_mug_water.toml", "ideal");
+/// [`a_gpu_sequence_equals_its_frames_captured_one_by_one`] with the IR camera's `[sensor]`
+/// keys `ir` ("" for the profile's 640×480).
+fn a_gpu_sequence_equals_its_frames_captured_one_by_one_at(ctx: &GpuContext, ir: &str) {
+    let scene = shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir);
     let sl = scene.sensor.as_ref().unwrap();
-    let mut kernels = GpuSensor::new(&ctx, &scene.world, sl, scene.surface.as_ref()).unwrap();
+    let mut kernels = GpuSensor::new(ctx, &scene.world, sl, scene.surface.as_ref()).unwrap();
     kernels.set_ir_spp(1);
     let frames = [3u32, 7, 11];
     let mut streamed = Vec::new();
@@ -395,6 +391,12 @@ fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
     }
     // The noise is keyed by the frame: consecutive frames differ.
     assert_ne!(streamed[0].1.frame.ir.values, streamed[1].1.frame.ir.values);
+}
+
+#[test]
+fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
+    let ctx = gpu_or_skip!();
+    a_gpu_sequence_equals_its_frames_captured_one_by_one_at(&ctx, SMALL_IR);
 }
 
 /// `scene` with its flat water surface replaced by a sloshing one: the m = 1 mode's shape
@@ -420,20 +422,21 @@ fn sloshing(scene: Scene, wall_mm: f64, direction: f32) -> Scene {
         .unwrap()
 }
 
-#[test]
-fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
-    let Some(ctx) = gpu() else { return };
+/// The sloshing-surface comparison with the IR camera's `[sensor]` keys `ir` ("" for the
+/// profile's 640×480; paper-scale only: at 160×120 the IR bounds, set for 640×480, do not hold —
+/// measured IR MAE 0.126 and 0.11 % of pixels off by more than one unit).
+fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface_at(ctx: &GpuContext, ir: &str) {
     // Water (the pattern refracts through the moving surface onto the bottom) with waves of
     // 4 mm at the wall: the connection's Newton solve on both backends.
     for mode in ["ideal", "block_matching"] {
-        let flat = shipped_with_sensor("kinect_mug_water.toml", mode);
+        let flat = shipped_with_sensor_keys("kinect_mug_water.toml", mode, ir);
         let flat_depth = flat
             .sensor
             .as_ref()
             .unwrap()
             .capture_depth(&flat.rest_frame());
         let scene = sloshing(flat, 4.0, 0.7);
-        let a = compare(&ctx, &scene);
+        let a = compare(ctx, &scene);
         eprintln!(
             "sloshing water {mode}: gt {:.5}, labels {:.5}, depth equal {:.5} (cpu valid {:.3}), IR MAE {:.4} of mean {:.1}, {:.5} of pixels off by > 1",
             a.gt_close, a.labels_equal, a.depth_equal, a.depth_valid_cpu, a.ir_mae, a.ir_mean, a.ir_off_by_one
@@ -466,27 +469,27 @@ fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
     }
 }
 
-#[test]
-fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
-    let Some(ctx) = gpu() else { return };
+/// [`a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one`] with the IR camera's `[sensor]`
+/// keys `ir` ("" for the profile's 640×480).
+fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one_at(ctx: &GpuContext, ir: &str) {
     let first = sloshing(
-        shipped_with_sensor("kinect_mug_water.toml", "ideal"),
+        shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir),
         3.0,
         0.0,
     );
     let second = sloshing(
-        shipped_with_sensor("kinect_mug_water.toml", "ideal"),
+        shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir),
         -2.0,
         1.2,
     );
     let sl = first.sensor.as_ref().unwrap();
-    let mut moved = GpuSensor::new(&ctx, &first.world, sl, first.surface.as_ref()).unwrap();
+    let mut moved = GpuSensor::new(ctx, &first.world, sl, first.surface.as_ref()).unwrap();
     let before = moved.capture(0).unwrap();
     moved
         .set_world(&second.world, second.surface.as_ref())
         .unwrap();
     let after = moved.capture(0).unwrap();
-    let fresh = GpuSensor::new(&ctx, &second.world, sl, second.surface.as_ref())
+    let fresh = GpuSensor::new(ctx, &second.world, sl, second.surface.as_ref())
         .unwrap()
         .capture(0)
         .unwrap();
@@ -495,7 +498,7 @@ fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
     assert_eq!(after.labels, fresh.labels);
     assert_ne!(before.frame.depth.z, after.frame.depth.z);
     // And back to a flat surface (the waves table shrinks to its header).
-    let flat = shipped_with_sensor("kinect_mug_water.toml", "ideal");
+    let flat = shipped_with_sensor_keys("kinect_mug_water.toml", "ideal", ir);
     moved.set_world(&flat.world, flat.surface.as_ref()).unwrap();
     let cpu = sl.capture_depth(&flat.rest_frame());
     let gpu = moved.capture(0).unwrap();
@@ -513,24 +516,34 @@ fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
 }
 
 #[test]
+fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
+    let ctx = gpu_or_skip!();
+    a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one_at(&ctx, SMALL_IR);
+}
+
+#[test]
 fn a_sloshing_water_sequence_renders_rgb_alike_on_both_backends() {
     // Water pushed 5 mm, full frames (RGB and sensor) at 64 × 48, 2 spp: the GPU sequence reuses
     // one GpuRgb (GpuRgb::set_world per frame), each frame's lights reach the bottom through
     // that frame's surface. Frames 0, 3 and 6 (0, 0.1, 0.2 s: from calm into the push).
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     use liquidsim::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
-    let text = std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml"))
-        .unwrap()
-        .replace("name = \"milk\"", "name = \"water\"")
-        .replace(
+    let mut text =
+        std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml")).unwrap();
+    for (from, to) in [
+        ("name = \"milk\"", "name = \"water\""),
+        (
             "ir_width_px = 320\nir_height_px = 240",
             "ir_width_px = 80\nir_height_px = 60",
-        )
-        .replace("depth_mode = \"block_matching\"", "depth_mode = \"ideal\"")
-        .replace(
+        ),
+        ("depth_mode = \"block_matching\"", "depth_mode = \"ideal\""),
+        (
             "width_px = 320\nheight_px = 240\nspp = 1",
             "width_px = 64\nheight_px = 48\nspp = 2",
-        );
+        ),
+    ] {
+        text = common::edit(&text, from, to);
+    }
     let (dir, path) = common::scene_file("scene.toml", &text);
     let opts = SequenceOptions {
         frames: 7,
@@ -572,19 +585,23 @@ fn a_sloshing_water_sequence_renders_rgb_alike_on_both_backends() {
 
 #[test]
 fn a_sloshing_water_sequence_renders_alike_on_both_backends() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     use liquidsim::io::formats::read_depth_exr;
     use liquidsim::pipeline::{render_sequence, SequenceOptions, SequenceOutputs};
     // Water pushed 5 mm: the pattern reaches the bottom through the moving surface. Frames 12–17
     // (0.4–0.57 s) are after the push, with the waves at full height.
-    let text = std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml"))
-        .unwrap()
-        .replace("name = \"milk\"", "name = \"water\"")
-        .replace(
+    let mut text =
+        std::fs::read_to_string(common::root().join("scenes/slosh_bench_qvga.toml")).unwrap();
+    for (from, to) in [
+        ("name = \"milk\"", "name = \"water\""),
+        (
             "ir_width_px = 320\nir_height_px = 240",
             "ir_width_px = 160\nir_height_px = 120",
-        )
-        .replace("depth_mode = \"block_matching\"", "depth_mode = \"ideal\"");
+        ),
+        ("depth_mode = \"block_matching\"", "depth_mode = \"ideal\""),
+    ] {
+        text = common::edit(&text, from, to);
+    }
     let (dir, path) = common::scene_file("scene.toml", &text);
     let opts = SequenceOptions {
         frames: 18,
@@ -793,7 +810,7 @@ fn relative_spread(pairs: impl Iterator<Item = (f64, f64)>) -> (f64, f64, f64) {
 
 #[test]
 fn gpu_ir_under_flat_water_is_the_ray_tube_irradiance_times_fresnel_over_n_squared() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     let lit = uniform_light(&ctx, kinect_mug_water_qvga());
     let at = |(u, v, _): &(u32, u32, f32)| {
         (v * lit.scene.sensor.as_ref().unwrap().rig.ir.intrinsics.width + u) as usize
@@ -839,7 +856,7 @@ fn gpu_ir_under_flat_water_is_the_ray_tube_irradiance_times_fresnel_over_n_squar
 
 #[test]
 fn gpu_ir_under_sloshing_water_matches_the_cpu() {
-    let Some(ctx) = gpu() else { return };
+    let ctx = gpu_or_skip!();
     // The m = 1 mode 4 mm high at the wall: slopes to ~0.1 and curvatures of a few 1/m.
     let lit = uniform_light(&ctx, sloshing(kinect_mug_water_qvga(), 4.0, 0.7));
     let width = lit.scene.sensor.as_ref().unwrap().rig.ir.intrinsics.width;
@@ -866,4 +883,41 @@ fn gpu_ir_under_sloshing_water_matches_the_cpu() {
     );
     assert!(max <= 1e-3, "max {max}");
     assert!(mean <= 1e-4, "mean {mean}");
+}
+
+/// The paper-scale tests of this file: they run with `LIQUIDSIM_FULL_TESTS=1`
+/// (`LIQUIDSIM_FULL_TESTS=1 cargo test --test it paper_scale`) and otherwise skip with a notice.
+mod paper_scale {
+    #[test]
+    fn a_gpu_sequence_equals_its_frames_captured_one_by_one() {
+        skip_unless_full!();
+        let ctx = gpu_or_skip!();
+        super::a_gpu_sequence_equals_its_frames_captured_one_by_one_at(&ctx, "");
+    }
+
+    #[test]
+    fn a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one() {
+        skip_unless_full!();
+        let ctx = gpu_or_skip!();
+        super::a_gpu_sensor_moved_to_the_next_frames_world_equals_a_fresh_one_at(&ctx, "");
+    }
+
+    #[test]
+    fn gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface() {
+        skip_unless_full!();
+        let ctx = gpu_or_skip!();
+        super::gpu_sensor_frames_match_the_cpu_across_a_sloshing_surface_at(&ctx, "");
+    }
+
+    #[test]
+    fn gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes() {
+        skip_unless_full!();
+        super::gpu_sensor_frames_match_the_cpu_on_the_shipped_scenes();
+    }
+
+    #[test]
+    fn gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes() {
+        skip_unless_full!();
+        super::gpu_rgb_frames_match_the_cpu_on_the_shipped_scenes();
+    }
 }

@@ -764,7 +764,7 @@ fn layer_report(top: &Graph, layers: &[&[&str]], allowed: &[(&str, &str)]) -> Ve
     }
     for m in unknown {
         failures.push(format!(
-            "top-level module `{m}` is not in the layer table of tests/module_layers.rs (and docs/architecture.md): give it a layer"
+            "top-level module `{m}` is not in the layer table of tests/it/module_layers.rs (and docs/architecture.md): give it a layer"
         ));
     }
     failures
