@@ -336,13 +336,13 @@ fn no_shader_file_writes_the_contract_by_hand() {
 
 /// The submodules of `gpu`, bottom to top: each may use only those before it.
 const GPU_LAYERS: [(&str, &str); 7] = [
-    ("layout", include_str!("../src/gpu/layout.rs")),
-    ("shaders", include_str!("../src/gpu/shaders.rs")),
-    ("kernels", include_str!("../src/gpu/kernels.rs")),
-    ("device", include_str!("../src/gpu/device.rs")),
-    ("world", include_str!("../src/gpu/world.rs")),
-    ("sensor", include_str!("../src/gpu/sensor.rs")),
-    ("rgb", include_str!("../src/gpu/rgb.rs")),
+    ("layout", include_str!("../../src/gpu/layout.rs")),
+    ("shaders", include_str!("../../src/gpu/shaders.rs")),
+    ("kernels", include_str!("../../src/gpu/kernels.rs")),
+    ("device", include_str!("../../src/gpu/device.rs")),
+    ("world", include_str!("../../src/gpu/world.rs")),
+    ("sensor", include_str!("../../src/gpu/sensor.rs")),
+    ("rgb", include_str!("../../src/gpu/rgb.rs")),
 ];
 
 /// The sibling modules `source` uses (`super::x` or `crate::gpu::x` outside comments).
