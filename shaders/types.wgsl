@@ -1,5 +1,5 @@
 // Mirrors src/gpu_types.rs field for field: every struct has the same size and member offsets as
-// its #[repr(C)] twin (checked by tests/wgsl.rs through naga's layouter). The material and light
+// its #[repr(C)] twin (checked by tests/it/wgsl.rs through naga's layouter). The material and light
 // kinds, the media's indices and the label ids (MATERIAL_*, LIGHT_*, MEDIUM_*, LABEL_*) come from
 // gpu_types.rs and geometry::Label through the prelude that gpu::shaders generates.
 

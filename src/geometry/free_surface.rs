@@ -151,7 +151,7 @@ pub const AXISYMMETRY_TOLERANCE: f32 = 0.02;
 
 /// Rings between the centre and the contact line of a wavy surface's mesh: about 1.7 mm apart
 /// in a 4 cm cup, where the chord error of the m = 1 mode is about 0.6 µm per mm of its height at
-/// the wall (2.5 µm at most for 4 mm, measured by tests/free_surface_precision.rs).
+/// the wall (2.5 µm at most for 4 mm, measured by tests/it/free_surface_precision.rs).
 const WAVE_RINGS: usize = 24;
 
 /// The container split at the free surface plus the free surface mesh.

@@ -122,7 +122,7 @@ fn pipeline(
 /// [`GROUP_SIDE`]² on real GPUs. On software adapters one invocation per workgroup: Mesa 22.3's
 /// llvmpipe (lavapipe, GL llvmpipe) runs the invocations of a workgroup as SIMD lanes and
 /// corrupts the dynamically indexed traversal stack when their rays diverge, which showed up as
-/// whole 8x8 blocks of wrong shadow rays in `tests/gpu_equivalence.rs`; with one lane the kernels
+/// whole 8x8 blocks of wrong shadow rays in `tests/it/gpu_equivalence.rs`; with one lane the kernels
 /// agree with the CPU.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TraceGroup {

@@ -4,7 +4,7 @@
 //! wgpu bind-group layouts ([`BindGroup::layout_entries`]), the bind groups the passes build
 //! ([`BindGroup::entries`]) and the WGSL `@group(g) @binding(b) var …` declarations of every
 //! shader module ([`BindGroup::wgsl`], through `gpu::shaders`) are all made from it, so a binding
-//! number, an access mode or a buffer's place exists once. `tests/wgsl.rs` parses each composed
+//! number, an access mode or a buffer's place exists once. `tests/it/wgsl.rs` parses each composed
 //! module with naga and checks its globals against this table.
 //!
 //! | group | tracing kernels (`sensor.wgsl`) | block matcher | RGB camera |

@@ -1,6 +1,6 @@
 //! The GPU backend: the CPU tracer's sensor passes (ground truth, IR image, `ideal` depth and
 //! block matching) as WGSL compute kernels through wgpu. The CPU path is the oracle; every kernel
-//! mirrors a CPU function named in its comment, and `tests/gpu_equivalence.rs` holds them to it.
+//! mirrors a CPU function named in its comment, and `tests/it/gpu_equivalence.rs` holds them to it.
 //!
 //! Adapter choice: `WGPU_BACKEND` (e.g. `vulkan`) restricts the backends wgpu enumerates and
 //! `WGPU_ADAPTER_NAME` picks an adapter by a case-insensitive substring of its name; otherwise a
@@ -12,7 +12,7 @@
 //! [`shaders`] (the WGSL modules and their generated prelude) → [`kernels`] (layouts and
 //! pipelines) → [`device`] (the open device, its kernels built once) → [`world`] (the uploaded
 //! World, buffer helpers) → [`sensor`] → [`rgb`]; this file (backend choice) uses them.
-//! `tests/wgsl.rs` fails when a submodule uses one above it.
+//! `tests/it/wgsl.rs` fails when a submodule uses one above it.
 
 pub mod device;
 pub mod kernels;

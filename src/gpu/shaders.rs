@@ -10,7 +10,7 @@
 //! writes it into each module:
 //!
 //! - the **struct layouts**: `gpu_types.rs` and `shaders/types.wgsl`, field for field (WGSL
-//!   cannot be generated from `#[repr(C)]`; sizes and offsets are checked by `tests/wgsl.rs`);
+//!   cannot be generated from `#[repr(C)]`; sizes and offsets are checked by `tests/it/wgsl.rs`);
 //! - the **bindings**: every `@group(g) @binding(b) var …` comes from the table of
 //!   [`super::layout`] (the `shaders/` files declare none);
 //! - the **constants** of [`SHARED_CONSTANTS`], by the same name on both sides:
@@ -39,11 +39,11 @@
 //! `depth::block_match`); and the literals of a mirrored formula that the Rust side writes inline
 //! too (the PCG multipliers, 2⁻²⁴, the 10-bit full scale 1023, the solvers' iteration counts and
 //! tolerances, the stratification primes, the 8 interfaces of `sensor::ideal_depth`, the sRGB curve):
-//! they are the mirrored code itself, held to the CPU by `tests/gpu_equivalence.rs`. The GPU's
+//! they are the mirrored code itself, held to the CPU by `tests/it/gpu_equivalence.rs`. The GPU's
 //! Fermat solver has its own f32 step and tolerances (`free_surface.wgsl`), not the CPU's f64
 //! ones.
 //!
-//! `tests/wgsl.rs` parses every composed module with naga and checks each constant's value and
+//! `tests/it/wgsl.rs` parses every composed module with naga and checks each constant's value and
 //! each global's group, binding and access against these tables, and that no `shaders/` file
 //! declares a constant or binding of the contract by hand.
 

@@ -25,7 +25,7 @@
 //! The product keeps Landau's mean and variance: (1 + C²_Landau) = (1 + C²_projector)·(1 + C²_frame),
 //! C²_Landau = 1/4.54. Nothing we have measures the split; `speckle_contrast` (default 0.25) is
 //! calibrated so that the block-matched depth of a white wall at 0.6–3 m has Nguyen, Izadi &
-//! Lovell's (2012) axial noise (geometric mean of the ratio ≈ 1; `tests/block_matching.rs`).
+//! Lovell's (2012) axial noise (geometric mean of the ratio ≈ 1; `tests/it/block_matching.rs`).
 //! With all of Landau's spread per frame (0.469) the simulated depth is about twice as noisy as
 //! the device at 2–3 m.
 //!

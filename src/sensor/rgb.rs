@@ -514,7 +514,7 @@ fn shade_diffuse(
     // above the liquid hides it. By étendue (n² cos θ dω is conserved) the radiance in the liquid
     // is (n_here/n_far)² times the sky's, which the caller's (n_camera/n_here)² cancels exactly:
     // neither is applied. Under a flat surface and a uniform sky this gives the Snell window's
-    // π L (1 − R̄) (tests/rgb_radiometry.rs).
+    // π L (1 − R̄) (tests/it/rgb_radiometry.rs).
     let (u1, u2) = stratum.cell(0, 1, 23, rng);
     let wi = cosine_sample(s.ns, u1, u2);
     let mut environment = Vec3::ZERO;

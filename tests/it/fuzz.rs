@@ -1,5 +1,5 @@
 //! Fuzzing that stays, on stable Rust: mutation fuzzing of the four parsers that read files a user
-//! (or an attacker) hands to liquidsim, run by plain `cargo test --test fuzz`.
+//! (or an attacker) hands to liquidsim, run by plain `cargo test --test it fuzz`.
 //!
 //! Targets: `scene` ([`liquidsim::scene::load`]: parse, validate, compile; never render), `sweep`
 //! ([`Sweep::load`] and the expansion of its first and last sample), `gltf`

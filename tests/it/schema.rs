@@ -1,5 +1,5 @@
 //! The published JSON Schemas (`docs/schema/`): they are the record types' schemas (regenerate
-//! with `LIQUIDSIM_BLESS=1 cargo test --test schema`), and every JSON file that `render`,
+//! with `LIQUIDSIM_BLESS=1 cargo test --test it schema`), and every JSON file that `render`,
 //! `sequence`, `dataset` and both evaluations write validates against them, checked by an
 //! independent validator (the `jsonschema` crate). Renders are tiny (32x24 to 160x120, one
 //! sample per pixel, ideal depth).
@@ -19,7 +19,7 @@ fn validator(name: &str) -> jsonschema::Validator {
     let path = schema_dir().join(name);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
         panic!(
-            "{}: {e} (run LIQUIDSIM_BLESS=1 cargo test --test schema)",
+            "{}: {e} (run LIQUIDSIM_BLESS=1 cargo test --test it schema)",
             path.display()
         )
     });
@@ -103,7 +103,7 @@ fn the_published_schemas_are_the_record_types_schemas() {
     }
     assert!(
         stale.is_empty(),
-        "docs/schema/{{{}}} differ from the record types: regenerate with LIQUIDSIM_BLESS=1 cargo test --test schema",
+        "docs/schema/{{{}}} differ from the record types: regenerate with LIQUIDSIM_BLESS=1 cargo test --test it schema",
         stale.join(",")
     );
 }
