@@ -809,11 +809,7 @@ fn the_modules_form_no_cycle_and_go_down_the_layers() {
     // No exceptions: every cycle and every edge up the layers fails.
     let (mut failures, known) = cycle_report(&graphs, &[]);
     let empty = Graph::new();
-    failures.extend(layer_report(
-        graphs.get("").unwrap_or(&empty),
-        LAYERS,
-        &[],
-    ));
+    failures.extend(layer_report(graphs.get("").unwrap_or(&empty), LAYERS, &[]));
     assert!(known.is_empty());
     assert!(
         failures.is_empty(),

@@ -9,10 +9,10 @@
 mod figures;
 
 use super::stats::mean_std;
-use crate::io::output_dir::{OutputDir, OutputKind};
 use crate::estimate::fill::depth_model::DepthObservation;
 use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
 use crate::estimate::sensor_files;
+use crate::io::output_dir::{OutputDir, OutputKind};
 use crate::records::{
     dataset::{DatasetEntry, ManifestEntry},
     meta::MetaSummary,

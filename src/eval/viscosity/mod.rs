@@ -10,12 +10,12 @@
 
 mod figures;
 
-use crate::io::output_dir::{OutputDir, OutputKind};
 use crate::estimate::sensor_files::{read_text, MAX_TABLE_BYTES};
 use crate::estimate::viscosity::{
     self, models, models::RegressionSelection, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal,
     Trial, ViscosityModel, TRIGGER_RHO,
 };
+use crate::io::output_dir::{OutputDir, OutputKind};
 use crate::records::{dataset::ManifestEntry, sequence::SequenceEntry};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
