@@ -552,8 +552,8 @@ fn a_sloshing_water_sequence_renders_rgb_alike_on_both_backends() {
     };
     let out = |name: &str| dir.path().join(name);
     let load = || liquidsim::scene::load(&path, &Default::default()).unwrap();
-    render_sequence(&mut load(), &path, &out("cpu"), &opts, None, &|| {}).unwrap();
-    render_sequence(&mut load(), &path, &out("gpu"), &opts, Some(&ctx), &|| {}).unwrap();
+    render_sequence(&load(), &path, &out("cpu"), &opts, None, &|| {}).unwrap();
+    render_sequence(&load(), &path, &out("gpu"), &opts, Some(&ctx), &|| {}).unwrap();
     let rgb = |side: &str, k: usize| {
         image::open(out(side).join(format!("frames/{k:05}/rgb.png")))
             .unwrap()
@@ -610,8 +610,8 @@ fn a_sloshing_water_sequence_renders_alike_on_both_backends() {
     };
     let out = |name: &str| dir.path().join(name);
     let load = || liquidsim::scene::load(&path, &Default::default()).unwrap();
-    render_sequence(&mut load(), &path, &out("cpu"), &opts, None, &|| {}).unwrap();
-    render_sequence(&mut load(), &path, &out("gpu"), &opts, Some(&ctx), &|| {}).unwrap();
+    render_sequence(&load(), &path, &out("cpu"), &opts, None, &|| {}).unwrap();
+    render_sequence(&load(), &path, &out("gpu"), &opts, Some(&ctx), &|| {}).unwrap();
     let (mut either, mut equal, mut moved) = (0usize, 0usize, 0usize);
     let first = read_depth_exr(&out("cpu").join("frames/00000/depth.exr"))
         .unwrap()
