@@ -16,7 +16,7 @@ use super::sweep::{SampleSpec, Sweep};
 use crate::gpu::GpuContext;
 use crate::io::output_dir::{self, OutputDir, OutputKind};
 use crate::pipeline::{self, BackendRecord};
-use crate::records::dataset::{DatasetRecord, ManifestLine, ManifestPush};
+use crate::records::dataset::{DatasetEntry, DatasetRecord, ManifestLine, ManifestPush};
 use crate::records::meta::SequenceSummary;
 use crate::records::sequence::PushRecord;
 use crate::records::{tidy_json, FormatVersion};
@@ -73,17 +73,26 @@ pub fn is_complete(dir: &Path) -> bool {
     dir.join("meta.json").is_file()
 }
 
-/// The identity record of a dataset folder (`dataset.json`, [`DatasetRecord`]), as JSON.
-fn identity(sweep: &Sweep) -> Value {
-    let record = DatasetRecord {
+/// The identity record of a dataset folder (`dataset.json`, [`DatasetRecord`]).
+fn identity(sweep: &Sweep) -> DatasetRecord {
+    DatasetRecord {
         format_version: FormatVersion,
         liquidsim_version: env!("CARGO_PKG_VERSION").to_string(),
         sweep: sweep.desc.sweep.name.clone(),
         sweep_hash: sweep.hash.clone(),
         samples: sweep.len(),
-    };
-    // Plain strings and integers: serialising cannot fail.
-    serde_json::to_value(record).unwrap_or_default()
+    }
+}
+
+/// A field of a read `dataset.json` as JSON shows it in a message (`"name"`, or `null` when
+/// absent).
+fn shown(field: &Option<String>) -> String {
+    serde_json::to_string(field).unwrap_or_default()
+}
+
+/// Reads `dataset.json` at `path` (`text`) as a [`DatasetEntry`].
+fn read_identity(path: &Path, text: &str, what: &str) -> Result<DatasetEntry> {
+    serde_json::from_str(text).with_context(|| format!("{}: {what}", path.display()))
 }
 
 /// Claims `out` for `sweep`: creates it with `dataset.json`, or checks that the one there
@@ -95,17 +104,17 @@ fn claim(out: &Path, sweep: &Sweep) -> Result<()> {
     let ours = identity(sweep);
     match fs::read_to_string(&id_path) {
         Ok(text) => {
-            let theirs: Value = serde_json::from_str(&text).with_context(|| {
-                format!("{}: not a liquidsim dataset record", id_path.display())
-            })?;
-            if theirs["sweep_hash"] != ours["sweep_hash"] || theirs["sweep"] != ours["sweep"] {
+            let theirs = read_identity(&id_path, &text, "not a liquidsim dataset record")?;
+            if theirs.sweep_hash.as_deref() != Some(ours.sweep_hash.as_str())
+                || theirs.sweep.as_deref() != Some(ours.sweep.as_str())
+            {
                 bail!(
                     "{} holds another sweep's dataset ({} {}); this sweep is {} {}: choose another --out",
                     out.display(),
-                    theirs["sweep"],
-                    theirs["sweep_hash"],
-                    ours["sweep"],
-                    ours["sweep_hash"]
+                    shown(&theirs.sweep),
+                    shown(&theirs.sweep_hash),
+                    shown(&Some(ours.sweep.clone())),
+                    shown(&Some(ours.sweep_hash.clone()))
                 );
             }
             Ok(())
@@ -118,7 +127,9 @@ fn claim(out: &Path, sweep: &Sweep) -> Result<()> {
                     out.display()
                 );
             }
-            write_atomically(&id_path, &(serde_json::to_string_pretty(&ours)? + "\n"))
+            // Through `tidy_json`: the keys sorted, as every record liquidsim writes.
+            let text = serde_json::to_string_pretty(&tidy_json(&ours)?)? + "\n";
+            write_atomically(&id_path, &text)
         }
         Err(e) => Err(e).with_context(|| format!("cannot read {}", id_path.display())),
     }
@@ -493,11 +504,11 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(u64, u64)> {
     let Some((target, others)) = dirs.split_first() else {
         bail!("dataset merge needs at least one folder");
     };
-    let read_id = |d: &Path| -> Result<Value> {
+    let read_id = |d: &Path| -> Result<DatasetEntry> {
         let p = d.join("dataset.json");
         let text = fs::read_to_string(&p)
             .with_context(|| format!("{}: not a dataset folder (no dataset.json)", d.display()))?;
-        serde_json::from_str(&text).with_context(|| format!("{}: damaged", p.display()))
+        read_identity(&p, &text, "damaged")
     };
     let id = read_id(target)?;
     for d in others {
@@ -507,10 +518,10 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(u64, u64)> {
                 "{} and {} hold different sweeps ({} {} vs {} {})",
                 target.display(),
                 d.display(),
-                id["sweep"],
-                id["sweep_hash"],
-                theirs["sweep"],
-                theirs["sweep_hash"]
+                shown(&id.sweep),
+                shown(&id.sweep_hash),
+                shown(&theirs.sweep),
+                shown(&theirs.sweep_hash)
             );
         }
     }
@@ -594,7 +605,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(u64, u64)> {
             fs::remove_file(target.join(&name))?;
         }
     }
-    Ok((lines.len() as u64, id["samples"].as_u64().unwrap_or(0)))
+    Ok((lines.len() as u64, id.samples.unwrap_or(0)))
 }
 
 /// Copies a sample folder (when a rename crosses file systems), through a temporary name.

@@ -92,10 +92,15 @@ pub struct ManifestPush {
     pub direction_deg: f32,
 }
 
-/// `dataset.json` as `inspect` and `eval` read it: the fields of [`DatasetRecord`] they show,
-/// absent or null as `None` (a damaged record is still inspected); others are ignored.
+/// `dataset.json` as `inspect`, `eval` and the dataset generator (claiming a folder, `dataset
+/// merge`) read it: the fields of [`DatasetRecord`], absent or null as `None` (a damaged record is
+/// still inspected); others are ignored.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 pub struct DatasetEntry {
+    /// See [`DatasetRecord::format_version`].
+    pub format_version: Option<u64>,
+    /// See [`DatasetRecord::liquidsim_version`].
+    pub liquidsim_version: Option<String>,
     /// See [`DatasetRecord::sweep`].
     pub sweep: Option<String>,
     /// See [`DatasetRecord::sweep_hash`].
@@ -215,6 +220,8 @@ mod tests {
         assert_eq!(
             read,
             DatasetEntry {
+                format_version: Some(u64::from(DATASET_VERSION)),
+                liquidsim_version: Some("0.1.0".into()),
                 sweep: Some("paper".into()),
                 sweep_hash: Some("ab12".into()),
                 samples: Some(8),
