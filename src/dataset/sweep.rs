@@ -12,7 +12,7 @@
 //! containers = [{ kind = "mug" }]          # [container] tables
 //! liquids = ["water", "milk"]
 //! fill_fractions = [0.5, 1.0]              # or { uniform = [0.2, 1.0], count = 4 }
-//! lighting = [{ name = "dim", light = [{ kind = "point", position_m = [0.3, -0.2, 0.9], intensity = [0.8, 0.8, 0.8] }] }]
+//! lighting = [{ name = "dim", light = [{ kind = "point", position_m = [0.3, -0.2, 0.9], intensity_w_sr = [0.8, 0.8, 0.8] }] }]
 //! sensor_profiles = ["kinect_v1"]
 //! runs = 2
 //! views_per_run = 3
