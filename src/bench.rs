@@ -183,6 +183,7 @@ pub fn run_sensor(scene_path: &Path, runs: u32, backend: Backend) -> Result<Sens
             &sensor.rig,
             &sensor.pattern,
             &one_spp,
+            0,
         );
         ir_only = ir_only.min(start.elapsed().as_secs_f64());
         let depth = crate::depth::block_match::depth(

@@ -36,13 +36,15 @@ pub struct GpuRgb<'c> {
 }
 
 impl<'c> GpuRgb<'c> {
-    /// Uploads `world` and the liquid's free `surface` (if any) for `camera` with `settings`.
+    /// Uploads `world` and the liquid's free `surface` (if any) for `camera` with `settings`;
+    /// `frame` is the frame index of the renders (the noise key) until `set_world` names another.
     pub fn new(
         ctx: &'c GpuContext,
         world: &World,
         surface: Option<&FreeSurface>,
         camera: &PinholeCamera,
         settings: &RgbSettings,
+        frame: u32,
     ) -> Result<GpuRgb<'c>, GpuError> {
         let k = camera.intrinsics;
         check_dispatch(ctx, k.width, k.height)?;
@@ -53,7 +55,7 @@ impl<'c> GpuRgb<'c> {
             environment: world.environment,
             spp: settings.spp.max(1),
             seed: settings.seed,
-            frame: settings.frame,
+            frame,
             max_bounces: settings.max_bounces,
             exposure: settings.exposure,
             noise_read_std: settings.noise_read_std,

@@ -165,7 +165,8 @@ impl<'c> GpuSensor<'c> {
         sensor: &StructuredLight,
         surface: Option<&FreeSurface>,
     ) -> Result<GpuSensor<'c>, GpuError> {
-        let params = sensor_params(sensor, surface, sensor.ir.frame)?;
+        // Frame 0 until `capture` names the frame it renders.
+        let params = sensor_params(sensor, surface, 0)?;
         let k = sensor.rig.ir.intrinsics;
         let pixels = k.width as u64 * k.height as u64;
         check_dispatch(ctx, k.width, k.height)?;

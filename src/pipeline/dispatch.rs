@@ -6,7 +6,7 @@ use crate::gpu::rgb::GpuRgb;
 use crate::gpu::sensor::GpuSensor;
 use crate::gpu::{GpuContext, GpuError};
 use crate::scene::Scene;
-use crate::sensor::rgb::{self, RayCounter, RgbSettings};
+use crate::sensor::rgb::{self, RayCounter};
 use crate::sensor::structured_light::{SensorFrame, StructuredLight};
 use crate::sensor::{Frame, SceneFrame};
 use rayon::prelude::*;
@@ -112,7 +112,8 @@ pub fn render_rgb_on(
         frame.world,
         frame.surface,
         &scene.camera,
-        &frame_settings(&scene.rgb, &frame),
+        &scene.rgb,
+        frame.index,
     )?
     .render(on_row)?;
     Ok((
@@ -142,14 +143,6 @@ pub fn render_sensor(
         }
         None => sensor_on_cpu(sensor, &frame),
     }))
-}
-
-/// The RGB settings of `frame`: the scene's, keyed by the frame's index.
-fn frame_settings(settings: &RgbSettings, frame: &SceneFrame) -> RgbSettings {
-    RgbSettings {
-        frame: frame.index,
-        ..*settings
-    }
 }
 
 /// One capture of `frame` on the GPU's sensor `kernels` (whose world is already `frame`'s);
@@ -228,7 +221,8 @@ impl<'a> FrameRenderer<'a> {
                 frame.world,
                 frame.surface,
                 &self.scene.camera,
-                &frame_settings(&self.scene.rgb, frame),
+                &self.scene.rgb,
+                frame.index,
             )?,
         };
         self.gpu_rgb.insert(kernels).render(&|| {})

@@ -254,7 +254,6 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
     let rgb = RgbSettings {
         spp: desc.render.spp,
         seed: desc.render.seed,
-        frame: 0,
         max_bounces: desc.render.max_bounces,
         exposure: within("camera.exposure", c.exposure, EXPOSURE, "")?,
         noise_read_std: within("camera.noise_read_std", c.noise_read_std, 0.0..=1.0, "")?,

@@ -56,8 +56,6 @@ pub struct IrSettings {
     pub spp: u32,
     /// Seed of the noise.
     pub seed: u32,
-    /// Frame index (part of the noise key).
-    pub frame: u32,
     /// Value, 10-bit units, of a full-intensity dot on a white (albedo 1) surface facing the
     /// projector at 1 m.
     pub peak_at_1m: f32,
@@ -201,17 +199,18 @@ pub fn cell_centre(s: u32, spp: u32) -> (f32, f32) {
     ((cx as f32 + 0.5) / nx as f32, (cy as f32 + 0.5) / ny as f32)
 }
 
-/// Renders the IR image of frame `settings.frame`.
+/// Renders the IR image of frame `frame` (the frame index is part of the noise key).
 pub fn render(
     world: &World,
     surface: Option<&FreeSurface>,
     rig: &Rig,
     pattern: &Pattern,
     settings: &IrSettings,
+    frame: u32,
 ) -> IrImage {
     let factors = settings
         .noise
-        .then(|| frame_dot_factors(pattern.dots(), settings, settings.frame));
+        .then(|| frame_dot_factors(pattern.dots(), settings, frame));
     render_with(
         world,
         surface,
@@ -219,7 +218,7 @@ pub fn render(
         pattern,
         settings,
         factors.as_deref(),
-        settings.noise,
+        settings.noise.then_some(frame),
     )
 }
 
@@ -241,12 +240,12 @@ pub fn render_reference(
         pattern,
         settings,
         factors.as_deref(),
-        false,
+        None,
     )
 }
 
-/// The IR image with each dot scaled by `factors` (none: every dot whole) and, when `detector`,
-/// Landau's detector noise.
+/// The IR image with each dot scaled by `factors` (none: every dot whole) and, with
+/// `detector_noise_frame`, Landau's detector noise keyed by that frame index.
 fn render_with(
     world: &World,
     surface: Option<&FreeSurface>,
@@ -254,7 +253,7 @@ fn render_with(
     pattern: &Pattern,
     settings: &IrSettings,
     factors: Option<&[f32]>,
-    detector: bool,
+    detector_noise_frame: Option<u32>,
 ) -> IrImage {
     let k = rig.ir.intrinsics;
     let (width, spp) = (k.width as usize, settings.spp as usize);
@@ -286,9 +285,8 @@ fn render_with(
                         sum += radiance_along(world, surface, rig, pattern, settings, factors, dir);
                     }
                     let clean = sum / settings.spp as f32;
-                    *out = if detector {
-                        let mut rng =
-                            SampleRng::new(settings.seed, settings.frame, pixel, stream::IR_NOISE);
+                    *out = if let Some(frame) = detector_noise_frame {
+                        let mut rng = SampleRng::new(settings.seed, frame, pixel, stream::IR_NOISE);
                         add_detector_noise(clean, &mut rng)
                     } else {
                         clean.clamp(0.0, 1023.0)
@@ -338,7 +336,6 @@ mod tests {
         IrSettings {
             spp: 1,
             seed: 7,
-            frame: 0,
             peak_at_1m: 2000.0,
             ambient: 20.0,
             noise: true,
@@ -383,14 +380,7 @@ mod tests {
         // The device's: the same for every frame and render seed, another pattern seed changes it.
         assert_eq!(
             fixed,
-            projector_dot_factors(
-                30_000,
-                &IrSettings {
-                    seed: 99,
-                    frame: 5,
-                    ..s
-                }
-            )
+            projector_dot_factors(30_000, &IrSettings { seed: 99, ..s })
         );
         let other = projector_dot_factors(
             30_000,

@@ -41,8 +41,6 @@ pub struct RgbSettings {
     pub spp: u32,
     /// Seed of every random number.
     pub seed: u32,
-    /// Frame index within a sequence (part of the random stream key).
-    pub frame: u32,
     /// Longest chain of specular bounces per path.
     pub max_bounces: u32,
     /// Linear scale from radiance to sensor value.
@@ -84,10 +82,6 @@ pub fn render(
     on_row: &(dyn Fn() + Sync),
 ) -> Frame {
     let (world, surface) = (frame.world, frame.surface);
-    let settings = &RgbSettings {
-        frame: frame.index,
-        ..*settings
-    };
     let k = camera.intrinsics;
     let (w, h) = (k.width as usize, k.height as usize);
     let rows: Vec<Row> = (0..h)
@@ -101,7 +95,7 @@ pub fn render(
                 let pixel = (v * w + u) as u32;
                 let mut sum = Vec3::ZERO;
                 for s in 0..settings.spp {
-                    let mut rng = SampleRng::new(settings.seed, settings.frame, pixel, s);
+                    let mut rng = SampleRng::new(settings.seed, frame.index, pixel, s);
                     let (du, dv) = stratified(s, settings.spp, &mut rng);
                     let dir = camera.ray_direction(u as f32 - 0.5 + du, v as f32 - 0.5 + dv);
                     let stratum = Stratum {
@@ -120,7 +114,7 @@ pub fn render(
                     );
                 }
                 let linear = sum / settings.spp as f32 * settings.exposure;
-                rgb.push(encode_pixel(linear, settings, pixel));
+                rgb.push(encode_pixel(linear, settings, frame.index, pixel));
                 let (z, label) = ground_truth(world, camera, u as f32, v as f32);
                 local_rays += 1;
                 depth.push(z);
@@ -652,11 +646,12 @@ pub fn cosine_sample(n: Vec3, u1: f32, u2: f32) -> Vec3 {
     (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u1).max(0.0).sqrt()).normalize()
 }
 
-/// Applies exposure-scaled sensor noise and the sRGB curve to a linear pixel value.
-fn encode_pixel(linear: Vec3, settings: &RgbSettings, pixel: u32) -> [u8; 3] {
+/// Applies exposure-scaled sensor noise (keyed by `frame` and `pixel`) and the sRGB curve to a
+/// linear pixel value.
+fn encode_pixel(linear: Vec3, settings: &RgbSettings, frame: u32, pixel: u32) -> [u8; 3] {
     let mut c = linear;
     if settings.noise_read_std > 0.0 || settings.noise_shot_gain > 0.0 {
-        let mut rng = SampleRng::new(settings.seed, settings.frame, pixel, stream::RGB_NOISE);
+        let mut rng = SampleRng::new(settings.seed, frame, pixel, stream::RGB_NOISE);
         c = c.map(|x| {
             let var = settings.noise_read_std.powi(2) + settings.noise_shot_gain * x.max(0.0);
             x + var.sqrt() * rng.next_gaussian()

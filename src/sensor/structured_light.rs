@@ -156,7 +156,6 @@ impl StructuredLight {
         let ir = IrSettings {
             spp: desc.ir_spp,
             seed,
-            frame: 0,
             peak_at_1m: desc.peak_at_1m,
             ambient: desc.ambient_ir,
             noise: desc.ir_noise,
@@ -192,11 +191,14 @@ impl StructuredLight {
     /// Captures `frame` (its index keys the IR noise and the speckle).
     pub fn capture(&self, frame: &super::SceneFrame) -> SensorFrame {
         let (world, surface) = (frame.world, frame.surface);
-        let settings = IrSettings {
-            frame: frame.index,
-            ..self.ir
-        };
-        let ir = ir::render(world, surface, &self.rig, &self.pattern, &settings);
+        let ir = ir::render(
+            world,
+            surface,
+            &self.rig,
+            &self.pattern,
+            &self.ir,
+            frame.index,
+        );
         let depth = match self.rig.params.depth_mode {
             DepthMode::Ideal => ideal_depth::render(world, surface, &self.rig),
             DepthMode::BlockMatching => block_match::depth(

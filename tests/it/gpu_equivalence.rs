@@ -74,7 +74,7 @@ fn compare(ctx: &GpuContext, scene: &Scene) -> Agreement {
     let sl = scene.sensor.as_ref().unwrap();
     let cpu = sl.capture(&scene.rest_frame());
     let mut gpu = GpuSensor::new(ctx, &scene.world, sl, scene.surface.as_ref()).unwrap();
-    let g = gpu.capture(sl.ir.frame).unwrap();
+    let g = gpu.capture(0).unwrap();
     let k = sl.rig.ir.intrinsics;
     let n = (k.width * k.height) as usize;
     let (mut gt_close, mut labels_equal) = (0usize, 0usize);
@@ -222,6 +222,7 @@ fn compare_rgb(name: &str, ctx: &GpuContext, scene: &Scene) -> RgbAgreement {
         scene.surface.as_ref(),
         &scene.camera,
         &scene.rgb,
+        0,
     )
     .unwrap();
     let gpu = kernel.render(&|| {}).unwrap();
@@ -319,7 +320,7 @@ fn gpu_rgb_frames_match_the_cpu_under_a_sloshing_surface() {
         &|| {},
     );
     let kernel = |surface: Option<&FreeSurface>| {
-        GpuRgb::new(&ctx, &scene.world, surface, &scene.camera, &scene.rgb)
+        GpuRgb::new(&ctx, &scene.world, surface, &scene.camera, &scene.rgb, 0)
             .unwrap()
             .render(&|| {})
             .unwrap()
@@ -346,7 +347,7 @@ fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
     let first = sloshing(common::load(&path, 48, 36, 1), 3.0, 0.0);
     let second = sloshing(common::load(&path, 48, 36, 1), -2.0, 1.2);
     let fresh = |s: &Scene| {
-        GpuRgb::new(&ctx, &s.world, s.surface.as_ref(), &s.camera, &s.rgb)
+        GpuRgb::new(&ctx, &s.world, s.surface.as_ref(), &s.camera, &s.rgb, 0)
             .unwrap()
             .render(&|| {})
             .unwrap()
@@ -357,12 +358,13 @@ fn a_gpu_rgb_camera_moved_to_the_next_frames_surface_equals_a_fresh_one() {
         first.surface.as_ref(),
         &first.camera,
         &first.rgb,
+        0,
     )
     .unwrap();
     let before = moved.render(&|| {}).unwrap();
     for next in [&second, &flat] {
         moved
-            .set_world(&next.world, next.surface.as_ref(), next.rgb.frame)
+            .set_world(&next.world, next.surface.as_ref(), 0)
             .unwrap();
         let after = moved.render(&|| {}).unwrap();
         assert_eq!(after.rgb, fresh(next).rgb);

@@ -482,6 +482,7 @@ fn cpu_ir(scene: &Scene) -> IrImage {
         &sl.rig,
         &sl.pattern,
         &sl.ir,
+        0,
     )
 }
 
@@ -790,7 +791,7 @@ fn gpu_ir_pixels_under_flat_water_equal_the_oracle() {
         let mut gpu =
             liquidsim::gpu::sensor::GpuSensor::new(&ctx, &scene.world, sl, scene.surface.as_ref())
                 .unwrap();
-        let ir = gpu.capture(sl.ir.frame).unwrap().frame.ir;
+        let ir = gpu.capture(0).unwrap().frame.ir;
         check_against_oracle(&format!("GPU, {name}"), &compare_with_oracle(&scene, &ir));
     }
 }

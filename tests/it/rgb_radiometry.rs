@@ -395,7 +395,6 @@ fn settings(spp: u32) -> RgbSettings {
     RgbSettings {
         spp,
         seed: 7,
-        frame: 0,
         max_bounces: 8,
         exposure: 1.0,
         noise_read_std: 0.0,

@@ -249,6 +249,7 @@ fn ir_image_equals_the_per_pixel_oracle() {
         &sl.rig,
         &sl.pattern,
         &settings,
+        0,
     );
     let k = sl.rig.ir.intrinsics;
     let mut lit = 0;
