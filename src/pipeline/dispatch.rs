@@ -131,18 +131,7 @@ pub fn render_sensor(
     scene: &Scene,
     gpu: Option<&GpuContext>,
 ) -> Result<Option<SensorOutputs>, GpuError> {
-    let Some(sensor) = scene.sensor.as_ref() else {
-        return Ok(None);
-    };
-    let frame = scene.rest_frame();
-    Ok(Some(match gpu {
-        Some(ctx) => {
-            let start = Instant::now();
-            let mut kernels = GpuSensor::new(ctx, frame.world, sensor, frame.surface)?;
-            gpu_capture(&mut kernels, &frame, start)?
-        }
-        None => sensor_on_cpu(sensor, &frame),
-    }))
+    FrameRenderer::new(scene, gpu).sensor(&scene.rest_frame())
 }
 
 /// One capture of `frame` on the GPU's sensor `kernels` (whose world is already `frame`'s);
