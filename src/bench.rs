@@ -337,6 +337,10 @@ pub struct DatasetBench {
     pub samples_per_s: f64,
     /// Backend description.
     pub backend: String,
+    /// Where the time went, stage by stage ([`crate::profile`]), over all samples.
+    pub stages: Vec<crate::profile::StageTotal>,
+    /// Peak resident memory of the process at the end, MB (Linux; `None` elsewhere).
+    pub peak_rss_mb: Option<f64>,
 }
 
 /// Renders the first `samples` samples of the sweep at `sweep_path` into a scratch folder
@@ -363,6 +367,8 @@ pub fn run_dataset(sweep_path: &Path, samples: u64, backend: Backend) -> Result<
         samples: summary.rendered,
         samples_per_s: summary.samples_per_second(),
         backend: gpu.as_ref().map_or("cpu".to_string(), |g| g.describe()),
+        stages: summary.stages,
+        peak_rss_mb: peak_rss_mb(),
     })
 }
 
@@ -370,12 +376,15 @@ impl std::fmt::Display for DatasetBench {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "dataset {}: {} samples at {:.2} samples/s ({:.2} s per sample) on {}",
+            "dataset {}: {} samples at {:.2} samples/s ({:.2} s per sample) on {}, peak memory {}\n{}",
             self.sweep,
             self.samples,
             self.samples_per_s,
             1.0 / self.samples_per_s.max(1e-9),
-            self.backend
+            self.backend,
+            self.peak_rss_mb
+                .map_or("unknown".to_string(), |m| format!("{m:.0} MB")),
+            crate::profile::table(&self.stages, self.samples, "sample").trim_end()
         )
     }
 }
@@ -392,6 +401,8 @@ pub struct SequenceBench {
     pub size: (u32, u32),
     /// Depth mode of the scene as written.
     pub mode: &'static str,
+    /// Where the as-given CPU sequence's time went, stage by stage ([`crate::profile`]).
+    pub stages: Vec<crate::profile::StageTotal>,
     /// The same two sequences on the GPU, when one was selected: (adapter, as given, ideal).
     pub gpu: Option<(
         String,
@@ -447,7 +458,9 @@ pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<
         }
         r
     };
+    let before = crate::profile::snapshot();
     let as_given = run(&given, "given", None);
+    let stages = crate::profile::since(&before);
     let ideal_t = run(&ideal, "ideal", None);
     let on_gpu = gpu.as_ref().map(|ctx| {
         let g = run(&given, "gpu_given", Some(ctx));
@@ -464,6 +477,7 @@ pub fn run_sequence(scene_path: &Path, frames: u32, backend: Backend) -> Result<
         ideal: ideal_t?,
         size: (k.width, k.height),
         mode,
+        stages,
         gpu,
     })
 }
@@ -476,7 +490,14 @@ impl std::fmt::Display for SequenceBench {
             self.size.0, self.size.1, self.as_given.frames
         )?;
         writeln!(f, "  cpu {:<15} {}", self.mode, self.as_given)?;
-        write!(f, "  cpu {:<15} {}", "ideal", self.ideal)?;
+        writeln!(f, "  cpu {:<15} {}", "ideal", self.ideal)?;
+        write!(
+            f,
+            "  cpu {}, stage by stage:\n{}",
+            self.mode,
+            crate::profile::table(&self.stages, u64::from(self.as_given.frames), "frame")
+                .trim_end()
+        )?;
         if let Some((adapter, given, ideal)) = &self.gpu {
             write!(
                 f,

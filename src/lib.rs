@@ -48,7 +48,7 @@
 //! ## Layers
 //!
 //! The modules depend one way, bottom to top; a module uses only the layers below its own:
-//! leaves ([`rng`], [`optics`], [`input`], [`io`], [`validate`], [`records`], [`gpu_types`]) →
+//! leaves ([`rng`], [`optics`], [`input`], [`io`], [`validate`], [`records`], [`gpu_types`], [`profile`]) →
 //! [`geometry`] → [`world`] → [`trace`] → [`depth`] → [`sensor`] → [`slosh`] → [`scene`] →
 //! [`gpu`] → [`pipeline`] → [`dataset`] → [`estimate`] → [`eval`] → [`schema`], [`bench`](mod@bench). Each
 //! lower layer builds from parameters it owns (the sensor from its `[sensor]` table, the sloshing
@@ -83,6 +83,7 @@ pub mod input;
 pub mod io;
 pub mod optics;
 pub mod pipeline;
+pub mod profile;
 pub mod records;
 pub mod rng;
 pub mod scene;

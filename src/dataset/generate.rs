@@ -54,6 +54,9 @@ pub struct Summary {
     pub skipped: u64,
     /// Wall time of the rendering, seconds.
     pub seconds: f64,
+    /// Where the rendering's time went, stage by stage ([`crate::profile`]; the checks before
+    /// it not included).
+    pub stages: Vec<crate::profile::StageTotal>,
 }
 
 impl Summary {
@@ -206,18 +209,22 @@ pub fn preflight(sweep: &Sweep, yes: bool) -> Result<()> {
     }
     let views = sweep.desc.axes.views_per_run as u64;
     let per_combination = views * sweep.desc.axes.runs as u64;
-    let mut k = 0;
-    while k < n {
-        for index in [k, k + views - 1] {
-            sample_scene(sweep, &sweep.sample(index))?;
-        }
-        k += per_combination;
+    // In parallel (each compile is mostly serial); the first failing sample by index is the
+    // one reported.
+    use rayon::prelude::*;
+    let firsts: Vec<u64> = (0..n).step_by(per_combination.max(1) as usize).collect();
+    let first_error = firsts
+        .par_iter()
+        .flat_map_iter(|&k| [k, k + views - 1])
+        .map(|index| sample_scene(sweep, &sweep.sample(index)).map(|_| ()))
+        .find_first(|r| r.is_err());
+    if let Some(e) = first_error {
+        return e;
     }
     if let Some(opts) = sequence_options(sweep) {
         // Each trial draws its own push: check that none spills before rendering any. Each
         // check builds the trial's scene (its sensor's reference image included), about 0.1 s
         // each: in parallel, and the first failing trial by index is the one reported.
-        use rayon::prelude::*;
         let first_error = (0..n)
             .into_par_iter()
             .map(|index| -> Result<()> {
@@ -287,6 +294,7 @@ pub fn generate(
         sensor: if gpu.is_some() { "gpu" } else { "cpu" },
         adapter: gpu.map(|g| g.describe()),
     };
+    let before = crate::profile::snapshot();
     let start = Instant::now();
     for &k in &todo {
         render_sample(sweep, k, &opts.out, gpu, &record)
@@ -295,12 +303,14 @@ pub fn generate(
     }
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
+    let stages = crate::profile::since(&before);
     write_manifest(sweep, &opts.out, opts.shard)?;
     Ok(Summary {
         in_shard: mine.len() as u64,
         rendered: todo.len() as u64,
         skipped,
         seconds,
+        stages,
     })
 }
 

@@ -5,6 +5,7 @@ use crate::depth::DepthImage;
 use crate::gpu::rgb::GpuRgb;
 use crate::gpu::sensor::GpuSensor;
 use crate::gpu::{GpuContext, GpuError};
+use crate::profile::{timed, Stage};
 use crate::scene::Scene;
 use crate::sensor::rgb::{self, RayCounter};
 use crate::sensor::structured_light::{SensorFrame, StructuredLight};
@@ -87,7 +88,9 @@ fn render_rgb_frame(
 ) -> (Frame, RenderStats) {
     let counter = RayCounter::default();
     let start = Instant::now();
-    let image = rgb::render(frame, &scene.camera, &scene.rgb, &counter, on_row);
+    let image = timed(Stage::Rgb, || {
+        rgb::render(frame, &scene.camera, &scene.rgb, &counter, on_row)
+    });
     let stats = RenderStats {
         seconds: start.elapsed().as_secs_f64(),
         rays: counter.get(),
@@ -159,12 +162,14 @@ fn sensor_on_cpu(sensor: &StructuredLight, frame: &SceneFrame) -> SensorOutputs 
     let ir = &sensor.rig.ir;
     let k = ir.intrinsics;
     let world = frame.world;
-    let (depth_gt, labels): (Vec<f32>, Vec<u8>) = (0..k.height)
-        .into_par_iter()
-        .flat_map_iter(|v| {
-            (0..k.width).map(move |u| rgb::ground_truth(world, ir, u as f32, v as f32))
-        })
-        .unzip();
+    let (depth_gt, labels): (Vec<f32>, Vec<u8>) = timed(Stage::SensorTruth, || {
+        (0..k.height)
+            .into_par_iter()
+            .flat_map_iter(|v| {
+                (0..k.width).map(move |u| rgb::ground_truth(world, ir, u as f32, v as f32))
+            })
+            .unzip()
+    });
     SensorOutputs {
         frame: captured,
         depth_gt,

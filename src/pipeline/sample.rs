@@ -58,6 +58,24 @@ pub(super) fn write_sample_files(
     cloud: bool,
     backend: &BackendRecord,
 ) -> Result<()> {
+    crate::profile::timed(crate::profile::Stage::Write, || {
+        write_files_timed(
+            scene, scene_path, index, frame, sensor, file, cloud, backend,
+        )
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_files_timed(
+    scene: &Scene,
+    scene_path: &Path,
+    index: u32,
+    frame: &Frame,
+    sensor: Option<&SensorOutputs>,
+    file: &dyn Fn(&str) -> PathBuf,
+    cloud: bool,
+    backend: &BackendRecord,
+) -> Result<()> {
     let (w, h) = (frame.width, frame.height);
     // Every file goes into the folder and into `meta.json`'s map of which camera it belongs to.
     let mut files = BTreeMap::new();

@@ -268,9 +268,11 @@ impl Motion<'_> {
     fn moved(&self, k: usize) -> MovedFrame {
         let lap = Instant::now();
         let plan = &self.plan.plan;
-        let offset = plan.offset_at(self.plan.times[k]);
-        let surface = plan.surface(&self.amplitudes_at(k), offset);
-        let world = self.scene.world_at(&surface, offset);
+        let (world, surface) = crate::profile::timed(crate::profile::Stage::FrameMotion, || {
+            let offset = plan.offset_at(self.plan.times[k]);
+            let surface = plan.surface(&self.amplitudes_at(k), offset);
+            (self.scene.world_at(&surface, offset), surface)
+        });
         MovedFrame {
             world,
             surface,
@@ -409,6 +411,10 @@ struct DepthFrame {
 
 impl DepthFrame {
     fn write(self) -> Result<()> {
+        crate::profile::timed(crate::profile::Stage::Write, || self.write_timed())
+    }
+
+    fn write_timed(self) -> Result<()> {
         let d = &self.depth;
         formats::write_depth_exr(&self.dir.join("depth.exr"), d.width, d.height, &d.z)?;
         formats::write_json(&self.dir.join("meta.json"), &tidy_json(&self.meta)?)

@@ -130,7 +130,13 @@ fn point_m(field: &str, v: [f32; 3]) -> Result<Vec3, Invalid> {
 }
 
 /// Validates and compiles `desc`; relative paths resolve against `dir` (the scene's folder).
-pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene, Invalid> {
+pub fn compile(desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene, Invalid> {
+    crate::profile::timed(crate::profile::Stage::SceneCompile, || {
+        compile_timed(desc, dir, ov)
+    })
+}
+
+fn compile_timed(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene, Invalid> {
     let (w0, h0) = (desc.render.width_px, desc.render.height_px);
     in_range("render.width_px", w0, 1, 16384)?;
     in_range("render.height_px", h0, 1, 16384)?;
@@ -503,6 +509,7 @@ fn assemble_world(
                     .map(|&wet| if wet { MEDIUM_LIQUID } else { MEDIUM_AIR })
                     .collect(),
                 back_medium: vec![MEDIUM_AIR; n],
+                own_tree: false,
             });
             parts.push(WorldPart::uniform(
                 &w.surface,
@@ -519,7 +526,7 @@ fn assemble_world(
         )),
     }
     if let Some(t) = table {
-        parts.push(WorldPart::uniform(t, MAT_TABLE, MEDIUM_AIR, MEDIUM_AIR));
+        parts.push(WorldPart::uniform(t, MAT_TABLE, MEDIUM_AIR, MEDIUM_AIR).in_own_tree());
     }
     World::build_with(&parts, materials, media, lights, environment, params)
 }

@@ -12,6 +12,7 @@
 
 use crate::rng::pcg_hash;
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 /// Pattern settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -62,6 +63,30 @@ pub const MAX_PATTERN_TEXELS: u64 = 1 << 26;
 /// far below this).
 pub const MAX_PATTERN_PNG_BYTES: u64 = 256 << 20;
 
+/// Patterns [`Pattern::generate_shared`] keeps (each at most [`MAX_PATTERN_TEXELS`] texels of
+/// 8 bytes; a Kinect v1's is about 12 MB).
+pub const SHARED_PATTERNS: usize = 4;
+
+/// The exact inputs of [`Pattern::generate`], bit for bit (so −0 and 0 differ, and NaN matches
+/// itself: the same bits make the same pattern).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct PatternKey([u32; 8]);
+
+impl PatternKey {
+    fn of(s: &PatternSettings, fx_px: f32) -> Self {
+        PatternKey([
+            s.seed,
+            s.dots,
+            s.dot_sigma_px.to_bits(),
+            s.centre_gain.to_bits(),
+            s.pincushion.to_bits(),
+            s.half_extent[0].to_bits(),
+            s.half_extent[1].to_bits(),
+            fx_px.to_bits(),
+        ])
+    }
+}
+
 impl Pattern {
     /// Width and height, texels, of the pattern [`Pattern::generate`] makes, computed without
     /// allocating (f64, so that a huge or infinite size is reported, not wrapped).
@@ -71,6 +96,33 @@ impl Pattern {
             (2.0 * s.half_extent[0] * scale).ceil() as f64,
             (2.0 * s.half_extent[1] * scale).ceil() as f64,
         )
+    }
+
+    /// [`Pattern::generate`], shared: the pattern of the same settings and focal length made
+    /// earlier in this process if there is one. Every sample of a dataset has the same sensor
+    /// profile, and generating its pattern (2·10⁵ Gaussian splats) was the largest part of
+    /// compiling a sample's scene. The last [`SHARED_PATTERNS`] patterns are kept.
+    pub fn generate_shared(s: &PatternSettings, fx_px: f32) -> Arc<Pattern> {
+        let key = PatternKey::of(s, fx_px);
+        static MADE: Mutex<Vec<(PatternKey, Arc<Pattern>)>> = Mutex::new(Vec::new());
+        let found = |made: &Vec<(PatternKey, Arc<Pattern>)>| {
+            made.iter().find(|(k, _)| *k == key).map(|(_, p)| p.clone())
+        };
+        // A poisoned lock only means another thread panicked while holding it: the list is
+        // still a list of finished patterns.
+        if let Some(p) = found(&MADE.lock().unwrap_or_else(|e| e.into_inner())) {
+            return p;
+        }
+        let made = Arc::new(Self::generate(s, fx_px));
+        let mut list = MADE.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(p) = found(&list) {
+            return p; // another thread made it meanwhile: keep one copy
+        }
+        if list.len() >= SHARED_PATTERNS {
+            list.remove(0);
+        }
+        list.push((key, made.clone()));
+        made
     }
 
     /// Generates the seeded dot pattern for an IR camera of focal length `fx_px`. The caller
@@ -283,6 +335,27 @@ mod tests {
             pincushion: 0.0,
             half_extent: [0.2, 0.15],
         }
+    }
+
+    #[test]
+    fn a_shared_pattern_is_made_once_per_settings_and_equals_a_fresh_one() {
+        let s = small_settings();
+        let a = Pattern::generate_shared(&s, 300.0);
+        let b = Pattern::generate_shared(&s, 300.0);
+        assert!(Arc::ptr_eq(&a, &b), "the second call made its own pattern");
+        let fresh = Pattern::generate(&s, 300.0);
+        assert_eq!(a.texels(), fresh.texels());
+        assert_eq!(a.dot_of(), fresh.dot_of());
+        // Any other input bit makes another pattern.
+        let other = PatternSettings {
+            seed: 4,
+            ..s.clone()
+        };
+        let c = Pattern::generate_shared(&other, 300.0);
+        assert!(!Arc::ptr_eq(&a, &c));
+        assert_ne!(c.texels(), a.texels());
+        let d = Pattern::generate_shared(&s, 300.5);
+        assert!(!Arc::ptr_eq(&a, &d));
     }
 
     fn small_pattern() -> Pattern {

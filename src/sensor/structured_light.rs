@@ -2,6 +2,7 @@
 //! the reference image of a plane at `z_ref` (rendered once by the same IR pipeline and reused
 //! for every frame).
 
+use super::camera::PinholeCamera;
 use super::desc::{DepthMode, SensorDesc};
 use super::ideal_depth;
 use super::ir::{self, IrSettings};
@@ -11,24 +12,28 @@ use crate::depth::block_match::{self, MatchSettings};
 use crate::depth::{DepthImage, IrImage};
 use crate::geometry::{Label, Mesh};
 use crate::gpu_types::{material_kind, GpuMaterial, GpuMedium};
+use crate::profile::{timed, Stage};
 use crate::validate::Invalid;
 use crate::world::{World, WorldPart};
+use glam::{Mat3, Vec3};
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 /// A configured sensor with its reference image.
 pub struct StructuredLight {
     /// The posed rig.
     pub rig: Rig,
-    /// The projected pattern.
-    pub pattern: Pattern,
+    /// The projected pattern (shared by the scenes of one sensor profile in a process).
+    pub pattern: Arc<Pattern>,
     /// IR radiometry and noise.
     pub ir: IrSettings,
     /// Block matcher settings.
     pub matcher: MatchSettings,
     /// Pattern settings (recorded in `meta.json`).
     pub pattern_settings: PatternSettings,
-    /// IR image of the reference plane.
-    pub reference: IrImage,
+    /// IR image of the reference plane (shared by the scenes of one sensor configuration in a
+    /// process: it does not depend on where the rig stands).
+    pub reference: Arc<IrImage>,
 }
 
 /// What the sensor gives for one frame.
@@ -148,10 +153,14 @@ impl StructuredLight {
             }
         }
         let pattern = match &desc.pattern_png {
-            Some(p) => Pattern::from_png(&dir.join(p), half_extent, k.width).map_err(|e| {
-                Invalid::new("sensor.pattern_png", crate::input::sanitize_message(&e))
-            })?,
-            None => Pattern::generate(&pattern_settings, k.fx),
+            Some(p) => Arc::new(
+                Pattern::from_png(&dir.join(p), half_extent, k.width).map_err(|e| {
+                    Invalid::new("sensor.pattern_png", crate::input::sanitize_message(&e))
+                })?,
+            ),
+            None => timed(Stage::Pattern, || {
+                Pattern::generate_shared(&pattern_settings, k.fx)
+            }),
         };
         let ir = IrSettings {
             spp: desc.ir_spp,
@@ -168,7 +177,7 @@ impl StructuredLight {
             uniqueness_exclusion_px: pattern_settings.dot_sigma_px.ceil().max(1.0) as usize,
             ..MatchSettings::default()
         };
-        let reference = render_reference(&rig, &pattern, &ir);
+        let reference = shared_reference(&rig, &pattern, &ir);
         Ok(StructuredLight {
             rig,
             pattern,
@@ -183,7 +192,9 @@ impl StructuredLight {
     /// (the triangulation needs none).
     pub fn capture_depth(&self, frame: &super::SceneFrame) -> DepthImage {
         match self.rig.params.depth_mode {
-            DepthMode::Ideal => ideal_depth::render(frame.world, frame.surface, &self.rig),
+            DepthMode::Ideal => timed(Stage::IdealDepth, || {
+                ideal_depth::render(frame.world, frame.surface, &self.rig)
+            }),
             DepthMode::BlockMatching => self.capture(frame).depth,
         }
     }
@@ -191,22 +202,28 @@ impl StructuredLight {
     /// Captures `frame` (its index keys the IR noise and the speckle).
     pub fn capture(&self, frame: &super::SceneFrame) -> SensorFrame {
         let (world, surface) = (frame.world, frame.surface);
-        let ir = ir::render(
-            world,
-            surface,
-            &self.rig,
-            &self.pattern,
-            &self.ir,
-            frame.index,
-        );
+        let ir = timed(Stage::Ir, || {
+            ir::render(
+                world,
+                surface,
+                &self.rig,
+                &self.pattern,
+                &self.ir,
+                frame.index,
+            )
+        });
         let depth = match self.rig.params.depth_mode {
-            DepthMode::Ideal => ideal_depth::render(world, surface, &self.rig),
-            DepthMode::BlockMatching => block_match::depth(
-                &ir,
-                &self.reference,
-                &self.rig.triangulation(),
-                &self.matcher,
-            ),
+            DepthMode::Ideal => timed(Stage::IdealDepth, || {
+                ideal_depth::render(world, surface, &self.rig)
+            }),
+            DepthMode::BlockMatching => timed(Stage::Matching, || {
+                block_match::depth(
+                    &ir,
+                    &self.reference,
+                    &self.rig.triangulation(),
+                    &self.matcher,
+                )
+            }),
         };
         SensorFrame { ir, depth }
     }
@@ -261,6 +278,103 @@ pub fn reference_world(rig: &Rig) -> World {
     )
 }
 
-fn render_reference(rig: &Rig, pattern: &Pattern, ir: &IrSettings) -> IrImage {
-    ir::render_reference(&reference_world(rig), rig, pattern, ir)
+/// The rig `rig` at the world's origin, looking along +z with image x along +x (its projector
+/// `baseline_m` along +x): where its reference image is rendered.
+pub fn rig_at_origin(rig: &Rig) -> Rig {
+    let ir = PinholeCamera {
+        intrinsics: rig.ir.intrinsics,
+        position: Vec3::ZERO,
+        rotation: Mat3::IDENTITY,
+    };
+    Rig {
+        params: rig.params,
+        ir,
+        projector: Vec3::X * rig.params.baseline_m,
+    }
+}
+
+/// Reference images [`shared_reference`] keeps (a 640x480 one is 1.2 MB).
+pub const SHARED_REFERENCES: usize = 8;
+
+/// The inputs of a reference image besides its pattern, bit for bit: the rig's intrinsics and
+/// parameters and the IR settings the reference uses (not the noise seed: the reference has no
+/// frame noise; not the rig's pose: it is rendered at the origin).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct ReferenceKey {
+    intrinsics: [u32; 6],
+    params: [u32; 7],
+    profile: &'static str,
+    ir: [u32; 6],
+}
+
+impl ReferenceKey {
+    fn of(rig: &Rig, ir: &IrSettings) -> Self {
+        let (k, p) = (rig.ir.intrinsics, rig.params);
+        ReferenceKey {
+            intrinsics: [
+                k.width,
+                k.height,
+                k.fx.to_bits(),
+                k.fy.to_bits(),
+                k.cx.to_bits(),
+                k.cy.to_bits(),
+            ],
+            params: [
+                p.baseline_m,
+                p.rgb_offset_m,
+                p.z_ref_m,
+                p.disparity_step_px,
+                p.min_range_m,
+                p.max_range_m,
+                p.max_row_mismatch_px,
+            ]
+            .map(f32::to_bits),
+            profile: p.profile,
+            ir: [
+                ir.spp,
+                ir.peak_at_1m.to_bits(),
+                ir.ambient.to_bits(),
+                ir.noise as u32,
+                ir.pattern_seed,
+                ir.speckle_contrast.to_bits(),
+            ],
+        }
+    }
+}
+
+/// One kept reference image: its key, the pattern it was rendered with (held, so that the
+/// pointer it is recognised by stays that pattern's) and the image.
+type KeptReference = (ReferenceKey, Arc<Pattern>, Arc<IrImage>);
+
+/// The reference image of `rig`'s sensor with `pattern` and `ir`, rendered with the rig at the
+/// origin ([`rig_at_origin`]): the calibration plane is fixed to the rig, so the image is the
+/// same wherever the rig stands, and the one rendered earlier in this process for the same
+/// configuration is reused (a dataset's views differ only in pose; rendering it took about
+/// 0.12 s of a Kinect v1 sample's 0.9 s). The last [`SHARED_REFERENCES`] are kept.
+pub fn shared_reference(rig: &Rig, pattern: &Arc<Pattern>, ir: &IrSettings) -> Arc<IrImage> {
+    static MADE: Mutex<Vec<KeptReference>> = Mutex::new(Vec::new());
+    let key = ReferenceKey::of(rig, ir);
+    let found = |made: &Vec<KeptReference>| {
+        made.iter()
+            .find(|(k, p, _)| *k == key && Arc::ptr_eq(p, pattern))
+            .map(|(_, _, image)| image.clone())
+    };
+    // A poisoned lock only means another thread panicked holding it: the list is still a list
+    // of finished images.
+    if let Some(image) = found(&MADE.lock().unwrap_or_else(|e| e.into_inner())) {
+        return image;
+    }
+    let image = Arc::new(timed(Stage::ReferenceImage, || {
+        let at_origin = rig_at_origin(rig);
+        ir::render_reference(&reference_world(&at_origin), &at_origin, pattern, ir)
+    }));
+    let mut list = MADE.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(image) = found(&list) {
+        return image; // made meanwhile by another thread: keep one
+    }
+    if list.len() >= SHARED_REFERENCES {
+        list.remove(0);
+    }
+    list.push((key, pattern.clone(), image.clone()));
+    image
 }

@@ -685,7 +685,7 @@ fn uniform_light(ctx: &GpuContext, mut scene: Scene) -> UniformLight {
     image::GrayImage::from_pixel(w, h, image::Luma([255]))
         .save(&png)
         .unwrap();
-    sl.pattern = Pattern::from_png(&png, half, k.width).unwrap();
+    sl.pattern = std::sync::Arc::new(Pattern::from_png(&png, half, k.width).unwrap());
     sl.ir.noise = false;
     sl.ir.ambient = 0.0;
     sl.ir.spp = 1;

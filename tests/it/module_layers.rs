@@ -31,6 +31,7 @@ const LAYERS: &[&[&str]] = &[
         "validate",
         "records",
         "gpu_types",
+        "profile",
     ],
     &["geometry"],
     &["world"],

@@ -279,6 +279,71 @@ fn ir_image_equals_the_per_pixel_oracle() {
     assert!(lit > 1000, "{lit} pixels brighter than 50 units");
 }
 
+#[test]
+fn the_shared_reference_image_equals_the_one_rendered_at_the_rigs_pose() {
+    use liquidsim::depth::block_match;
+    use liquidsim::sensor::ir;
+    use liquidsim::sensor::structured_light::reference_world;
+    // The reference is rendered once with the rig at the origin and shared by every pose: the
+    // calibration plane is fixed to the rig, so the image is the posed one up to rounding.
+    let a = scene("water", 0.75, 35.0, 0.7, "block_matching", 0.042);
+    let b = scene("milk", 0.5, 45.0, 0.6, "block_matching", 0.042);
+    let (sa, sb) = (a.sensor.as_ref().unwrap(), b.sensor.as_ref().unwrap());
+    assert!(
+        std::sync::Arc::ptr_eq(&sa.reference, &sb.reference),
+        "two poses of one sensor rendered two references"
+    );
+    let posed = ir::render_reference(&reference_world(&sa.rig), &sa.rig, &sa.pattern, &sa.ir);
+    let shared = &sa.reference;
+    let (mut largest, mut sum) = (0.0f32, 0.0f64);
+    let mut bright = 0;
+    for (p, q) in posed.values.iter().zip(&shared.values) {
+        largest = largest.max((p - q).abs());
+        sum += f64::from((p - q).abs());
+        bright += (*p > 100.0) as u32;
+    }
+    let mean = sum / posed.values.len() as f64;
+    assert!(bright > 10_000, "{bright} bright reference pixels");
+    // Rounding of positions (1e-7 relative) on the steep flanks of the dots (up to ~10³ units
+    // per pixel): far below one 10-bit unit and the detector's σ of 10.4.
+    assert!(
+        largest <= 0.5 && mean <= 0.02,
+        "reference images differ by up to {largest} units, {mean} on average"
+    );
+    // Block matching against either: the same depth but where a decision sits at its
+    // threshold (the last bits of a correlation).
+    let frame = a.rest_frame();
+    let image = ir::render(
+        frame.world,
+        frame.surface,
+        &sa.rig,
+        &sa.pattern,
+        &sa.ir,
+        frame.index,
+    );
+    let t = sa.rig.triangulation();
+    let with_posed = block_match::depth(&image, &posed, &t, &sa.matcher);
+    let with_shared = block_match::depth(&image, shared, &t, &sa.matcher);
+    let n = with_posed.z.len();
+    let same = with_posed
+        .z
+        .iter()
+        .zip(&with_shared.z)
+        .filter(|(p, q)| p.to_bits() == q.to_bits())
+        .count();
+    let valid = |d: &liquidsim::depth::DepthImage| d.z.iter().filter(|z| **z > 0.0).count();
+    assert!(
+        valid(&with_posed) > n / 4,
+        "{} valid of {n}",
+        valid(&with_posed)
+    );
+    assert!(same * 1000 >= n * 998, "{same} of {n} depth pixels equal");
+    assert!(
+        valid(&with_posed).abs_diff(valid(&with_shared)) * 1000 <= n,
+        "valid pixels differ"
+    );
+}
+
 /// The paper-scale tests of this file: they run with `LIQUIDSIM_FULL_TESTS=1`
 /// (`LIQUIDSIM_FULL_TESTS=1 cargo test --test it paper_scale`) and otherwise skip with a notice.
 mod paper_scale {

@@ -82,6 +82,88 @@ fn bvh_closest_and_any_hit_agree_with_brute_force() {
 }
 
 #[test]
+fn the_table_has_its_own_tree_at_the_root_and_rays_find_it_as_brute_force_does() {
+    let scene = common::load_text(MUG_WATER, 64, 48, 1);
+    let world = &scene.world;
+    // The root's two children: the container with its liquid, and the table's own tree (its
+    // two triangles alone).
+    let nodes = &world.bvh.nodes;
+    assert_eq!(nodes[0].prim_count, 0);
+    let below = |root: usize| -> Vec<Label> {
+        let (mut stack, mut labels) = (vec![root], Vec::new());
+        while let Some(i) = stack.pop() {
+            let n = &nodes[i];
+            if n.prim_count > 0 {
+                labels.extend(
+                    (n.first_index..n.first_index + n.prim_count).map(|p| world.label(p as usize)),
+                );
+            } else {
+                stack.extend([n.first_index as usize, n.first_index as usize + 1]);
+            }
+        }
+        labels
+    };
+    let first = nodes[0].first_index as usize;
+    let (a, b) = (below(first), below(first + 1));
+    let (table, rest) = if a.contains(&Label::Table) {
+        (a, b)
+    } else {
+        (b, a)
+    };
+    assert_eq!(table, vec![Label::Table; 2], "the table's subtree");
+    assert!(
+        !rest.contains(&Label::Table) && rest.len() > 1000,
+        "{} in the other",
+        rest.len()
+    );
+    // Rays from the camera's side onto the table near and far from the mug, and shadow-like
+    // rays up from the table past it: the joined tree finds what testing every triangle finds.
+    let mut rng = SampleRng::new(7, 0, 0, 0);
+    let (mut on_table, mut on_mug) = (0, 0);
+    for _ in 0..3000 {
+        let o = Vec3::new(
+            rng.next_f32() * 0.8 - 0.4,
+            rng.next_f32() * 0.8 - 0.4,
+            rng.next_f32() * 0.6 + 0.05,
+        );
+        let target = Vec3::new(
+            rng.next_f32() * 0.6 - 0.3,
+            rng.next_f32() * 0.6 - 0.3,
+            rng.next_f32() * 0.12 - 0.02,
+        );
+        for (o, d) in [
+            (o, (target - o).normalize()),
+            (
+                Vec3::new(target.x, target.y, 1e-4),
+                (o - target).normalize(),
+            ),
+        ] {
+            let expected = brute_force(world, o, d);
+            let got = world.closest_hit(Ray::new(o.into(), d.into(), 0.0, f32::INFINITY));
+            match (expected, got) {
+                (Some((te, pe)), Some((tg, pg))) => {
+                    assert!((te - tg).abs() <= 1e-5, "{o} {d}: t {te} vs {tg}");
+                    if world.label(pe) == Label::Table {
+                        assert_eq!(world.label(pg), Label::Table, "{o} {d}");
+                        on_table += 1;
+                    } else {
+                        on_mug += 1;
+                    }
+                }
+                (None, None) => {}
+                (e, g) => panic!("{o} along {d}: brute force {e:?}, BVH {g:?}"),
+            }
+            let any = world.any_hit(Ray::new(o.into(), d.into(), 0.0, f32::INFINITY));
+            assert_eq!(any.is_some(), expected.is_some(), "{o} {d}");
+        }
+    }
+    assert!(
+        on_table > 1000 && on_mug > 300,
+        "{on_table} on the table, {on_mug} on the mug"
+    );
+}
+
+#[test]
 fn axis_aligned_rays_find_what_brute_force_finds() {
     // Rays along the axes through vertices and seams of the lathe mesh and the surface fan: the
     // cases where a ray's inverse direction and edge handling matter.
