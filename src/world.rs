@@ -20,11 +20,6 @@ pub struct WorldPart<'a> {
     pub front_medium: Vec<u32>,
     /// Medium behind each triangle.
     pub back_medium: Vec<u32>,
-    /// Whether the part gets a BVH of its own, joined to the rest at the root. For a part much
-    /// larger than the others (the table): in one tree with the container its two triangles
-    /// would inflate every box from the root down to their leaves, and the rays that end on it
-    /// (most of a frame's) would walk through the container's nodes to get there.
-    pub own_tree: bool,
 }
 
 impl<'a> WorldPart<'a> {
@@ -36,15 +31,6 @@ impl<'a> WorldPart<'a> {
             material: vec![material; n],
             front_medium: vec![front; n],
             back_medium: vec![back; n],
-            own_tree: false,
-        }
-    }
-
-    /// The part with a BVH of its own ([`WorldPart::own_tree`]).
-    pub fn in_own_tree(self) -> Self {
-        WorldPart {
-            own_tree: true,
-            ..self
         }
     }
 }
@@ -124,51 +110,34 @@ impl World {
         let mut tris = Vec::new();
         let mut info = Vec::new();
         let mut normals = Vec::new();
-        // The parts that share a tree first, then each part with its own: `groups` are the
-        // triangle ranges that get one tree each.
-        let shared: Vec<&WorldPart> = parts.iter().filter(|p| !p.own_tree).collect();
-        let apart = parts.iter().filter(|p| p.own_tree).map(|p| vec![p]);
-        let mut groups = Vec::new();
-        for group in std::iter::once(shared).chain(apart) {
-            let start = tris.len();
-            for part in group {
-                let m = part.mesh;
-                for i in 0..m.triangle_count() {
-                    let [a, b, c] = m.corners(i);
-                    tris.push(Triangle {
-                        v0: a.into(),
-                        v1: b.into(),
-                        v2: c.into(),
-                    });
-                    info.push(GpuTriInfo {
-                        material: part.material[i],
-                        label: m.labels[i] as u32,
-                        front_medium: part.front_medium[i],
-                        back_medium: part.back_medium[i],
-                    });
-                    let n = m.triangles[i].map(|v| {
-                        let n = m.normals[v as usize];
-                        [n.x, n.y, n.z, 0.0]
-                    });
-                    normals.push(GpuTriNormals { n });
-                }
-            }
-            if tris.len() > start {
-                groups.push(start..tris.len());
+        for part in parts {
+            let m = part.mesh;
+            for i in 0..m.triangle_count() {
+                let [a, b, c] = m.corners(i);
+                tris.push(Triangle {
+                    v0: a.into(),
+                    v1: b.into(),
+                    v2: c.into(),
+                });
+                info.push(GpuTriInfo {
+                    material: part.material[i],
+                    label: m.labels[i] as u32,
+                    front_medium: part.front_medium[i],
+                    back_medium: part.back_medium[i],
+                });
+                let n = m.triangles[i].map(|v| {
+                    let n = m.normals[v as usize];
+                    [n.x, n.y, n.z, 0.0]
+                });
+                normals.push(GpuTriNormals { n });
             }
         }
         let mut build_time = Duration::ZERO;
-        let mut bvh = groups
-            .into_iter()
-            .map(|range| {
-                let mut sub = build_bvh2_from_tris(&tris[range.clone()], params, &mut build_time);
-                sub.primitive_indices
-                    .iter_mut()
-                    .for_each(|i| *i += range.start as u32);
-                sub
-            })
-            .reduce(join_at_root)
-            .unwrap_or_default();
+        let mut bvh = if tris.is_empty() {
+            Bvh2::default()
+        } else {
+            build_bvh2_from_tris(&tris, params, &mut build_time)
+        };
         // Reorder the triangle arrays into leaf order so leaves index them directly (GPU-friendly).
         let order = std::mem::take(&mut bvh.primitive_indices);
         let triangles: Vec<Triangle> = order.iter().map(|&i| tris[i as usize]).collect();
@@ -231,47 +200,6 @@ fn clear_bands(info: &GpuTriInfo, materials: &[GpuMaterial], media: &[GpuMedium]
 /// Unit normal of `t` by its counter-clockwise winding.
 fn triangle_normal(t: &Triangle) -> Vec3A {
     (t.v1 - t.v0).cross(t.v2 - t.v0).normalize()
-}
-
-/// One tree whose root's children are the roots of `a` and `b` (their primitive indices kept:
-/// they index one triangle array). Node layout as obvhs': the children of an inner node are
-/// `nodes[first_index]` and `nodes[first_index + 1]`, and a leaf's primitives are
-/// `primitive_indices[first_index..first_index + prim_count]`.
-fn join_at_root(a: Bvh2, b: Bvh2) -> Bvh2 {
-    use obvhs::bvh2::node::Bvh2Node;
-    let (na, pa) = (a.nodes.len() as u32, a.primitive_indices.len() as u32);
-    // New places: root 0, a's root 1, b's root 2, then a's other nodes (3..na + 2), then b's.
-    let place_a = |i: u32| if i == 0 { 1 } else { i + 2 };
-    let place_b = |i: u32| if i == 0 { 2 } else { na + 1 + i };
-    let moved = |n: &Bvh2Node, place: &dyn Fn(u32) -> u32, prim_offset: u32| Bvh2Node {
-        first_index: if n.prim_count == 0 {
-            place(n.first_index)
-        } else {
-            n.first_index + prim_offset
-        },
-        ..*n
-    };
-    let root = Bvh2Node {
-        aabb: a.nodes[0].aabb.union(&b.nodes[0].aabb),
-        prim_count: 0,
-        first_index: 1,
-        ..a.nodes[0]
-    };
-    let mut nodes = Vec::with_capacity(a.nodes.len() + b.nodes.len() + 1);
-    nodes.push(root);
-    nodes.push(moved(&a.nodes[0], &place_a, 0));
-    nodes.push(moved(&b.nodes[0], &place_b, pa));
-    nodes.extend(a.nodes[1..].iter().map(|n| moved(n, &place_a, 0)));
-    nodes.extend(b.nodes[1..].iter().map(|n| moved(n, &place_b, pa)));
-    let mut primitive_indices = a.primitive_indices;
-    primitive_indices.extend(b.primitive_indices);
-    let max_depth = a.max_depth.max(b.max_depth) + 1;
-    Bvh2 {
-        nodes,
-        primitive_indices,
-        max_depth,
-        ..Bvh2::default()
-    }
 }
 
 /// Depth of a Bvh2 node array (inner nodes have their two children at `first_index`, +1).

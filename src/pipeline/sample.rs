@@ -54,7 +54,7 @@ pub(super) fn write_sample_files(
     index: u32,
     frame: &Frame,
     sensor: Option<&SensorOutputs>,
-    file: &dyn Fn(&str) -> PathBuf,
+    file: &(dyn Fn(&str) -> PathBuf + Sync),
     cloud: bool,
     backend: &BackendRecord,
 ) -> Result<()> {
@@ -72,62 +72,94 @@ fn write_files_timed(
     index: u32,
     frame: &Frame,
     sensor: Option<&SensorOutputs>,
-    file: &dyn Fn(&str) -> PathBuf,
+    file: &(dyn Fn(&str) -> PathBuf + Sync),
     cloud: bool,
     backend: &BackendRecord,
 ) -> Result<()> {
     let (w, h) = (frame.width, frame.height);
     // Every file goes into the folder and into `meta.json`'s map of which camera it belongs to.
-    let mut files = BTreeMap::new();
-    let mut put = |name: &str, camera: CameraName, write: &dyn Fn(&Path) -> Result<()>| {
-        write(&file(name))?;
-        files.insert(name.to_string(), Some(camera));
-        Ok::<(), anyhow::Error>(())
-    };
-    put("rgb.png", CameraName::Rgb, &|p| {
-        formats::write_rgb8(p, w, h, &frame.rgb)
-    })?;
+    // The files are encoded in parallel (each encoder is serial: PNG's deflate, EXR's ZIP),
+    // and the first failure in this order is the one reported.
+    type Writer<'a> = Box<dyn Fn(&Path) -> Result<()> + Sync + 'a>;
+    let mut todo: Vec<(&str, CameraName, Writer)> = Vec::new();
+    todo.push((
+        "rgb.png",
+        CameraName::Rgb,
+        Box::new(|p| formats::write_rgb8(p, w, h, &frame.rgb)),
+    ));
     match (sensor, scene.sensor.as_ref()) {
         (Some(s), Some(sl)) => {
             let k = sl.rig.ir.intrinsics;
             let (iw, ih) = (k.width, k.height);
             let depth = &s.frame.depth;
-            put("rgb_depth_gt.exr", CameraName::Rgb, &|p| {
-                formats::write_depth_exr(p, w, h, &frame.depth_gt)
-            })?;
-            put("rgb_labels.png", CameraName::Rgb, &|p| {
-                formats::write_gray8(p, w, h, &frame.labels)
-            })?;
-            put("ir.png", CameraName::Ir, &|p| {
-                formats::write_gray16(p, iw, ih, &s.frame.ir.to_u16())
-            })?;
-            put("depth.exr", CameraName::Ir, &|p| {
-                formats::write_depth_exr(p, iw, ih, &depth.z)
-            })?;
-            put("depth_mm.png", CameraName::Ir, &|p| {
-                formats::write_gray16(p, iw, ih, &depth.millimetres())
-            })?;
-            put("depth_gt.exr", CameraName::Ir, &|p| {
-                formats::write_depth_exr(p, iw, ih, &s.depth_gt)
-            })?;
-            put("labels.png", CameraName::Ir, &|p| {
-                formats::write_gray8(p, iw, ih, &s.labels)
-            })?;
+            todo.push((
+                "rgb_depth_gt.exr",
+                CameraName::Rgb,
+                Box::new(|p| formats::write_depth_exr(p, w, h, &frame.depth_gt)),
+            ));
+            todo.push((
+                "rgb_labels.png",
+                CameraName::Rgb,
+                Box::new(|p| formats::write_gray8(p, w, h, &frame.labels)),
+            ));
+            todo.push((
+                "ir.png",
+                CameraName::Ir,
+                Box::new(move |p| formats::write_gray16(p, iw, ih, &s.frame.ir.to_u16())),
+            ));
+            todo.push((
+                "depth.exr",
+                CameraName::Ir,
+                Box::new(move |p| formats::write_depth_exr(p, iw, ih, &depth.z)),
+            ));
+            todo.push((
+                "depth_mm.png",
+                CameraName::Ir,
+                Box::new(move |p| formats::write_gray16(p, iw, ih, &depth.millimetres())),
+            ));
+            todo.push((
+                "depth_gt.exr",
+                CameraName::Ir,
+                Box::new(move |p| formats::write_depth_exr(p, iw, ih, &s.depth_gt)),
+            ));
+            todo.push((
+                "labels.png",
+                CameraName::Ir,
+                Box::new(move |p| formats::write_gray8(p, iw, ih, &s.labels)),
+            ));
             if cloud {
-                put("cloud.ply", CameraName::Ir, &|p| {
-                    formats::write_ply(p, &cloud_points(depth, &k))
-                })?;
+                todo.push((
+                    "cloud.ply",
+                    CameraName::Ir,
+                    Box::new(move |p| formats::write_ply(p, &cloud_points(depth, &k))),
+                ));
             }
         }
         _ => {
-            put("depth_gt.exr", CameraName::Rgb, &|p| {
-                formats::write_depth_exr(p, w, h, &frame.depth_gt)
-            })?;
-            put("labels.png", CameraName::Rgb, &|p| {
-                formats::write_gray8(p, w, h, &frame.labels)
-            })?;
+            todo.push((
+                "depth_gt.exr",
+                CameraName::Rgb,
+                Box::new(|p| formats::write_depth_exr(p, w, h, &frame.depth_gt)),
+            ));
+            todo.push((
+                "labels.png",
+                CameraName::Rgb,
+                Box::new(|p| formats::write_gray8(p, w, h, &frame.labels)),
+            ));
         }
     }
+    {
+        use rayon::prelude::*;
+        let written: Vec<Result<()>> = todo
+            .par_iter()
+            .map(|(name, _, write)| write(&file(name)))
+            .collect();
+        written.into_iter().collect::<Result<()>>()?;
+    }
+    let mut files: BTreeMap<String, Option<CameraName>> = todo
+        .iter()
+        .map(|(name, camera, _)| (name.to_string(), Some(*camera)))
+        .collect();
     files.insert("meta.json".into(), None);
     let mut meta = meta(scene, scene_path, index);
     meta.files = files;

@@ -509,7 +509,6 @@ fn assemble_world(
                     .map(|&wet| if wet { MEDIUM_LIQUID } else { MEDIUM_AIR })
                     .collect(),
                 back_medium: vec![MEDIUM_AIR; n],
-                own_tree: false,
             });
             parts.push(WorldPart::uniform(
                 &w.surface,
@@ -526,7 +525,7 @@ fn assemble_world(
         )),
     }
     if let Some(t) = table {
-        parts.push(WorldPart::uniform(t, MAT_TABLE, MEDIUM_AIR, MEDIUM_AIR).in_own_tree());
+        parts.push(WorldPart::uniform(t, MAT_TABLE, MEDIUM_AIR, MEDIUM_AIR));
     }
     World::build_with(&parts, materials, media, lights, environment, params)
 }
@@ -574,10 +573,12 @@ impl Scene {
             self.world.media.clone(),
             self.world.lights.clone(),
             self.world.environment,
-            // Rebuilt every frame of a sequence: obvhs' fastest build (no reinsertion, one
-            // triangle per leaf) halves the frame time against the medium build of a still
-            // scene, for a slightly slower traversal (measured in the README).
-            obvhs::BvhBuildParams::fastest_build(),
+            // Rebuilt every frame of a sequence, on the core the frame's sensor leaves: obvhs'
+            // very fast build (up to 8 triangles per leaf, a little reinsertion). Measured with
+            // `bench --sequence` (docs/performance.md): the medium build of a still scene costs
+            // twice the build time, `fast_build` 1.5 times for a slower frame, and
+            // `fastest_build` (one triangle per leaf) traces 10–20 % slower.
+            obvhs::BvhBuildParams::very_fast_build(),
         ))
     }
 }
