@@ -63,9 +63,9 @@ pub const MAX_PATTERN_TEXELS: u64 = 1 << 26;
 /// far below this).
 pub const MAX_PATTERN_PNG_BYTES: u64 = 256 << 20;
 
-/// Patterns [`Pattern::generate_shared`] keeps (each at most [`MAX_PATTERN_TEXELS`] texels of
-/// 8 bytes; a Kinect v1's is about 12 MB).
-pub const SHARED_PATTERNS: usize = 4;
+/// Patterns [`Pattern::generate_shared`] keeps: a sweep over both sensor profiles needs two.
+/// Each is at most [`MAX_PATTERN_TEXELS`] texels of 8 bytes; a Kinect v1's is 1791x1056, 15 MB.
+pub const SHARED_PATTERNS: usize = 2;
 
 /// The exact inputs of [`Pattern::generate`], bit for bit (so −0 and 0 differ, and NaN matches
 /// itself: the same bits make the same pattern).

@@ -160,6 +160,39 @@ pub fn stratified(s: u32, n: u32, rng: &mut SampleRng) -> (f32, f32) {
 
 /// The most nearly square factorisation `nx × ny = n`, `nx ≤ ny`.
 pub fn grid(n: u32) -> (u32, u32) {
+    // Every camera sample asks (for its sub-pixel cell and its environment cell): the small
+    // counts come from a table, the same numbers without the square root and the divisor search.
+    if let Some(&g) = GRIDS.get(n as usize) {
+        return g;
+    }
+    grid_searched(n)
+}
+
+/// [`grid`] of every count below 4096 (`GRIDS[0]` is `grid(1)`, as `grid` takes 0 for 1).
+static GRIDS: [(u32, u32); 4096] = grids();
+
+const fn grids() -> [(u32, u32); 4096] {
+    let mut table = [(1, 1); 4096];
+    let mut n = 1;
+    while n < 4096 {
+        // The largest divisor of n not above √n (n < 4096: the integer square root is exact
+        // where f32's is, so this equals `grid_searched`).
+        let mut d = 1;
+        let mut k = 1;
+        while k * k <= n {
+            if n % k == 0 {
+                d = k;
+            }
+            k += 1;
+        }
+        table[n as usize] = (d, n / d);
+        n += 1;
+    }
+    table
+}
+
+/// [`grid`] by search: the largest divisor of `n` not above √n.
+fn grid_searched(n: u32) -> (u32, u32) {
     let n = n.max(1);
     let nx = (1..=(n as f32).sqrt() as u32)
         .rev()
@@ -688,6 +721,13 @@ mod tests {
                 seen[cell as usize] = true;
             }
             assert!(seen.iter().all(|c| *c));
+        }
+    }
+
+    #[test]
+    fn the_grid_table_equals_the_search() {
+        for n in 0..5000u32 {
+            assert_eq!(grid(n), grid_searched(n), "n = {n}");
         }
     }
 

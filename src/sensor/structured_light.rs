@@ -293,8 +293,9 @@ pub fn rig_at_origin(rig: &Rig) -> Rig {
     }
 }
 
-/// Reference images [`shared_reference`] keeps (a 640x480 one is 1.2 MB).
-pub const SHARED_REFERENCES: usize = 8;
+/// Reference images [`shared_reference`] keeps (a 640x480 one is 1.2 MB; at most 4096x4096,
+/// 64 MB).
+pub const SHARED_REFERENCES: usize = 4;
 
 /// The inputs of a reference image besides its pattern, bit for bit: the rig's intrinsics and
 /// parameters and the IR settings the reference uses (not the noise seed: the reference has no

@@ -182,7 +182,6 @@ fn eval_viscosity_on_the_reduced_sweep() {
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("reduced");
     let sweeps = common::root().join("scenes/sweeps");
-    render(&sweeps.join("paper_viscosity_reduced.toml"), &data);
     // The test set shares no sequence with the training set: the reduced test sweep (another
     // seed, a pot and a bowl of other sizes, kefir unseen), one trial each (8 sequences).
     let test_sweep = tmp.path().join("reduced_test.toml");
@@ -196,7 +195,12 @@ fn eval_viscosity_on_the_reduced_sweep() {
     )
     .unwrap();
     let test = tmp.path().join("reduced_test");
-    render(&test_sweep, &test);
+    // The two sweeps render at once, as two processes: each frame's world is built on one core
+    // beside its sensor, and two processes fill the cores better than one (docs/performance.md).
+    std::thread::scope(|s| {
+        s.spawn(|| render(&sweeps.join("paper_viscosity_reduced.toml"), &data));
+        s.spawn(|| render(&test_sweep, &test));
+    });
     let out = tmp.path().join("eval");
     let summary = ok(&liquidsim(&[
         "eval",
