@@ -82,12 +82,33 @@ static CALLS: [AtomicU64; STAGES] = [ZERO; STAGES];
 /// Runs `f`, adding its wall time to `stage`.
 #[inline]
 pub fn timed<T>(stage: Stage, f: impl FnOnce() -> T) -> T {
-    let start = Instant::now();
-    let out = f();
-    let nanos = start.elapsed().as_nanos().min(u64::MAX as u128) as u64;
-    NANOS[stage as usize].fetch_add(nanos, Ordering::Relaxed);
-    CALLS[stage as usize].fetch_add(1, Ordering::Relaxed);
-    out
+    let _timer = start(stage);
+    f()
+}
+
+/// Times `stage` from now until the returned guard is dropped (the end of a function's scope,
+/// early returns and `?` included).
+#[inline]
+pub fn start(stage: Stage) -> StageTimer {
+    StageTimer {
+        stage,
+        start: Instant::now(),
+    }
+}
+
+/// A running [`start`] of a stage: adds its wall time when dropped.
+#[must_use = "the stage is timed until this guard is dropped"]
+pub struct StageTimer {
+    stage: Stage,
+    start: Instant,
+}
+
+impl Drop for StageTimer {
+    fn drop(&mut self) {
+        let nanos = self.start.elapsed().as_nanos().min(u64::MAX as u128) as u64;
+        NANOS[self.stage as usize].fetch_add(nanos, Ordering::Relaxed);
+        CALLS[self.stage as usize].fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 /// One stage's totals.

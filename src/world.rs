@@ -94,19 +94,7 @@ impl World {
         environment: [f32; 4],
         params: BvhBuildParams,
     ) -> World {
-        crate::profile::timed(crate::profile::Stage::WorldBuild, || {
-            Self::build_timed(parts, materials, media, lights, environment, params)
-        })
-    }
-
-    fn build_timed(
-        parts: &[WorldPart],
-        materials: Vec<GpuMaterial>,
-        media: Vec<GpuMedium>,
-        lights: Vec<GpuLight>,
-        environment: [f32; 4],
-        params: BvhBuildParams,
-    ) -> World {
+        let _timer = crate::profile::start(crate::profile::Stage::WorldBuild);
         let mut tris = Vec::new();
         let mut info = Vec::new();
         let mut normals = Vec::new();

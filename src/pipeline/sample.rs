@@ -58,93 +58,68 @@ pub(super) fn write_sample_files(
     cloud: bool,
     backend: &BackendRecord,
 ) -> Result<()> {
-    crate::profile::timed(crate::profile::Stage::Write, || {
-        write_files_timed(
-            scene, scene_path, index, frame, sensor, file, cloud, backend,
-        )
-    })
-}
-
-#[allow(clippy::too_many_arguments)]
-fn write_files_timed(
-    scene: &Scene,
-    scene_path: &Path,
-    index: u32,
-    frame: &Frame,
-    sensor: Option<&SensorOutputs>,
-    file: &(dyn Fn(&str) -> PathBuf + Sync),
-    cloud: bool,
-    backend: &BackendRecord,
-) -> Result<()> {
+    let _timer = crate::profile::start(crate::profile::Stage::Write);
     let (w, h) = (frame.width, frame.height);
     // Every file goes into the folder and into `meta.json`'s map of which camera it belongs to.
     // The files are encoded in parallel (each encoder is serial: PNG's deflate, EXR's ZIP),
     // and the first failure in this order is the one reported.
     type Writer<'a> = Box<dyn Fn(&Path) -> Result<()> + Sync + 'a>;
     let mut todo: Vec<(&str, CameraName, Writer)> = Vec::new();
+    let with_sensor = sensor.zip(scene.sensor.as_ref());
+    // The RGB camera's truth; with a sensor, the plain names are the IR camera's.
+    let (depth_gt, labels) = match with_sensor {
+        Some(_) => ("rgb_depth_gt.exr", "rgb_labels.png"),
+        None => ("depth_gt.exr", "labels.png"),
+    };
     todo.push((
         "rgb.png",
         CameraName::Rgb,
         Box::new(|p| formats::write_rgb8(p, w, h, &frame.rgb)),
     ));
-    match (sensor, scene.sensor.as_ref()) {
-        (Some(s), Some(sl)) => {
-            let k = sl.rig.ir.intrinsics;
-            let (iw, ih) = (k.width, k.height);
-            let depth = &s.frame.depth;
+    todo.push((
+        depth_gt,
+        CameraName::Rgb,
+        Box::new(|p| formats::write_depth_exr(p, w, h, &frame.depth_gt)),
+    ));
+    todo.push((
+        labels,
+        CameraName::Rgb,
+        Box::new(|p| formats::write_gray8(p, w, h, &frame.labels)),
+    ));
+    if let Some((s, sl)) = with_sensor {
+        let k = sl.rig.ir.intrinsics;
+        let (iw, ih) = (k.width, k.height);
+        let depth = &s.frame.depth;
+        todo.push((
+            "ir.png",
+            CameraName::Ir,
+            Box::new(move |p| formats::write_gray16(p, iw, ih, &s.frame.ir.to_u16())),
+        ));
+        todo.push((
+            "depth.exr",
+            CameraName::Ir,
+            Box::new(move |p| formats::write_depth_exr(p, iw, ih, &depth.z)),
+        ));
+        todo.push((
+            "depth_mm.png",
+            CameraName::Ir,
+            Box::new(move |p| formats::write_gray16(p, iw, ih, &depth.millimetres())),
+        ));
+        todo.push((
+            "depth_gt.exr",
+            CameraName::Ir,
+            Box::new(move |p| formats::write_depth_exr(p, iw, ih, &s.depth_gt)),
+        ));
+        todo.push((
+            "labels.png",
+            CameraName::Ir,
+            Box::new(move |p| formats::write_gray8(p, iw, ih, &s.labels)),
+        ));
+        if cloud {
             todo.push((
-                "rgb_depth_gt.exr",
-                CameraName::Rgb,
-                Box::new(|p| formats::write_depth_exr(p, w, h, &frame.depth_gt)),
-            ));
-            todo.push((
-                "rgb_labels.png",
-                CameraName::Rgb,
-                Box::new(|p| formats::write_gray8(p, w, h, &frame.labels)),
-            ));
-            todo.push((
-                "ir.png",
+                "cloud.ply",
                 CameraName::Ir,
-                Box::new(move |p| formats::write_gray16(p, iw, ih, &s.frame.ir.to_u16())),
-            ));
-            todo.push((
-                "depth.exr",
-                CameraName::Ir,
-                Box::new(move |p| formats::write_depth_exr(p, iw, ih, &depth.z)),
-            ));
-            todo.push((
-                "depth_mm.png",
-                CameraName::Ir,
-                Box::new(move |p| formats::write_gray16(p, iw, ih, &depth.millimetres())),
-            ));
-            todo.push((
-                "depth_gt.exr",
-                CameraName::Ir,
-                Box::new(move |p| formats::write_depth_exr(p, iw, ih, &s.depth_gt)),
-            ));
-            todo.push((
-                "labels.png",
-                CameraName::Ir,
-                Box::new(move |p| formats::write_gray8(p, iw, ih, &s.labels)),
-            ));
-            if cloud {
-                todo.push((
-                    "cloud.ply",
-                    CameraName::Ir,
-                    Box::new(move |p| formats::write_ply(p, &cloud_points(depth, &k))),
-                ));
-            }
-        }
-        _ => {
-            todo.push((
-                "depth_gt.exr",
-                CameraName::Rgb,
-                Box::new(|p| formats::write_depth_exr(p, w, h, &frame.depth_gt)),
-            ));
-            todo.push((
-                "labels.png",
-                CameraName::Rgb,
-                Box::new(|p| formats::write_gray8(p, w, h, &frame.labels)),
+                Box::new(move |p| formats::write_ply(p, &cloud_points(depth, &k))),
             ));
         }
     }

@@ -411,10 +411,7 @@ struct DepthFrame {
 
 impl DepthFrame {
     fn write(self) -> Result<()> {
-        crate::profile::timed(crate::profile::Stage::Write, || self.write_timed())
-    }
-
-    fn write_timed(self) -> Result<()> {
+        let _timer = crate::profile::start(crate::profile::Stage::Write);
         let d = &self.depth;
         formats::write_depth_exr(&self.dir.join("depth.exr"), d.width, d.height, &d.z)?;
         formats::write_json(&self.dir.join("meta.json"), &tidy_json(&self.meta)?)

@@ -130,13 +130,8 @@ fn point_m(field: &str, v: [f32; 3]) -> Result<Vec3, Invalid> {
 }
 
 /// Validates and compiles `desc`; relative paths resolve against `dir` (the scene's folder).
-pub fn compile(desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene, Invalid> {
-    crate::profile::timed(crate::profile::Stage::SceneCompile, || {
-        compile_timed(desc, dir, ov)
-    })
-}
-
-fn compile_timed(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene, Invalid> {
+pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene, Invalid> {
+    let _timer = crate::profile::start(crate::profile::Stage::SceneCompile);
     let (w0, h0) = (desc.render.width_px, desc.render.height_px);
     in_range("render.width_px", w0, 1, 16384)?;
     in_range("render.height_px", h0, 1, 16384)?;

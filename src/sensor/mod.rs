@@ -7,6 +7,7 @@ pub mod connection;
 pub mod desc;
 pub mod ideal_depth;
 pub mod ir;
+pub mod kept;
 pub mod projector;
 pub mod rgb;
 pub mod rig;

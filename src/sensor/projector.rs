@@ -10,9 +10,10 @@
 //! are their own dots), so that speckle can scale a whole dot by one factor, as Landau, Choo &
 //! Beling (2016) model it (`sensor::ir::speckle`).
 
+use super::kept::Kept;
 use crate::rng::pcg_hash;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// Pattern settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -103,26 +104,8 @@ impl Pattern {
     /// profile, and generating its pattern (2·10⁵ Gaussian splats) was the largest part of
     /// compiling a sample's scene. The last [`SHARED_PATTERNS`] patterns are kept.
     pub fn generate_shared(s: &PatternSettings, fx_px: f32) -> Arc<Pattern> {
-        let key = PatternKey::of(s, fx_px);
-        static MADE: Mutex<Vec<(PatternKey, Arc<Pattern>)>> = Mutex::new(Vec::new());
-        let found = |made: &Vec<(PatternKey, Arc<Pattern>)>| {
-            made.iter().find(|(k, _)| *k == key).map(|(_, p)| p.clone())
-        };
-        // A poisoned lock only means another thread panicked while holding it: the list is
-        // still a list of finished patterns.
-        if let Some(p) = found(&MADE.lock().unwrap_or_else(|e| e.into_inner())) {
-            return p;
-        }
-        let made = Arc::new(Self::generate(s, fx_px));
-        let mut list = MADE.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(p) = found(&list) {
-            return p; // another thread made it meanwhile: keep one copy
-        }
-        if list.len() >= SHARED_PATTERNS {
-            list.remove(0);
-        }
-        list.push((key, made.clone()));
-        made
+        static MADE: Kept<PatternKey, Pattern> = Kept::new(SHARED_PATTERNS);
+        MADE.get_or_make(PatternKey::of(s, fx_px), || Self::generate(s, fx_px))
     }
 
     /// Generates the seeded dot pattern for an IR camera of focal length `fx_px`. The caller

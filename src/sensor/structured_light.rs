@@ -6,6 +6,7 @@ use super::camera::PinholeCamera;
 use super::desc::{DepthMode, SensorDesc};
 use super::ideal_depth;
 use super::ir::{self, IrSettings};
+use super::kept::Kept;
 use super::projector::{Pattern, PatternSettings, MAX_PATTERN_TEXELS};
 use super::rig::Rig;
 use crate::depth::block_match::{self, MatchSettings};
@@ -17,7 +18,7 @@ use crate::validate::Invalid;
 use crate::world::{World, WorldPart};
 use glam::{Mat3, Vec3};
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// A configured sensor with its reference image.
 pub struct StructuredLight {
@@ -343,9 +344,15 @@ impl ReferenceKey {
     }
 }
 
-/// One kept reference image: its key, the pattern it was rendered with (held, so that the
-/// pointer it is recognised by stays that pattern's) and the image.
-type KeptReference = (ReferenceKey, Arc<Pattern>, Arc<IrImage>);
+/// The pattern a reference image was rendered with, compared by identity (held, so that the
+/// pointer it is recognised by stays that pattern's).
+struct PatternRef(Arc<Pattern>);
+
+impl PartialEq for PatternRef {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
 
 /// The reference image of `rig`'s sensor with `pattern` and `ir`, rendered with the rig at the
 /// origin ([`rig_at_origin`]): the calibration plane is fixed to the rig, so the image is the
@@ -353,29 +360,12 @@ type KeptReference = (ReferenceKey, Arc<Pattern>, Arc<IrImage>);
 /// configuration is reused (a dataset's views differ only in pose; rendering it took about
 /// 0.12 s of a Kinect v1 sample's 0.9 s). The last [`SHARED_REFERENCES`] are kept.
 pub fn shared_reference(rig: &Rig, pattern: &Arc<Pattern>, ir: &IrSettings) -> Arc<IrImage> {
-    static MADE: Mutex<Vec<KeptReference>> = Mutex::new(Vec::new());
-    let key = ReferenceKey::of(rig, ir);
-    let found = |made: &Vec<KeptReference>| {
-        made.iter()
-            .find(|(k, p, _)| *k == key && Arc::ptr_eq(p, pattern))
-            .map(|(_, _, image)| image.clone())
-    };
-    // A poisoned lock only means another thread panicked holding it: the list is still a list
-    // of finished images.
-    if let Some(image) = found(&MADE.lock().unwrap_or_else(|e| e.into_inner())) {
-        return image;
-    }
-    let image = Arc::new(timed(Stage::ReferenceImage, || {
-        let at_origin = rig_at_origin(rig);
-        ir::render_reference(&reference_world(&at_origin), &at_origin, pattern, ir)
-    }));
-    let mut list = MADE.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(image) = found(&list) {
-        return image; // made meanwhile by another thread: keep one
-    }
-    if list.len() >= SHARED_REFERENCES {
-        list.remove(0);
-    }
-    list.push((key, pattern.clone(), image.clone()));
-    image
+    static MADE: Kept<(ReferenceKey, PatternRef), IrImage> = Kept::new(SHARED_REFERENCES);
+    let key = (ReferenceKey::of(rig, ir), PatternRef(pattern.clone()));
+    MADE.get_or_make(key, || {
+        timed(Stage::ReferenceImage, || {
+            let at_origin = rig_at_origin(rig);
+            ir::render_reference(&reference_world(&at_origin), &at_origin, pattern, ir)
+        })
+    })
 }
