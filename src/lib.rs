@@ -76,6 +76,7 @@ pub mod dataset;
 pub mod depth;
 pub mod estimate;
 pub mod eval;
+pub mod export;
 pub mod geometry;
 pub mod gpu;
 pub mod gpu_types;

@@ -62,6 +62,9 @@ enum Command {
         #[command(subcommand)]
         what: EvalWhat,
     },
+    /// Export a sample, a sequence or a dataset as a TUM RGB-D folder or an MCAP recording of
+    /// ROS 2 messages (ros2 bag play, Foxglove, Rerun).
+    Export(ExportArgs),
     /// Write the procedural containers as glTF binaries into a folder (default assets/containers).
     Assets {
         /// Output folder (the same rules as `render --out`; the shipped folder is marked as
@@ -72,6 +75,28 @@ enum Command {
 }
 
 // The arguments of each subcommand (the help texts are the variants' doc comments above).
+
+#[derive(Args)]
+struct ExportArgs {
+    /// A sample, sequence or dataset folder that liquidsim wrote.
+    src: PathBuf,
+    /// tum: rgb/, depth/, rgb.txt, depth.txt, associations.txt, groundtruth.txt; mcap:
+    /// recording.mcap (one per sample for a dataset).
+    #[arg(long, value_enum)]
+    format: liquidsim::export::Format,
+    /// Output folder (the same rules as `render --out`: replaced only when it is an earlier
+    /// export).
+    #[arg(long)]
+    out: PathBuf,
+    /// The camera of the exported depth: ir (the sensor's depth as it is) or rgb (registered
+    /// into the RGB camera as the device does: z-buffered, holes kept; MCAP adds it as
+    /// /camera/depth_registered/image_raw).
+    #[arg(long, value_enum, default_value_t = liquidsim::export::DepthCamera::Ir)]
+    register: liquidsim::export::DepthCamera,
+    /// No progress bar and no summary.
+    #[arg(long)]
+    quiet: bool,
+}
 
 #[derive(Args)]
 struct RenderArgs {
@@ -346,6 +371,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Assets { out } => assets(&out),
+        Command::Export(args) => export(args),
         Command::Estimate {
             what:
                 EstimateWhat::Fill {
@@ -599,6 +625,42 @@ fn sequence(args: SequenceArgs) -> Result<()> {
     bar.finish_and_clear();
     if !quiet {
         println!("{t} -> {}", out.display());
+    }
+    Ok(())
+}
+
+/// `liquidsim export SRC --format F --out OUT`.
+fn export(args: ExportArgs) -> Result<()> {
+    let bar = progress_bar(
+        args.quiet,
+        0,
+        "{spinner} frames {bar:40} {pos}/{len} [{elapsed} < {eta}] {per_sec}",
+    );
+    let summary = liquidsim::export::export(
+        &args.src,
+        &args.out,
+        args.format,
+        args.register,
+        &|done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    )?;
+    bar.finish_and_clear();
+    if summary.clipped_readings > 0 {
+        eprintln!(
+            "warning: {} depth readings beyond 13.1 m (the 16-bit range of a TUM depth PNG) were written as no reading",
+            summary.clipped_readings
+        );
+    }
+    if !args.quiet {
+        println!(
+            "exported {} frames ({} recording{}) -> {}",
+            summary.frames,
+            summary.recordings,
+            if summary.recordings == 1 { "" } else { "s" },
+            summary.out.display()
+        );
     }
     Ok(())
 }

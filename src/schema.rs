@@ -53,6 +53,14 @@ pub fn schemas() -> Vec<(&'static str, Value)> {
             "estimate-viscosity.schema.json",
             schema_of::<ViscosityEstimateOutput<ViscosityEstimate>>(false),
         ),
+        (
+            "export-truth.schema.json",
+            schema_of::<crate::records::export::FrameTruthMessage>(false),
+        ),
+        (
+            "export-cameras.schema.json",
+            schema_of::<crate::records::export::TumCameras>(false),
+        ),
     ]
 }
 

@@ -137,6 +137,35 @@ impl FreeSurface {
         p.z - self.height_at(p.x, p.y)
     }
 
+    /// A bound on |height − mean height| over every point within `radius_m` of the waves'
+    /// centre (the container axis), metres: 0 for a flat surface. For waves, |η| = |B(r)|·|u|
+    /// with |u| ≤ r, and B between two table radii lies between their entries (linear
+    /// interpolation), so each table interval contributes the larger entry times its outer
+    /// radius; beyond the table B keeps its last entry.
+    pub fn elevation_bound(&self, radius_m: f32) -> f32 {
+        let FreeSurface::Waves { waves, .. } = self else {
+            return 0.0;
+        };
+        let n = waves.b.len();
+        if n < 2 {
+            return waves.b.first().map_or(0.0, |b| b.abs() * radius_m);
+        }
+        let h = waves.radius_m / (n - 1) as f32;
+        let mut bound = 0.0f32;
+        for k in 0..n - 1 {
+            let r_inner = k as f32 * h;
+            if r_inner >= radius_m {
+                break;
+            }
+            let b = waves.b[k].abs().max(waves.b[k + 1].abs());
+            bound = bound.max(b * ((k + 1) as f32 * h).min(radius_m));
+        }
+        if radius_m > waves.radius_m {
+            bound = bound.max(waves.b[n - 1].abs() * radius_m);
+        }
+        bound
+    }
+
     /// Unit normal of the surface at (x, y), pointing up.
     pub fn normal_at(&self, x: f32, y: f32) -> Vec3 {
         let (gx, gy) = self.gradient_at(x, y);
@@ -238,11 +267,15 @@ pub fn wet(container: &Mesh, surface: &FreeSurface) -> Option<Wetting> {
             }
         }
     }
-    let edges: Vec<(u32, u32)> = edge_count
+    let mut edges: Vec<(u32, u32)> = edge_count
         .values()
         .filter(|(_, _, n)| *n == 1)
         .map(|&(a, b, _)| (a, b))
         .collect();
+    // In vertex order, not the map's (randomly seeded) order: the surface mesh's triangles then
+    // come in the same order in every run and every frame of the same shape, so its BVH is
+    // reproducible and a sequence can refit it (`World::build_reusing`).
+    edges.sort_unstable();
     if edges.is_empty() {
         return None;
     }

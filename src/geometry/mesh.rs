@@ -117,6 +117,34 @@ impl Mesh {
         )
     }
 
+    /// The triangles `keep` accepts (by index), in their order, with the vertices they use.
+    /// Vertices keep their relative order, so whatever orders vertices by index (the cut
+    /// vertices of [`super::wet`], say) sees the same order in the part as in the whole.
+    pub fn part(&self, keep: impl Fn(usize) -> bool) -> Mesh {
+        const UNUSED: u32 = u32::MAX;
+        let kept: Vec<usize> = (0..self.triangle_count()).filter(|&i| keep(i)).collect();
+        let mut index = vec![UNUSED; self.positions.len()];
+        for &i in &kept {
+            for v in self.triangles[i] {
+                index[v as usize] = 0;
+            }
+        }
+        let mut part = Mesh::default();
+        for (v, slot) in index.iter_mut().enumerate() {
+            if *slot != UNUSED {
+                *slot = part.positions.len() as u32;
+                part.positions.push(self.positions[v]);
+                part.normals.push(self.normals[v]);
+            }
+        }
+        for &i in &kept {
+            part.triangles
+                .push(self.triangles[i].map(|v| index[v as usize]));
+            part.labels.push(self.labels[i]);
+        }
+        part
+    }
+
     /// Appends `other`, keeping its labels.
     pub fn append(&mut self, other: &Mesh) {
         let base = self.positions.len() as u32;

@@ -45,6 +45,8 @@ pub enum OutputKind {
     EvalViscosity,
     /// `assets`' glTF containers.
     Assets,
+    /// `export`'s TUM RGB-D folder or MCAP recording(s).
+    Export,
 }
 
 impl OutputKind {
@@ -56,6 +58,7 @@ impl OutputKind {
             OutputKind::EvalFill => "fill evaluation report",
             OutputKind::EvalViscosity => "viscosity evaluation report",
             OutputKind::Assets => "asset folder",
+            OutputKind::Export => "export",
         }
     }
 }

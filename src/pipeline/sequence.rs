@@ -17,6 +17,7 @@ use crate::records::meta::{BackendMeta, CameraName, SampleMeta};
 use crate::records::sequence::{FrameTruth, ModeRecord, PushRecord, SequenceRecord};
 use crate::records::{tidy_json, FormatVersion};
 use crate::scene::desc::SloshDesc;
+use crate::scene::waterline::WaterlineBand;
 use crate::scene::{Invalid, Scene};
 use crate::sensor::SceneFrame;
 use crate::slosh::sequence::SloshPlan;
@@ -169,6 +170,8 @@ pub fn render_sequence_into(
 ) -> Result<SequenceTimings> {
     let start = Instant::now();
     let plan = plan_sequence(scene, scene_path, opts)?;
+    let band = waterline_band(scene, &plan)
+        .map_err(|e| anyhow::anyhow!("{}: {}: {}", scene_path.display(), e.field, e.message))?;
     let mut t = SequenceTimings {
         frames: opts.frames,
         model_s: start.elapsed().as_secs_f64(),
@@ -187,6 +190,7 @@ pub fn render_sequence_into(
         scene,
         scene_path,
         plan: &plan,
+        band: &band,
     };
     let mut renderer = FrameRenderer::new(scene, gpu);
     let mut per_frame = Vec::new();
@@ -246,6 +250,39 @@ struct Motion<'a> {
     scene: &'a Scene,
     scene_path: &'a Path,
     plan: &'a SequencePlan,
+    /// The container split once for every frame's surface.
+    band: &'a WaterlineBand,
+}
+
+/// The container split for the band of heights that every frame's surface stays in. A frame's
+/// surface is linear in its modal amplitudes, so its elevation is at most Σᵢ |aᵢ| Eᵢ, where Eᵢ
+/// bounds mode i's surface of unit amplitude ([`FreeSurface::elevation_bound`]); a frame whose
+/// surface still left the band would get the whole container split instead.
+pub fn waterline_band(scene: &Scene, plan: &SequencePlan) -> Result<WaterlineBand, Invalid> {
+    let reach = scene.container_reach_m();
+    let modes = plan.amplitudes.len();
+    let unit_bound: Vec<f64> = (0..modes)
+        .map(|i| {
+            let mut unit = vec![0.0; modes];
+            unit[i] = 1.0;
+            plan.plan
+                .surface(&unit, glam::Vec2::ZERO)
+                .elevation_bound(reach) as f64
+        })
+        .collect();
+    let frames = plan.times.len();
+    let elevation = (0..frames)
+        .map(|k| {
+            (0..modes)
+                .map(|i| plan.amplitudes[i][k].abs() * unit_bound[i])
+                .sum::<f64>()
+        })
+        .fold(0.0f64, f64::max) as f32;
+    let z = plan
+        .plan
+        .surface(&vec![0.0; modes], glam::Vec2::ZERO)
+        .mean_z();
+    scene.waterline_band(z - elevation, z + elevation)
 }
 
 /// Frame k's moving parts, built ahead of its rendering.
@@ -271,7 +308,7 @@ impl Motion<'_> {
         let (world, surface) = crate::profile::timed(crate::profile::Stage::FrameMotion, || {
             let offset = plan.offset_at(self.plan.times[k]);
             let surface = plan.surface(&self.amplitudes_at(k), offset);
-            (self.scene.world_at(&surface, offset), surface)
+            (self.band.world_at(self.scene, &surface, offset), surface)
         });
         MovedFrame {
             world,

@@ -392,6 +392,10 @@ pub struct LiquidSummary {
     pub fill_fraction: Option<Number>,
     /// "Full" height above the inner bottom, metres.
     pub full_height_m: Option<f64>,
+    /// Fill height above the inner bottom, metres ([`LiquidRecord::fill_height_m`]).
+    pub fill_height_m: Option<f64>,
+    /// World z of the mean free surface, metres ([`LiquidRecord::surface_z_m`]).
+    pub surface_z_m: Option<f64>,
 }
 
 /// The container of a [`MetaSummary`] ([`ContainerRecord`]).

@@ -23,6 +23,7 @@
 
 pub mod dataset;
 pub mod estimate;
+pub mod export;
 pub mod meta;
 pub mod sequence;
 mod version;
@@ -45,6 +46,10 @@ pub const VISCOSITY_REPORT_VERSION: u32 = 1;
 pub const FILL_MODEL_VERSION: u32 = 1;
 /// `model.json` of `eval viscosity` (`estimate viscosity --model`).
 pub const VISCOSITY_MODEL_VERSION: u32 = 1;
+/// Version of [`export::FrameTruthMessage`] (`export --format mcap`'s truth topic).
+pub const EXPORT_TRUTH_VERSION: u32 = 1;
+/// Version of [`export::TumCameras`] (`export --format tum`'s `cameras.json`).
+pub const EXPORT_CAMERAS_VERSION: u32 = 1;
 
 /// Rewrites (formatting only: see [`tidy_json`]) every number of `v` that came from an f32 with the shortest decimal that reads back
 /// as the same f32 (`1.3333`, not `1.333299994468689`); f64 numbers are written at f32

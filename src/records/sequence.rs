@@ -71,8 +71,8 @@ pub struct ModeRecord {
     pub participation: f64,
 }
 
-/// One frame's truth.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+/// One frame's truth (read back by `export`, which puts it on the recording's truth topic).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct FrameTruth {
     /// Frame index (its folder `frames/NNNNN`).
     pub frame: usize,
@@ -109,6 +109,15 @@ pub enum SequenceOutputs {
     /// Sensor depth only (`depth.exr` and `meta.json`): what paper 2's estimator reads; the RGB
     /// camera and the IR image are not rendered, and in ideal mode neither is the pattern.
     Depth,
+}
+
+/// `sequence.json` as `export` reads it: the frame rate and every frame's truth.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub struct SequenceTruth {
+    /// Frame rate, Hz ([`SequenceRecord::fps`]).
+    pub fps: f64,
+    /// Every frame's truth, in order ([`SequenceRecord::per_frame`]).
+    pub per_frame: Vec<FrameTruth>,
 }
 
 /// The part of `sequence.json` a recording may give, as the viscosity estimator reads it.

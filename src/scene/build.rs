@@ -241,6 +241,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
         lights,
         [env.x, env.y, env.z, 0.0],
         obvhs::BvhBuildParams::medium_build(),
+        None,
     );
     let sensor = match (&desc.sensor, rig) {
         (Some(d), Some(rig)) => Some(crate::sensor::structured_light::StructuredLight::new(
@@ -276,7 +277,7 @@ pub fn compile(mut desc: SceneDesc, dir: &Path, ov: &Overrides) -> Result<Scene,
 
 /// Material slots of every scene.
 const MAT_TABLE: u32 = 0;
-const MAT_CERAMIC: u32 = 1;
+pub(super) const MAT_CERAMIC: u32 = 1;
 const MAT_LIQUID_SURFACE: u32 = 2;
 
 fn profile_error((field, message): (&'static str, String)) -> Invalid {
@@ -419,7 +420,7 @@ fn describe_container(
     })
 }
 
-fn fill_field(l: &LiquidDesc) -> &'static str {
+pub(super) fn fill_field(l: &LiquidDesc) -> &'static str {
     if l.fill_fraction.is_some() {
         "liquid.fill_fraction"
     } else {
@@ -481,7 +482,7 @@ fn resolve_fill(l: &LiquidDesc, c: &ContainerInfo) -> Result<(Fill, Option<FreeS
 /// The world of a container (split at the free surface when there is liquid), its liquid surface
 /// and the table.
 #[allow(clippy::too_many_arguments)] // the world's parts, each a plain value
-fn assemble_world(
+pub(super) fn assemble_world(
     container: &Mesh,
     wetting: Option<&Wetting>,
     table: Option<&Mesh>,
@@ -490,6 +491,7 @@ fn assemble_world(
     lights: Vec<GpuLight>,
     environment: [f32; 4],
     params: obvhs::BvhBuildParams,
+    tree: Option<&mut Option<crate::world::ReusableTree>>,
 ) -> World {
     let mut parts = Vec::new();
     match wetting {
@@ -522,7 +524,7 @@ fn assemble_world(
     if let Some(t) = table {
         parts.push(WorldPart::uniform(t, MAT_TABLE, MEDIUM_AIR, MEDIUM_AIR));
     }
-    World::build_with(&parts, materials, media, lights, environment, params)
+    World::build_reusing(&parts, materials, media, lights, environment, params, tree)
 }
 
 impl Scene {
@@ -574,6 +576,7 @@ impl Scene {
             // twice the build time, `fast_build` 1.5 times for a slower frame, and
             // `fastest_build` (one triangle per leaf) traces 10–20 % slower.
             obvhs::BvhBuildParams::very_fast_build(),
+            None,
         ))
     }
 }
@@ -855,7 +858,7 @@ fn build_lights(lights: &[LightDesc]) -> Result<Vec<GpuLight>, Invalid> {
     Ok(out)
 }
 
-fn table_mesh(t: &TableDesc) -> Result<Option<Mesh>, Invalid> {
+pub(super) fn table_mesh(t: &TableDesc) -> Result<Option<Mesh>, Invalid> {
     if !t.enabled {
         return Ok(None);
     }

@@ -11,6 +11,7 @@ pub mod desc;
 pub mod liquids;
 pub mod sloshing;
 pub mod strict;
+pub mod waterline;
 
 /// The validation failure of a field, as `scene::Invalid` for the scene's callers.
 pub use crate::validate::Invalid;

@@ -14,6 +14,7 @@ mod common;
 mod block_matching;
 mod cli_render;
 mod dataset;
+mod export;
 mod fill_estimate;
 mod free_surface_precision;
 mod fuzz;

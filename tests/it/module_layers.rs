@@ -44,7 +44,7 @@ const LAYERS: &[&[&str]] = &[
     &["pipeline"],
     &["dataset"],
     &["estimate"],
-    &["eval"],
+    &["eval", "export"],
     &["schema", "bench"],
 ];
 

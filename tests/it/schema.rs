@@ -79,7 +79,7 @@ fn the_published_schemas_are_the_record_types_schemas() {
     let bless = std::env::var_os("LIQUIDSIM_BLESS").is_some_and(|v| v == "1");
     let mut stale = Vec::new();
     let schemas = liquidsim::schema::schemas();
-    assert_eq!(schemas.len(), 11);
+    assert_eq!(schemas.len(), 13);
     for (name, schema) in &schemas {
         let text = serde_json::to_string_pretty(schema).unwrap() + "\n";
         let path = dir.join(name);

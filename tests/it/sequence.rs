@@ -202,3 +202,113 @@ fn a_depth_only_sequence_needs_a_sensor() {
     assert!(err.contains("[sensor]"), "{err}");
     assert!(!dir.path().join("out").exists());
 }
+
+/// A world's triangles as comparable keys: corners, attributes, shading normals and clear
+/// bands, bit for bit, sorted (the two builds order them differently).
+fn triangle_keys(w: &liquidsim::world::World) -> Vec<Vec<u32>> {
+    let mut keys: Vec<Vec<u32>> = (0..w.triangle_count())
+        .map(|i| {
+            let t = &w.triangles[i];
+            let info = w.tri_info[i];
+            let mut key: Vec<u32> = [t.v0, t.v1, t.v2]
+                .iter()
+                .flat_map(|v| v.to_array().map(f32::to_bits))
+                .collect();
+            key.extend([
+                info.material,
+                info.label,
+                info.front_medium,
+                info.back_medium,
+                w.clear_bands[i] as u32,
+            ]);
+            key.extend(w.tri_normals[i].n.iter().flatten().map(|c| c.to_bits()));
+            key.extend(w.geo_normals[i].to_array().map(f32::to_bits));
+            key
+        })
+        .collect();
+    keys.sort();
+    keys
+}
+
+#[test]
+fn each_frame_split_only_in_the_waterline_band_is_the_frame_split_whole() {
+    use liquidsim::pipeline::sequence::{plan_sequence, waterline_band, SequenceOptions};
+    use liquidsim::records::sequence::SequenceOutputs;
+    // The benchmark's hand push of milk: the surface rises and falls by millimetres while the
+    // container slides 5 mm.
+    let path = common::root().join("scenes/slosh_bench_qvga.toml");
+    let scene = common::load(&path, 64, 48, 1);
+    let opts = SequenceOptions {
+        frames: 420,
+        fps: 30.0,
+        outputs: SequenceOutputs::Depth,
+    };
+    let plan = plan_sequence(&scene, &path, &opts).unwrap();
+    let band = waterline_band(&scene, &plan).unwrap();
+    let container = scene.container.mesh.triangle_count();
+    assert_eq!(
+        band.band_triangle_count() + band.outside_triangle_count(),
+        container
+    );
+    // Most of the container is built once: the band is a ring or two of the walls.
+    assert!(
+        band.band_triangle_count() * 4 < container,
+        "{} of {container} triangles in the band",
+        band.band_triangle_count()
+    );
+    let eye = glam::Vec3::new(0.3, -0.1, 0.5);
+    let mut hits = 0;
+    // The push and the first sloshing (every third frame), then consecutive frames of the
+    // decaying wave, whose waterline stays between two rings of wall vertices.
+    let frames = (0..40).step_by(3).chain(400..420);
+    for k in frames {
+        let (time, amps): (f64, Vec<f64>) = (
+            plan.times[k],
+            plan.amplitudes.iter().map(|a| a[k]).collect(),
+        );
+        let offset = plan.plan.offset_at(time);
+        let surface = plan.plan.surface(&amps, offset);
+        assert!(band.holds(&surface), "frame {k} leaves the band");
+        let whole = scene.world_at(&surface, offset).unwrap();
+        let banded = band.world_at(&scene, &surface, offset).unwrap();
+        assert_eq!(triangle_keys(&whole), triangle_keys(&banded), "frame {k}");
+        // Rays from above into the cup meet the same surface at the same distance, and
+        // shadow rays towards the eye are blocked alike.
+        for i in 0..24 {
+            for j in 0..24 {
+                let target = glam::Vec3::new(
+                    offset.x - 0.05 + 0.1 * i as f32 / 23.0,
+                    offset.y - 0.05 + 0.1 * j as f32 / 23.0,
+                    0.04,
+                );
+                let dir = (target - eye).normalize();
+                let a = whole.intersect(eye, dir, 10.0);
+                let b = banded.intersect(eye, dir, 10.0);
+                match (a, b) {
+                    (Some(a), Some(b)) => {
+                        hits += 1;
+                        assert_eq!(a.t.to_bits(), b.t.to_bits(), "frame {k} ray {i},{j}");
+                        assert_eq!(a.normal, b.normal);
+                        assert_eq!(whole.tri_info[a.prim], banded.tri_info[b.prim]);
+                        let back = liquidsim::trace::bvh::ray(
+                            (a.point + a.normal * 1e-5).into(),
+                            (-dir).into(),
+                            0.0,
+                            10.0,
+                        );
+                        assert_eq!(
+                            whole.any_hit(back).is_some(),
+                            banded.any_hit(back).is_some()
+                        );
+                    }
+                    (None, None) => {}
+                    _ => panic!("frame {k} ray {i},{j}: a hit in one world only"),
+                }
+            }
+        }
+    }
+    assert!(hits > 34 * 24 * 24 / 2, "{hits} hits");
+    // The waterline crossed no wall vertex in the last frames: their band was refitted, not
+    // built, and still gave the same hits.
+    assert!(band.refitted_frames() >= 3, "{}", band.refitted_frames());
+}
