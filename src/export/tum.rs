@@ -122,7 +122,8 @@ pub fn write(
         "depth images (16-bit PNG, 5000 per metre, 0 = no reading)",
         "timestamp filename",
     );
-    assoc += &header("rgb and depth image pairs", "timestamp rgb timestamp depth");
+    // associations.txt has no comment lines: TUM's associate.py writes none, and readers such as
+    // ORB-SLAM's parse every line as a pair (rgb.txt and depth.txt keep TUM's three).
     truth += &header(
         "ground-truth trajectory of the depth camera in the world (metres)",
         "timestamp tx ty tz qx qy qz qw",

@@ -230,6 +230,11 @@ def test_a_300_frame_sequence_exports_to_tum_within_a_fifth_of_a_millimetre(sequ
     rgb, depth, assoc, truth = (tum_lines(out / n) for n in ("rgb.txt", "depth.txt", "associations.txt", "groundtruth.txt"))
     container = tum_lines(out / "container.txt")
     assert len(rgb) == len(depth) == len(assoc) == len(truth) == len(container) == FRAMES
+    # TUM's layout: three comment lines in the lists and the trajectories, none in the pairs.
+    for name in ("rgb.txt", "depth.txt", "groundtruth.txt", "container.txt"):
+        lines = (out / name).read_text().splitlines()
+        assert all(l.startswith("#") for l in lines[:3]) and not lines[3].startswith("#"), name
+    assert not any(l.startswith("#") for l in (out / "associations.txt").read_text().splitlines())
     stamps = [float(f["t_s"]) for f in seq["per_frame"]]
     for k, (r, d, a, g, c) in enumerate(zip(rgb, depth, assoc, truth, container)):
         assert float(r[0]) == pytest.approx(stamps[k], abs=1e-6)

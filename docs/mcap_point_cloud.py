@@ -1,7 +1,7 @@
 """Draws one frame of an MCAP export's point cloud (`/camera/depth/points`), moved into the world
 by the recording's `/tf`, as a picture: the README's replayed-sequence figure.
 
-    python tools/mcap_point_cloud.py OUT/recording.mcap FRAME picture.png
+    python docs/mcap_point_cloud.py OUT/recording.mcap FRAME picture.png
 
 Needs `mcap`, `mcap-ros2-support`, `numpy` and `pillow` (tests/python/requirements.txt). The view
 looks at the container from the side and above; colour is height above the table (blue low,
