@@ -157,6 +157,7 @@ impl World {
                         shape,
                         nodes: bvh.nodes.clone(),
                         order: order.clone(),
+                        max_depth: bvh.max_depth,
                         refits: 0,
                     });
                 }
@@ -237,6 +238,7 @@ impl World {
         let mut moved_bvh = Bvh2 {
             nodes: self.bvh.nodes.clone(),
             primitive_indices: self.bvh.primitive_indices.clone(),
+            max_depth: self.bvh.max_depth,
             ..Bvh2::default()
         };
         for node in &mut moved_bvh.nodes {
@@ -301,6 +303,8 @@ pub struct ReusableTree {
     nodes: Vec<obvhs::bvh2::node::Bvh2Node>,
     /// Leaf slot → index of the triangle in the parts' order.
     order: Vec<u32>,
+    /// The built tree's `max_depth` (the stack obvhs' own traversal sizes for it).
+    max_depth: usize,
     /// Builds that refitted this tree instead of building one.
     pub refits: u32,
 }
@@ -340,6 +344,7 @@ impl ReusableTree {
         }
         Bvh2 {
             nodes,
+            max_depth: self.max_depth,
             ..Bvh2::default()
         }
     }

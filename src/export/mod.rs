@@ -10,7 +10,7 @@ pub mod source;
 pub mod tum;
 
 use crate::io::output_dir::{OutputDir, OutputKind};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use source::SourceKind;
 use std::path::{Path, PathBuf};
 
@@ -52,8 +52,9 @@ pub struct ExportSummary {
 pub const MCAP_FILE: &str = "recording.mcap";
 
 /// Exports `src` (a sample, a sequence or a dataset folder) as `format` into the folder `out`.
-/// `on_progress(done, total)` is called with frames. Everything is read and checked before the
-/// first file is written; on failure nothing is left at `out`.
+/// `on_progress(done, total)` is called with frames. Every frame's `meta.json` (cameras, depth
+/// range, truth) is read and checked before the first file is written, each image as its frame
+/// is exported; on any failure nothing is left at `out` (the export is written beside it).
 pub fn export(
     src: &Path,
     out: &Path,
@@ -88,7 +89,8 @@ pub fn export(
                 let folder = match name {
                     Some(n) => {
                         let p = dir.file(n);
-                        std::fs::create_dir(&p)?;
+                        std::fs::create_dir(&p)
+                            .with_context(|| format!("cannot create {}", p.display()))?;
                         p
                     }
                     None => dir.file(""),

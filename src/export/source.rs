@@ -111,6 +111,9 @@ impl Frame {
     }
 }
 
+/// Latest frame time an export takes, seconds: ROS 2 stamps hold whole seconds in an `i32`.
+pub const MAX_TIME_S: f64 = 2_147_483_647.0;
+
 /// The frames of a sample or a sequence folder, in time order.
 pub fn frames(src: &Path, kind: SourceKind) -> Result<Vec<Frame>> {
     match kind {
@@ -140,6 +143,25 @@ pub fn frames(src: &Path, kind: SourceKind) -> Result<Vec<Frame>> {
                         path.display(),
                         truth.frame,
                         truth.t_s
+                    );
+                }
+                if !(0.0..MAX_TIME_S).contains(&truth.t_s) {
+                    bail!(
+                        "{}: per_frame[{k}].t_s = {}: frame times must lie in [0, {MAX_TIME_S}) s",
+                        path.display(),
+                        truth.t_s
+                    );
+                }
+                if !truth
+                    .container_offset_m
+                    .iter()
+                    .all(|v| v.is_finite() && v.abs() <= 10.0)
+                    || !truth.surface_variance_m2.is_finite()
+                    || !truth.modal_amplitudes_m.iter().all(|a| a.is_finite())
+                {
+                    bail!(
+                        "{}: per_frame[{k}]: container_offset_m, surface_variance_m2 and modal_amplitudes_m must be finite (the offset within 10 m)",
+                        path.display()
                     );
                 }
                 last = truth.t_s;

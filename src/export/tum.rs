@@ -132,8 +132,18 @@ pub fn write(
         "ground-truth pose of the container in the world (metres)",
         "timestamp tx ty tz qx qy qz qw",
     );
+    // One camera for the whole export: the IR camera's when its depth is exported as it is.
+    let in_ir = has_depth && depth_camera == DepthCamera::Ir;
+    let mut previous: Option<String> = None;
     for frame in frames {
         let ts = timestamp(frame.time_s);
+        if previous.as_deref() == Some(ts.as_str()) {
+            bail!(
+                "{}: its time {ts} s is the previous frame's to TUM's microsecond: the file names would collide",
+                frame.dir.display()
+            );
+        }
+        previous = Some(ts.clone());
         let rgb_name = format!("rgb/{ts}.png");
         let depth_name = format!("depth/{ts}.png");
         let rgb_src = frame.file("rgb.png");
@@ -148,14 +158,19 @@ pub fn write(
             writeln!(rgb_txt, "{ts} {rgb_name}")?;
             written.rgb_frames += 1;
         }
-        let depth = if has_depth {
-            source::sensor_depth(frame)?
-        } else {
-            None
-        };
-        let camera = match (&depth, depth_camera, &frame.ir) {
-            (Some(_), DepthCamera::Ir, Some(ir)) => *ir,
-            _ => frame.rgb,
+        let depth = source::sensor_depth(frame)?;
+        if depth.is_some() != has_depth {
+            bail!(
+                "{}: {} the sensor's depth, unlike the first frame ({}): one export holds one kind of frame",
+                frame.dir.display(),
+                if has_depth { "lacks" } else { "has" },
+                first.dir.display()
+            );
+        }
+        let camera = match (in_ir, &frame.ir) {
+            (true, Some(ir)) => *ir,
+            (true, None) => bail!("{}: no cameras.ir in meta.json", frame.dir.display()),
+            (false, _) => frame.rgb,
         };
         if let (Some(z), Some(ir)) = (depth, &frame.ir) {
             let z = match depth_camera {
@@ -195,8 +210,8 @@ pub fn write(
     }
     write("groundtruth.txt", &truth)?;
     write("container.txt", &container)?;
-    let depth_cam = match (has_depth, depth_camera, &first.ir) {
-        (true, DepthCamera::Ir, Some(ir)) => (CameraName::Ir, *ir),
+    let depth_cam = match (in_ir, &first.ir) {
+        (true, Some(ir)) => (CameraName::Ir, *ir),
         _ => (CameraName::Rgb, first.rgb),
     };
     let k = depth_cam.1.intrinsics;

@@ -146,6 +146,9 @@ impl FreeSurface {
         let FreeSurface::Waves { waves, .. } = self else {
             return 0.0;
         };
+        if waves.b.iter().any(|b| !b.is_finite()) || !waves.radius_m.is_finite() {
+            return f32::INFINITY; // no bound: a caller relying on it must not
+        }
         let n = waves.b.len();
         if n < 2 {
             return waves.b.first().map_or(0.0, |b| b.abs() * radius_m);

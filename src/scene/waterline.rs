@@ -129,7 +129,7 @@ impl WaterlineBand {
         // 1e-5 m covers the f32 rounding of a height and of a vertex's signed height.
         let e = surface.elevation_bound(self.reach_m) + 1e-5;
         let z = surface.mean_z();
-        z - e >= self.z_m.0 && z + e <= self.z_m.1
+        e.is_finite() && z - e >= self.z_m.0 && z + e <= self.z_m.1
     }
 
     /// The world of `scene` with its container moved by `offset` metres and split at
@@ -168,8 +168,14 @@ impl WaterlineBand {
             obvhs::BvhBuildParams::very_fast_build(),
             Some(&mut self.tree.lock().unwrap_or_else(|p| p.into_inner())),
         );
-        Ok(self
+        let world = self
             .outside
-            .moved_and_joined(Vec3A::from(offset.extend(0.0)), band))
+            .moved_and_joined(Vec3A::from(offset.extend(0.0)), band);
+        // Joining adds a level at the root: where that would pass the traversal stack's limit
+        // (the GPU refuses such a world), the whole split, one level shallower, is used.
+        if world.bvh_depth >= crate::trace::bvh::MAX_STACK {
+            return scene.world_at(surface, offset);
+        }
+        Ok(world)
     }
 }

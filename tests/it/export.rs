@@ -166,3 +166,56 @@ fn sources_that_are_no_liquidsim_output_and_impossible_requests_are_refused() {
     std::fs::write(sample.join("meta.json"), "{\"cameras\": 3}").unwrap();
     fail(run(&sample, &["--format", "mcap"]), "meta.json");
 }
+
+#[test]
+fn a_damaged_sequence_is_refused_naming_the_frame_and_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("slosh.toml");
+    std::fs::write(
+        &scene,
+        "[container]\nkind = \"mug\"\n[liquid]\nname = \"milk\"\nfill_fraction = 0.7\n[camera]\nangle_from_vertical_deg = 30\ndistance_m = 0.6\n[sensor]\ndepth_mode = \"ideal\"\nir_width_px = 80\nir_height_px = 60\nir_spp = 1\n[render]\nwidth_px = 32\nheight_px = 24\nspp = 1\n[slosh]\npush = \"human\"\ndistance_m = 0.005\nduration_s = 0.3\n",
+    )
+    .unwrap();
+    let seq = tmp.path().join("seq");
+    ok(&liquidsim(&[
+        "sequence",
+        scene.to_str().unwrap(),
+        "--out",
+        seq.to_str().unwrap(),
+        "--frames",
+        "3",
+        "--outputs",
+        "depth",
+        "--quiet",
+    ]));
+    let out = tmp.path().join("out");
+    let export = || {
+        liquidsim(&[
+            "export",
+            seq.to_str().unwrap(),
+            "--format",
+            "tum",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    // A depth-only sequence exports (depth and trajectories, no rgb/).
+    ok(&export());
+    assert!(out.join("depth.txt").is_file() && !out.join("rgb.txt").exists());
+    let fail = |needle: &str| {
+        let o = export();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(!o.status.success() && err.contains(needle), "{err}");
+    };
+    let path = seq.join("sequence.json");
+    let good = std::fs::read_to_string(&path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&good).unwrap();
+    v["per_frame"][0]["t_s"] = serde_json::json!(-1.0);
+    std::fs::write(&path, v.to_string()).unwrap();
+    fail("per_frame[0].t_s = -1");
+    std::fs::write(&path, &good).unwrap();
+    std::fs::remove_dir_all(seq.join("frames/00002")).unwrap();
+    fail("frame 2 is missing");
+    // The earlier export is still there, untouched by the refusals.
+    assert!(out.join("depth.txt").is_file());
+}
