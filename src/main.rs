@@ -653,6 +653,12 @@ fn export(args: ExportArgs) -> Result<()> {
             summary.clipped_readings
         );
     }
+    if !args.quiet
+        && args.format == liquidsim::export::Format::Tum
+        && args.register == liquidsim::export::DepthCamera::Ir
+    {
+        println!("note: depth/ and groundtruth.txt are the IR camera's (cameras.json); tools that take rgb/ and depth/ as one registered camera want --register rgb");
+    }
     if !args.quiet {
         println!(
             "exported {} frames ({} recording{}) -> {}",
