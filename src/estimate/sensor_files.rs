@@ -267,7 +267,7 @@ fn check_size(path: &Path, got: (u64, u64), cam: &Pinhole, field: &str) -> Resul
 
 /// Decodes the PNG `path` once its header says it is `cam`'s size (camera `field` of
 /// `meta.json`) and one of the colour types `allowed` (`want` says which in words).
-fn read_png(
+pub fn read_png(
     path: &Path,
     cam: &Pinhole,
     field: &str,

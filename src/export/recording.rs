@@ -165,9 +165,7 @@ fn point_cloud(z: &[f32], c: &FrameCamera, h: ros2::Header) -> ros2::PointCloud2
 }
 
 fn transform(parent_to_child: &glam::Mat4, h: ros2::Header, child: &str) -> ros2::TransformStamped {
-    let m = parent_to_child.as_dmat4();
-    let q = glam::DQuat::from_mat4(&m).normalize();
-    let t = m.w_axis;
+    let (t, q) = source::translation_rotation(parent_to_child);
     ros2::TransformStamped {
         header: h,
         child_frame_id: child.to_string(),

@@ -8,6 +8,7 @@ use crate::records::meta::{MetaSummary, SensorMeta};
 use crate::records::sequence::SequenceTruth;
 use anyhow::{bail, Context, Result};
 use glam::Mat4;
+use image::ColorType;
 use std::path::{Path, PathBuf};
 
 /// The kind of output folder (a closed set).
@@ -104,6 +105,13 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// Whether the frame holds the sensor's depth (`depth.exr` or `depth_mm.png`, read by
+    /// [`sensor_depth`]).
+    pub fn has_depth(&self) -> bool {
+        self.ir.is_some()
+            && (self.file("depth.exr").is_some() || self.file("depth_mm.png").is_some())
+    }
+
     /// `name` in the frame's folder, if it is there.
     pub fn file(&self, name: &str) -> Option<PathBuf> {
         let p = self.dir.join(name);
@@ -185,8 +193,11 @@ fn frame(
     sequence: Option<&crate::records::sequence::FrameTruth>,
 ) -> Result<Frame> {
     let meta_path = dir.join("meta.json");
-    let sensor: SensorMeta = sensor_files::read_json(&meta_path, MAX_META_BYTES)?;
-    let summary: MetaSummary = sensor_files::read_json(&meta_path, MAX_META_BYTES)?;
+    // Read once, parsed as the two readers' records.
+    let text = sensor_files::read_text(&meta_path, MAX_META_BYTES)?;
+    let parse_error = |e: serde_json::Error| anyhow::anyhow!("{}: {e}", meta_path.display());
+    let sensor: SensorMeta = serde_json::from_str(&text).map_err(parse_error)?;
+    let summary: MetaSummary = serde_json::from_str(&text).map_err(parse_error)?;
     let camera = |name: &str| -> Result<FrameCamera> {
         let (intrinsics, t_world_camera) =
             sensor_files::camera(sensor.cameras.as_ref(), name, &meta_path)?;
@@ -230,12 +241,9 @@ fn frame(
 
 /// The sensor depth of `frame` (metres, 0 = no reading) in the IR camera, checked.
 pub fn sensor_depth(frame: &Frame) -> Result<Option<Vec<f32>>> {
-    let Some(ir) = &frame.ir else {
+    let (true, Some(ir)) = (frame.has_depth(), &frame.ir) else {
         return Ok(None);
     };
-    if frame.file("depth.exr").is_none() && frame.file("depth_mm.png").is_none() {
-        return Ok(None);
-    }
     sensor_files::read_depth(&frame.dir, &ir.intrinsics, frame.depth_range).map(Some)
 }
 
@@ -244,18 +252,14 @@ pub fn rgb_image(frame: &Frame) -> Result<Option<image::RgbImage>> {
     let Some(path) = frame.file("rgb.png") else {
         return Ok(None);
     };
-    let img = read_png(&path, &frame.rgb.intrinsics)?;
-    match img {
-        image::DynamicImage::ImageRgb8(i) => Ok(Some(i)),
-        image::DynamicImage::ImageRgba8(i) => {
-            Ok(Some(image::DynamicImage::ImageRgba8(i).into_rgb8()))
-        }
-        other => bail!(
-            "{}: must be 8-bit RGB, but it is {:?}",
-            path.display(),
-            other.color()
-        ),
-    }
+    let img = sensor_files::read_png(
+        &path,
+        &frame.rgb.intrinsics,
+        "cameras.rgb",
+        &[ColorType::Rgb8, ColorType::Rgba8],
+        "8-bit RGB or RGBA (sRGB)",
+    )?;
+    Ok(Some(img.into_rgb8()))
 }
 
 /// `ir.png` of `frame` (16-bit, 10-bit units), checked against the IR camera's size.
@@ -263,38 +267,18 @@ pub fn ir_image(frame: &Frame) -> Result<Option<image::ImageBuffer<image::Luma<u
     let (Some(path), Some(ir)) = (frame.file("ir.png"), &frame.ir) else {
         return Ok(None);
     };
-    match read_png(&path, &ir.intrinsics)? {
-        image::DynamicImage::ImageLuma16(i) => Ok(Some(i)),
-        other => bail!(
-            "{}: must be 16-bit grey, but it is {:?}",
-            path.display(),
-            other.color()
-        ),
-    }
+    let img = sensor_files::read_png(
+        &path,
+        &ir.intrinsics,
+        "cameras.ir",
+        &[ColorType::L16],
+        "16-bit grayscale",
+    )?;
+    Ok(Some(img.into_luma16()))
 }
 
-/// A PNG of `cam`'s size (the header checked before the pixels are decoded).
-fn read_png(path: &Path, cam: &Pinhole) -> Result<image::DynamicImage> {
-    let reader = image::ImageReader::open(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?
-        .with_guessed_format()
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    if reader.format() != Some(image::ImageFormat::Png) {
-        bail!("{}: not a PNG file", path.display());
-    }
-    let decoder = reader
-        .into_decoder()
-        .with_context(|| format!("{}: not a readable PNG", path.display()))?;
-    use image::ImageDecoder;
-    let (w, h) = decoder.dimensions();
-    if (w, h) != (cam.width, cam.height) {
-        bail!(
-            "{}: {w}x{h} pixels, but meta.json gives the camera {}x{}",
-            path.display(),
-            cam.width,
-            cam.height
-        );
-    }
-    image::DynamicImage::from_decoder(decoder)
-        .with_context(|| format!("{}: damaged PNG", path.display()))
+/// `m` (a rigid camera → world or child → parent motion) as translation and unit quaternion.
+pub fn translation_rotation(m: &Mat4) -> (glam::DVec3, glam::DQuat) {
+    let m = m.as_dmat4();
+    (m.w_axis.truncate(), glam::DQuat::from_mat4(&m).normalize())
 }

@@ -39,9 +39,7 @@ pub fn timestamp(time_s: f64) -> String {
 
 /// `T` as TUM's `tx ty tz qx qy qz qw` (metres; unit quaternion, w last).
 fn tum_pose(t: &glam::Mat4) -> String {
-    let m = t.as_dmat4();
-    let q = glam::DQuat::from_mat4(&m).normalize();
-    let p = m.w_axis;
+    let (p, q) = source::translation_rotation(t);
     format!(
         "{:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9}",
         p.x, p.y, p.z, q.x, q.y, q.z, q.w
@@ -92,7 +90,7 @@ pub fn write(
     let Some(first) = frames.first() else {
         bail!("nothing to export: no frames");
     };
-    let has_depth = first.ir.is_some() && source::sensor_depth(first)?.is_some();
+    let has_depth = first.has_depth();
     if depth_camera == DepthCamera::Rgb && !has_depth {
         bail!(
             "{}: --register rgb needs the sensor's depth (depth.exr), which this source does not have",

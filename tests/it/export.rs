@@ -4,6 +4,7 @@
 //! recording's structure, and the refusals.
 
 use crate::common::{expect_ok as ok, run_cli as liquidsim};
+use crate::schema::validator;
 use std::path::Path;
 
 /// Two still samples at 64x48 RGB and a 640x480 ideal-depth sensor.
@@ -24,13 +25,6 @@ distance_m = [0.6, 0.7]
 sensor = { profile = "kinect_v1", depth_mode = "ideal", ir_spp = 1 }
 render = { width_px = 64, height_px = 48, spp = 1 }
 "#;
-
-fn validator(name: &str) -> jsonschema::Validator {
-    let path = crate::common::root().join("docs/schema").join(name);
-    let schema: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    jsonschema::draft202012::new(&schema).unwrap()
-}
 
 fn dataset(dir: &Path) -> std::path::PathBuf {
     let sweep = dir.join("export.toml");

@@ -15,7 +15,7 @@ fn schema_dir() -> PathBuf {
 }
 
 /// The committed schema `name`, as a validator.
-fn validator(name: &str) -> jsonschema::Validator {
+pub fn validator(name: &str) -> jsonschema::Validator {
     let path = schema_dir().join(name);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
         panic!(
