@@ -268,6 +268,8 @@ enum EvalWhat {
         /// Training dataset; default: two-fold cross-validation over the runs of DATASET.
         #[arg(long)]
         train: Option<PathBuf>,
+        #[command(flatten)]
+        user: UserEstimatorArgs,
         /// Report folder (default: DATASET/eval_fill); the same rules as `render --out`.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -284,6 +286,8 @@ enum EvalWhat {
         /// Test datasets (unseen containers, liquids, fills, robot pushes); repeatable.
         #[arg(long)]
         test: Vec<PathBuf>,
+        #[command(flatten)]
+        user: UserEstimatorArgs,
         /// Report folder (default: DATASET/eval_viscosity); the same rules as `render --out`.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -306,6 +310,53 @@ enum EvalWhat {
     },
 }
 
+/// A user's own estimator, scored beside the built-in ones, and the thresholds that fail the
+/// command.
+#[derive(Args)]
+struct UserEstimatorArgs {
+    /// Your estimator's predictions for DATASET: JSON lines of {"run" or "sample": id,
+    /// "fill_height_m": m} (eval fill) or {"run" or "sample": id, "viscosity_cst": cSt,
+    /// "liquid": name} (eval viscosity); null where it gave none (docs/schema/predictions-*).
+    #[arg(long)]
+    predictions: Option<PathBuf>,
+    /// Exit with status 3 when a report metric is above VALUE, e.g. rgb_depth_mean_mm=3 or
+    /// predictions_mean_mm=2 (repeatable; report.json's "metrics" lists them all).
+    #[arg(long, value_name = "METRIC=VALUE")]
+    fail_above: Vec<liquidsim::eval::predictions::Threshold>,
+}
+
+/// The exit status of an evaluation whose metric crossed a `--fail-above` threshold (1 is any
+/// other error).
+const THRESHOLD_CROSSED: u8 = 3;
+
+/// An evaluation's thresholds, checked: the crossed ones on stderr and `Err` with exit status
+/// [`THRESHOLD_CROSSED`].
+fn check_thresholds(
+    thresholds: &[liquidsim::eval::predictions::Threshold],
+    metrics: &std::collections::BTreeMap<String, f64>,
+) -> Result<()> {
+    let crossed = liquidsim::eval::predictions::crossed(thresholds, metrics);
+    if crossed.is_empty() {
+        return Ok(());
+    }
+    for c in &crossed {
+        eprintln!("threshold crossed: {c}");
+    }
+    Err(ThresholdCrossed(crossed.len()).into())
+}
+
+/// `--fail-above` thresholds crossed (their number).
+#[derive(Debug)]
+struct ThresholdCrossed(usize);
+
+impl std::fmt::Display for ThresholdCrossed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} --fail-above threshold(s) crossed", self.0)
+    }
+}
+
+impl std::error::Error for ThresholdCrossed {}
+
 #[derive(Subcommand)]
 enum DatasetAction {
     /// Join shard manifests (and move shard folders' samples into the first folder).
@@ -320,27 +371,13 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", error_chain(&e));
+            eprintln!("error: {}", liquidsim::input::error_message(&e));
+            if e.downcast_ref::<ThresholdCrossed>().is_some() {
+                return ExitCode::from(THRESHOLD_CROSSED);
+            }
             ExitCode::FAILURE
         }
     }
-}
-
-/// The error and its causes joined by ": ", each message once: a cause whose text its parent
-/// already ends with (an image or EXR error that wraps an I/O error and prints it too) is left out.
-fn error_chain(e: &anyhow::Error) -> String {
-    let mut out = String::new();
-    for cause in e.chain() {
-        let msg = cause.to_string();
-        if msg.is_empty() || out.ends_with(&msg) {
-            continue;
-        }
-        if !out.is_empty() {
-            out.push_str(": ");
-        }
-        out.push_str(&msg);
-    }
-    out
 }
 
 /// A fraction as a percentage to one decimal that never reads 100 % or 0 % when it is not.
@@ -394,21 +431,30 @@ fn run(cli: Cli) -> Result<()> {
                 EvalWhat::Fill {
                     dataset,
                     train,
+                    user,
                     out,
                     quiet,
                 },
         } => {
             let out = out.unwrap_or_else(|| dataset.join("eval_fill"));
-            let report = liquidsim::eval::fill::evaluate(&dataset, train.as_deref(), &out, quiet)?;
+            let report = liquidsim::eval::fill::evaluate(
+                &dataset,
+                train.as_deref(),
+                user.predictions.as_deref(),
+                &user.fail_above,
+                &out,
+                quiet,
+            )?;
             print!("{}", report.summary());
             println!("report -> {}", out.join("report.md").display());
-            Ok(())
+            check_thresholds(&user.fail_above, &report.metrics)
         }
         Command::Eval {
             what:
                 EvalWhat::Viscosity {
                     dataset,
                     test,
+                    user,
                     out,
                     regression_selection,
                     window,
@@ -426,11 +472,15 @@ fn run(cli: Cli) -> Result<()> {
                     trigger_rho,
                 },
                 regression_selection,
+                &liquidsim::eval::viscosity::UserEstimator {
+                    predictions: user.predictions.as_deref(),
+                    fail_above: &user.fail_above,
+                },
                 quiet,
             )?;
             print!("{}", report.summary());
             println!("report -> {}", out.join("report.md").display());
-            Ok(())
+            check_thresholds(&user.fail_above, &report.metrics)
         }
     }
 }
@@ -702,20 +752,16 @@ fn assets(out: &Path) -> Result<()> {
 }
 
 fn estimate_viscosity(dir: &std::path::Path, model: &std::path::Path, json: bool) -> Result<()> {
-    use liquidsim::estimate::viscosity::{surface_motion, ViscosityModel};
-    let model = ViscosityModel::load(model)?;
-    let motion = surface_motion(dir, model.window)?;
-    let est = model
-        .estimate(&motion.sigma)
-        .with_context(|| format!("{}: no viscosity estimate", dir.display()))?;
+    let out = liquidsim::estimate::viscosity::estimate_recording(dir, model)?;
     if json {
-        let v = serde_json::to_value(liquidsim::records::estimate::ViscosityEstimateOutput {
-            sequence: dir.to_path_buf(),
-            estimate: est,
-        })?;
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::to_value(&out)?)?
+        );
         return Ok(());
     }
+    let est = &out.estimate;
+    let model = liquidsim::estimate::viscosity::ViscosityModel::load(model)?;
     println!(
         "{}: {} (nearest neighbour), {:.1} cSt (regression, nearest class {}); decay k = {:.4}/frame from frame {}",
         dir.display(),
@@ -734,45 +780,24 @@ fn estimate_fill(
     model: Option<&std::path::Path>,
     json: bool,
 ) -> Result<()> {
-    use liquidsim::estimate::fill::{recording::run_dirs, run_features, FillModel};
-    let model = match model {
-        Some(p) => FillModel::load(p)?,
-        None => FillModel::default(),
-    };
-    let dirs = run_dirs(run_dir, run)?;
-    let (views, failed) = run_features(&dirs);
-    // A run of many views goes on without its broken ones (each named, and counted below); a
-    // run left with none is an error that says why they failed.
-    if !views.is_empty() {
-        for (d, e) in &failed {
-            eprintln!("warning: {}: view skipped: {e}", d.display());
-        }
+    let out = liquidsim::estimate::fill::estimate_recording(run_dir, run, model)?;
+    // A run of many views goes on without its broken ones (each named, and counted below).
+    for f in &out.failed_views {
+        eprintln!("warning: {}: view skipped: {}", f.dir.display(), f.error);
     }
-    let est = model
-        .estimate_run(&views, &failed)
-        .with_context(|| format!("{}: no fill level", run_dir.display()))?;
     if json {
-        use liquidsim::records::estimate::{FailedView, FillEstimateOutput};
-        let v = serde_json::to_value(FillEstimateOutput {
-            run: run_dir.to_path_buf(),
-            estimate: est,
-            failed_views: failed
-                .iter()
-                .map(|(d, e)| FailedView {
-                    dir: d.clone(),
-                    error: e.clone(),
-                })
-                .collect(),
-        })?;
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::to_value(&out)?)?
+        );
         return Ok(());
     }
-    println!("{}", est.describe());
-    if !failed.is_empty() {
+    println!("{}", out.estimate.describe());
+    if !out.failed_views.is_empty() {
         println!(
             "{} of {} views failed and were left out (see the warnings)",
-            failed.len(),
-            dirs.len()
+            out.failed_views.len(),
+            out.failed_views.len() + out.estimate.views
         );
     }
     Ok(())
@@ -798,7 +823,7 @@ mod tests {
         let os = io.to_string();
         let wrapped = image::ImageError::IoError(io);
         let e = anyhow::Error::new(wrapped).context("writing out/rgb.png");
-        let text = error_chain(&e);
+        let text = liquidsim::input::error_message(&e);
         assert_eq!(text.matches(&os).count(), 1, "{text}");
         assert!(text.starts_with("writing out/rgb.png: "), "{text}");
     }

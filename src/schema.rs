@@ -61,6 +61,14 @@ pub fn schemas() -> Vec<(&'static str, Value)> {
             "export-cameras.schema.json",
             schema_of::<crate::records::export::TumCameras>(false),
         ),
+        (
+            "predictions-fill.schema.json",
+            schema_of::<crate::records::predictions::FillPrediction>(false),
+        ),
+        (
+            "predictions-viscosity.schema.json",
+            schema_of::<crate::records::predictions::ViscosityPrediction>(false),
+        ),
     ]
 }
 

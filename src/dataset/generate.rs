@@ -265,6 +265,18 @@ pub fn generate(
     opts: &GenerateOptions,
     gpu: Option<&GpuContext>,
 ) -> Result<Summary> {
+    generate_with_progress(sweep, opts, gpu, &|_, _| true)
+}
+
+/// [`generate`], calling `progress(done, to_render)` after each sample; when it returns false
+/// the run stops there (the samples rendered so far are complete, the manifest is written and
+/// a later run resumes: the Python bindings' progress callback, and Ctrl-C there).
+pub fn generate_with_progress(
+    sweep: &Sweep,
+    opts: &GenerateOptions,
+    gpu: Option<&GpuContext>,
+    progress: &dyn Fn(u64, u64) -> bool,
+) -> Result<Summary> {
     preflight(sweep, opts.yes)?;
     claim(&opts.out, sweep)?;
     let n = sweep.len();
@@ -296,10 +308,15 @@ pub fn generate(
     };
     let before = crate::profile::snapshot();
     let start = Instant::now();
+    let mut rendered = 0u64;
     for &k in &todo {
         render_sample(sweep, k, &opts.out, gpu, &record)
             .with_context(|| format!("sample {k} of {}", sweep.path.display()))?;
         bar.inc(1);
+        rendered += 1;
+        if !progress(rendered, todo.len() as u64) {
+            break;
+        }
     }
     bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
@@ -307,7 +324,7 @@ pub fn generate(
     write_manifest(sweep, &opts.out, opts.shard)?;
     Ok(Summary {
         in_shard: mine.len() as u64,
-        rendered: todo.len() as u64,
+        rendered,
         skipped,
         seconds,
         stages,

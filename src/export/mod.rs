@@ -3,6 +3,7 @@
 //! liquidsim's own output is read ([`source`]); the export is written like every output (a
 //! hidden folder moved into place when complete, with its marker: `io::output_dir`).
 
+pub mod arrays;
 pub mod recording;
 pub mod registration;
 pub mod ros2;

@@ -15,6 +15,7 @@ use crate::records::{tidy_json, FormatVersion};
 use crate::scene::Scene;
 use crate::sensor::{Frame, Intrinsics, PinholeCamera};
 use anyhow::Result;
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -46,6 +47,95 @@ pub fn write_sample(
     dir.commit()
 }
 
+/// One image of a sample as its file holds it (row-major, the camera's width × height).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SampleImage<'a> {
+    /// 8-bit sRGB colour (`rgb.png`).
+    Rgb8(Cow<'a, [[u8; 3]]>),
+    /// 8-bit grey (`labels.png`, `rgb_labels.png`): class ids.
+    Gray8(Cow<'a, [u8]>),
+    /// 16-bit grey (`ir.png`: sensor units × 64; `depth_mm.png`: millimetres, 0 = none).
+    Gray16(Cow<'a, [u16]>),
+    /// float32 metres in an EXR's `Z` channel (`depth.exr`, `depth_gt.exr`, `rgb_depth_gt.exr`).
+    Depth(Cow<'a, [f32]>),
+}
+
+/// One image file of a sample: its name, its camera, its size and its pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleFile<'a> {
+    /// File name in the sample folder.
+    pub name: &'static str,
+    /// The camera the image belongs to.
+    pub camera: CameraName,
+    /// Width, px.
+    pub width: u32,
+    /// Height, px.
+    pub height: u32,
+    /// The pixels, exactly as they are written.
+    pub image: SampleImage<'a>,
+}
+
+/// The image files of a sample (docs/architecture.md): `rgb.png` and the RGB camera's truth;
+/// with a sensor also `ir.png`, `depth.exr`, `depth_mm.png` and the IR camera's truth as
+/// `depth_gt.exr`/`labels.png` (the RGB camera's then being `rgb_depth_gt.exr` and
+/// `rgb_labels.png`). The one list that the writer and the Python bindings' in-memory samples
+/// share.
+pub fn sample_images<'a>(
+    scene: &Scene,
+    frame: &'a Frame,
+    sensor: Option<&'a SensorOutputs>,
+) -> Vec<SampleFile<'a>> {
+    let (w, h) = (frame.width, frame.height);
+    let with_sensor = sensor.zip(scene.sensor.as_ref());
+    // The RGB camera's truth; with a sensor, the plain names are the IR camera's.
+    let (depth_gt, labels) = match with_sensor {
+        Some(_) => ("rgb_depth_gt.exr", "rgb_labels.png"),
+        None => ("depth_gt.exr", "labels.png"),
+    };
+    let rgb = |name, image| SampleFile {
+        name,
+        camera: CameraName::Rgb,
+        width: w,
+        height: h,
+        image,
+    };
+    let mut files = vec![
+        rgb("rgb.png", SampleImage::Rgb8(Cow::Borrowed(&frame.rgb))),
+        rgb(depth_gt, SampleImage::Depth(Cow::Borrowed(&frame.depth_gt))),
+        rgb(labels, SampleImage::Gray8(Cow::Borrowed(&frame.labels))),
+    ];
+    if let Some((s, sl)) = with_sensor {
+        let k = sl.rig.ir.intrinsics;
+        let ir = |name, image| SampleFile {
+            name,
+            camera: CameraName::Ir,
+            width: k.width,
+            height: k.height,
+            image,
+        };
+        files.extend([
+            ir(
+                "ir.png",
+                SampleImage::Gray16(Cow::Owned(s.frame.ir.to_u16())),
+            ),
+            ir(
+                "depth.exr",
+                SampleImage::Depth(Cow::Borrowed(&s.frame.depth.z)),
+            ),
+            ir(
+                "depth_mm.png",
+                SampleImage::Gray16(Cow::Owned(s.frame.depth.millimetres())),
+            ),
+            ir(
+                "depth_gt.exr",
+                SampleImage::Depth(Cow::Borrowed(&s.depth_gt)),
+            ),
+            ir("labels.png", SampleImage::Gray8(Cow::Borrowed(&s.labels))),
+        ]);
+    }
+    files
+}
+
 /// The files of [`write_sample`] for frame `index` of the scene, each written to `file(name)`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn write_sample_files(
@@ -59,81 +149,60 @@ pub(super) fn write_sample_files(
     backend: &BackendRecord,
 ) -> Result<()> {
     let _timer = crate::profile::start(crate::profile::Stage::Write);
-    let (w, h) = (frame.width, frame.height);
+    let images = sample_images(scene, frame, sensor);
+    let cloud = sensor
+        .zip(scene.sensor.as_ref())
+        .filter(|_| cloud)
+        .map(|(s, sl)| ("cloud.ply", s, sl.rig.ir.intrinsics));
     // Every file goes into the folder and into `meta.json`'s map of which camera it belongs to.
     // The files are encoded in parallel (each encoder is serial: PNG's deflate, EXR's ZIP),
     // and the first failure in this order is the one reported.
-    type Writer<'a> = Box<dyn Fn(&Path) -> Result<()> + Sync + 'a>;
-    let mut todo: Vec<(&str, CameraName, Writer)> = Vec::new();
-    let with_sensor = sensor.zip(scene.sensor.as_ref());
-    // The RGB camera's truth; with a sensor, the plain names are the IR camera's.
-    let (depth_gt, labels) = match with_sensor {
-        Some(_) => ("rgb_depth_gt.exr", "rgb_labels.png"),
-        None => ("depth_gt.exr", "labels.png"),
-    };
-    todo.push((
-        "rgb.png",
-        CameraName::Rgb,
-        Box::new(|p| formats::write_rgb8(p, w, h, &frame.rgb)),
-    ));
-    todo.push((
-        depth_gt,
-        CameraName::Rgb,
-        Box::new(|p| formats::write_depth_exr(p, w, h, &frame.depth_gt)),
-    ));
-    todo.push((
-        labels,
-        CameraName::Rgb,
-        Box::new(|p| formats::write_gray8(p, w, h, &frame.labels)),
-    ));
-    if let Some((s, sl)) = with_sensor {
-        let k = sl.rig.ir.intrinsics;
-        let (iw, ih) = (k.width, k.height);
-        let depth = &s.frame.depth;
-        todo.push((
-            "ir.png",
-            CameraName::Ir,
-            Box::new(move |p| formats::write_gray16(p, iw, ih, &s.frame.ir.to_u16())),
-        ));
-        todo.push((
-            "depth.exr",
-            CameraName::Ir,
-            Box::new(move |p| formats::write_depth_exr(p, iw, ih, &depth.z)),
-        ));
-        todo.push((
-            "depth_mm.png",
-            CameraName::Ir,
-            Box::new(move |p| formats::write_gray16(p, iw, ih, &depth.millimetres())),
-        ));
-        todo.push((
-            "depth_gt.exr",
-            CameraName::Ir,
-            Box::new(move |p| formats::write_depth_exr(p, iw, ih, &s.depth_gt)),
-        ));
-        todo.push((
-            "labels.png",
-            CameraName::Ir,
-            Box::new(move |p| formats::write_gray8(p, iw, ih, &s.labels)),
-        ));
-        if cloud {
-            todo.push((
-                "cloud.ply",
-                CameraName::Ir,
-                Box::new(move |p| formats::write_ply(p, &cloud_points(depth, &k))),
-            ));
-        }
-    }
     {
         use rayon::prelude::*;
-        let written: Vec<Result<()>> = todo
+        let mut written: Vec<Result<()>> = images
             .par_iter()
-            .map(|(name, _, write)| write(&file(name)))
+            .map(|f| {
+                let (p, w, h) = (file(f.name), f.width, f.height);
+                match &f.image {
+                    SampleImage::Rgb8(px) => formats::write_rgb8(&p, w, h, px),
+                    SampleImage::Gray8(px) => formats::write_gray8(&p, w, h, px),
+                    SampleImage::Gray16(px) => formats::write_gray16(&p, w, h, px),
+                    SampleImage::Depth(z) => formats::write_depth_exr(&p, w, h, z),
+                }
+            })
             .collect();
+        if let Some((name, s, k)) = cloud {
+            written.push(formats::write_ply(
+                &file(name),
+                &cloud_points(&s.frame.depth, &k),
+            ));
+        }
         written.into_iter().collect::<Result<()>>()?;
     }
-    let mut files: BTreeMap<String, Option<CameraName>> = todo
+    let mut files: Vec<(String, CameraName)> = images
         .iter()
-        .map(|(name, camera, _)| (name.to_string(), Some(*camera)))
+        .map(|f| (f.name.to_string(), f.camera))
+        .collect();
+    if let Some((name, ..)) = cloud {
+        files.push((name.to_string(), CameraName::Ir));
+    }
+    let meta = sample_meta(scene, scene_path, index, sensor, files, backend);
+    formats::write_json(&file("meta.json"), &tidy_json(&meta)?)
+}
+
+/// The `meta.json` of a sample whose image `files` are given (name, camera), rendered on
+/// `backend`: [`meta`] with its map of files, its backend and its valid depth fraction.
+pub fn sample_meta(
+    scene: &Scene,
+    scene_path: &Path,
+    index: u32,
+    sensor: Option<&SensorOutputs>,
+    files: Vec<(String, CameraName)>,
+    backend: &BackendRecord,
+) -> SampleMeta {
+    let mut files: BTreeMap<String, Option<CameraName>> = files
+        .into_iter()
+        .map(|(name, camera)| (name, Some(camera)))
         .collect();
     files.insert("meta.json".into(), None);
     let mut meta = meta(scene, scene_path, index);
@@ -146,7 +215,23 @@ pub(super) fn write_sample_files(
     if let (Some(s), Some(depth)) = (sensor, meta.depth.as_mut()) {
         depth.valid_fraction = Some(f64::from(s.frame.depth.valid_fraction()));
     }
-    formats::write_json(&file("meta.json"), &tidy_json(&meta)?)
+    meta
+}
+
+/// The valid readings of `depth` as points in the IR camera's frame (OpenCV axes), metres, row
+/// by row (`cloud.ply`; the Python bindings' `Sample.point_cloud()`).
+pub fn cloud_points(depth: &DepthImage, k: &Intrinsics) -> Vec<[f32; 3]> {
+    let mut points = Vec::new();
+    for v in 0..depth.height {
+        for u in 0..depth.width {
+            let z = depth.z[(v * depth.width + u) as usize];
+            if z > 0.0 {
+                let p = k.unproject(u as f32, v as f32) * z;
+                points.push([p.x, p.y, p.z]);
+            }
+        }
+    }
+    points
 }
 
 /// The `meta.json` record of frame `frame` of a sample (docs/architecture.md;
@@ -281,20 +366,4 @@ fn camera_record(camera: &PinholeCamera) -> CameraRecord {
         t_world_camera: camera.world_from_camera_row_major(),
         model: CameraModel::Pinhole,
     }
-}
-
-/// The valid readings of `depth` as points in the IR camera's frame (OpenCV axes), metres, row
-/// by row.
-fn cloud_points(depth: &DepthImage, k: &Intrinsics) -> Vec<[f32; 3]> {
-    let mut points = Vec::new();
-    for v in 0..depth.height {
-        for u in 0..depth.width {
-            let z = depth.z[(v * depth.width + u) as usize];
-            if z > 0.0 {
-                let p = k.unproject(u as f32, v as f32) * z;
-                points.push([p.x, p.y, p.z]);
-            }
-        }
-    }
-    points
 }

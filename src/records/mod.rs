@@ -9,6 +9,7 @@
 //! report.json          eval::fill::FillReport, eval::viscosity::ViscosityReport
 //! model.json           estimate::fill::FillModel, estimate::viscosity::ViscosityModel
 //! estimate … --json    estimate::FillEstimateOutput, estimate::ViscosityEstimateOutput
+//! eval … --predictions predictions::FillPrediction, predictions::ViscosityPrediction (read)
 //! ```
 //!
 //! Each file liquidsim reads back also has a reader's type here, next to its writer's
@@ -25,6 +26,7 @@ pub mod dataset;
 pub mod estimate;
 pub mod export;
 pub mod meta;
+pub mod predictions;
 pub mod sequence;
 mod version;
 
@@ -50,6 +52,9 @@ pub const VISCOSITY_MODEL_VERSION: u32 = 1;
 pub const EXPORT_TRUTH_VERSION: u32 = 1;
 /// Version of [`export::TumCameras`] (`export --format tum`'s `cameras.json`).
 pub const EXPORT_CAMERAS_VERSION: u32 = 1;
+/// Version of a predictions file's lines ([`predictions::FillPrediction`],
+/// [`predictions::ViscosityPrediction`]), which users write for `eval … --predictions`.
+pub const PREDICTIONS_VERSION: u32 = 1;
 
 /// Rewrites (formatting only: see [`tidy_json`]) every number of `v` that came from an f32 with the shortest decimal that reads back
 /// as the same f32 (`1.3333`, not `1.333299994468689`); f64 numbers are written at f32

@@ -79,7 +79,7 @@ fn the_published_schemas_are_the_record_types_schemas() {
     let bless = std::env::var_os("LIQUIDSIM_BLESS").is_some_and(|v| v == "1");
     let mut stale = Vec::new();
     let schemas = liquidsim::schema::schemas();
-    assert_eq!(schemas.len(), 13);
+    assert_eq!(schemas.len(), 15);
     for (name, schema) in &schemas {
         let text = serde_json::to_string_pretty(schema).unwrap() + "\n";
         let path = dir.join(name);
@@ -558,6 +558,8 @@ fn a_viscosity_report_and_model_are_valid() {
     // sequence and a NaN truth (written as null).
     let truth = |liquid: &str| SequenceTruth {
         dir: PathBuf::from("samples/000000"),
+        index: 0,
+        run: 0,
         liquid: liquid.into(),
         viscosity_cst: 1.0,
         container: "mug".into(),
@@ -599,6 +601,8 @@ fn a_viscosity_report_and_model_are_valid() {
         model: model.clone(),
         k_over_2gamma: [("water".to_string(), 1.1)].into(),
         examples: Vec::new(),
+        predictions: None,
+        metrics: [("nn_error_pct".to_string(), f64::NAN)].into(),
     };
     let report_json: Value =
         serde_json::from_str(&serde_json::to_string_pretty(&report).unwrap()).unwrap();

@@ -24,7 +24,7 @@ pub mod ransac;
 pub mod recording;
 
 use crate::estimate::sensor_files;
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use depth_model::{height_from_raw, DepthModel, DepthObservation, OPAQUE};
 use edge_model::{EdgeKind, EdgeMixture, EdgeObservation};
 use rayon::prelude::*;
@@ -119,6 +119,35 @@ pub fn run_features(dirs: &[PathBuf]) -> (Vec<ViewFeatures>, Vec<(PathBuf, Strin
         }
     }
     (ok, failed)
+}
+
+/// `estimate fill RUN [--run N] [--model M]` as a record (what `--json` prints; the Python
+/// bindings' `estimate_fill`): the run's views (a sample, a folder of samples, or run `run`
+/// of a dataset) estimated by `model` (the untrained default without one). The views that
+/// failed are listed in the record and left out; a run left with none is an error saying why.
+pub fn estimate_recording(
+    run_dir: &Path,
+    run: Option<u64>,
+    model: Option<&Path>,
+) -> Result<crate::records::estimate::FillEstimateOutput<FillEstimate>> {
+    use crate::records::estimate::{FailedView, FillEstimateOutput};
+    let model = match model {
+        Some(p) => FillModel::load(p)?,
+        None => FillModel::default(),
+    };
+    let dirs = recording::run_dirs(run_dir, run)?;
+    let (views, failed) = run_features(&dirs);
+    let estimate = model
+        .estimate_run(&views, &failed)
+        .with_context(|| format!("{}: no fill level", run_dir.display()))?;
+    Ok(FillEstimateOutput {
+        run: run_dir.to_path_buf(),
+        estimate,
+        failed_views: failed
+            .into_iter()
+            .map(|(dir, error)| FailedView { dir, error })
+            .collect(),
+    })
 }
 
 /// A fill-level model: the cup calibration, the depth model and the RGB mixture.

@@ -51,6 +51,24 @@ pub struct SurfaceMotion {
     pub region: surface::SurfaceRegion,
 }
 
+/// `estimate viscosity SEQUENCE --model M` as a record (what `--json` prints; the Python
+/// bindings' `estimate_viscosity`): the sequence's surface motion classified and regressed by
+/// the trained model at `model`.
+pub fn estimate_recording(
+    dir: &Path,
+    model: &Path,
+) -> Result<crate::records::estimate::ViscosityEstimateOutput<ViscosityEstimate>> {
+    let model = ViscosityModel::load(model)?;
+    let motion = surface_motion(dir, model.window)?;
+    let estimate = model
+        .estimate(&motion.sigma)
+        .with_context(|| format!("{}: no viscosity estimate", dir.display()))?;
+    Ok(crate::records::estimate::ViscosityEstimateOutput {
+        sequence: dir.to_path_buf(),
+        estimate,
+    })
+}
+
 /// Reads the sequence at `dir` and computes its σ\[t\] with variance window `window` frames.
 /// Refuses a recording in which a frame lost its depth over the liquid
 /// ([`signal::check_region_coverage`]): σ would read the dropout as a still surface.

@@ -27,17 +27,27 @@ pub(super) fn write_all(rep: &FillReport, out: &Path) -> Result<()> {
     })
 }
 
-/// Mean |error| per method (ours, the paper's) with ±σ whiskers.
+/// Mean |error| per method (ours, the paper's) with ±σ whiskers; a user's predictions, when
+/// given, as the first bar.
 fn errors_by_method(rep: &FillReport, root: &Figure) -> Result<()> {
     let pd = rep.paper_dataset();
-    let top = METHODS
+    // (label, ours (mean, std), the paper's (mean, std)).
+    let mut bars: Vec<(String, (f64, f64), (f64, f64))> = Vec::new();
+    if let Some(p) = &rep.predictions {
+        bars.push((
+            "predictions".into(),
+            (p.table_i.0, p.table_i.1),
+            (f64::NAN, f64::NAN),
+        ));
+    }
+    for (k, m) in METHODS.iter().enumerate() {
+        let (a, b, ..) = rep.table_i[*m];
+        let p = PAPER_TABLE_I[pd][k];
+        bars.push((m.to_string(), (a, b), (p.0, p.1)));
+    }
+    let top = bars
         .iter()
-        .enumerate()
-        .map(|(k, m)| {
-            let (a, b, ..) = rep.table_i[*m];
-            let p = PAPER_TABLE_I[pd][k];
-            (a + b).max(p.0 + p.1)
-        })
+        .map(|(_, (a, b), (c, d))| (a + b).max(c + d))
         .filter(|x| x.is_finite())
         .fold(1.0, f64::max);
     let mut chart = chart_on(
@@ -46,16 +56,13 @@ fn errors_by_method(rep: &FillReport, root: &Figure) -> Result<()> {
         22,
         (40, 55),
     )
-    .build_cartesian_2d(0f64..METHODS.len() as f64, 0f64..top * 1.1)
+    .build_cartesian_2d(0f64..bars.len() as f64, 0f64..top * 1.1)
     .map_err(e)?;
-    category_axes(&mut chart, &METHODS.map(str::to_string), "|error| [mm]", 14)?;
-    for (k, m) in METHODS.iter().enumerate() {
-        let (a, b, ..) = rep.table_i[*m];
-        let p = PAPER_TABLE_I[pd][k];
-        for (off, (mean, sd), color) in [
-            (0.15, (a, b), BLUE.mix(0.8)),
-            (0.5, (p.0, p.1), RED.mix(0.5)),
-        ] {
+    let labels: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
+    category_axes(&mut chart, &labels, "|error| [mm]", 14)?;
+    for (k, (_, ours, paper)) in bars.iter().enumerate() {
+        for (off, (mean, sd), color) in [(0.15, *ours, BLUE.mix(0.8)), (0.5, *paper, RED.mix(0.5))]
+        {
             if mean.is_finite() {
                 bar_with_whisker(&mut chart, k as f64 + off, mean, sd, color)?;
             }

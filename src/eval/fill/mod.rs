@@ -8,11 +8,13 @@
 
 mod figures;
 
+use super::predictions::{self, PredictionUnit, Predictions, Threshold};
 use super::stats::mean_std;
 use crate::estimate::fill::depth_model::DepthObservation;
 use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
 use crate::estimate::sensor_files;
 use crate::io::output_dir::{OutputDir, OutputKind};
+use crate::records::predictions::FillPrediction;
 use crate::records::{
     dataset::{DatasetEntry, ManifestEntry},
     meta::MetaSummary,
@@ -99,6 +101,8 @@ pub struct RunTruth {
     pub n_ir: Option<f64>,
     /// The sample folders and their inner-bottom world z.
     pub samples: Vec<(PathBuf, f64)>,
+    /// The samples' manifest indices, in the order of `samples`.
+    pub indices: Vec<u64>,
 }
 
 /// One evaluated run.
@@ -164,6 +168,175 @@ pub struct FillReport {
     /// The model written to model.json: the `--train` model, or, under cross-validation, one
     /// trained on every run (for `estimate fill --model` on new recordings).
     pub model: FillModel,
+    /// A user's estimator scored from `--predictions FILE`, beside the built-in methods.
+    pub predictions: Option<FillPredictions>,
+    /// The figures `--fail-above METRIC=VALUE` checks ([`FillReport::metric_names`]).
+    pub metrics: BTreeMap<String, f64>,
+}
+
+/// A user's estimator, scored from its predictions file as the built-in methods are: Table I's
+/// row, Table II's breakdown and, where the file says which liquids are opaque, Table IV.
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
+pub struct FillPredictions {
+    /// The predictions file.
+    pub file: PathBuf,
+    /// Whether its lines name samples (each view scored) or runs.
+    pub unit: PredictionUnit,
+    /// Every prediction against its truth, in the dataset's order.
+    pub scored: Vec<ScoredFillPrediction>,
+    /// (mean, std) of |error| in mm and in % of full, and the predictions behind it.
+    pub table_i: (f64, f64, f64, f64, usize),
+    /// Predictions that were null.
+    pub failed: usize,
+    /// Liquid → level → (mean, std) of |error| in % of full.
+    pub table_ii: BTreeMap<String, BTreeMap<String, (f64, f64)>>,
+    /// Level → clear/opaque rate (%) and count, and "all"; empty when the file gives no
+    /// `opaque`.
+    pub table_iv: BTreeMap<String, (f64, usize)>,
+}
+
+/// One prediction and its truth.
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
+pub struct ScoredFillPrediction {
+    /// The sample or run the line named.
+    pub id: u64,
+    /// Its run.
+    pub run: u64,
+    /// Liquid name.
+    pub liquid: String,
+    /// Fill fraction of full.
+    pub fill_fraction: f64,
+    /// True fill height, m.
+    pub fill_height_m: f64,
+    /// Predicted fill height, m (null: none).
+    pub predicted_m: Option<f64>,
+    /// Predicted − true, mm.
+    pub error_mm: Option<f64>,
+    /// Whether the liquid is IR-opaque.
+    pub opaque: bool,
+    /// What the line said (null: not given).
+    pub predicted_opaque: Option<bool>,
+}
+
+/// One estimate to score: a run's (or a view's) truth and a height.
+struct Scored<'a> {
+    liquid: &'a str,
+    fill_fraction: f64,
+    truth_m: f64,
+    full_m: f64,
+    height_m: Option<f64>,
+}
+
+/// Table I's row (|error| mean and std in mm and in % of full, count) and Table II's cells
+/// (liquid → level → (mean, std) in %) of one method's estimates.
+type ErrorTables = (
+    (f64, f64, f64, f64, usize),
+    BTreeMap<String, BTreeMap<String, (f64, f64)>>,
+);
+
+fn error_tables(items: &[Scored]) -> ErrorTables {
+    let (mut mm, mut pc) = (Vec::new(), Vec::new());
+    let mut groups: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    for it in items {
+        if let Some(h) = it.height_m {
+            let e = (h - it.truth_m).abs();
+            mm.push(e * 1e3);
+            pc.push(100.0 * e / it.full_m);
+            groups
+                .entry((it.liquid.to_string(), level_key(it.fill_fraction)))
+                .or_default()
+                .push(100.0 * e / it.full_m);
+        }
+    }
+    let (a, b) = mean_std(&mm);
+    let (c, d) = mean_std(&pc);
+    let mut cells: BTreeMap<String, BTreeMap<String, (f64, f64)>> = BTreeMap::new();
+    for ((liquid, level), v) in groups {
+        cells.entry(liquid).or_default().insert(level, mean_std(&v));
+    }
+    ((a, b, c, d, mm.len()), cells)
+}
+
+/// Table IV: per level and "all", the rate (%) of right clear/opaque calls among the
+/// (fill fraction, call right?) pairs given.
+fn clear_opaque_rates(calls: impl Iterator<Item = (f64, bool)>) -> BTreeMap<String, (f64, usize)> {
+    let mut by_level: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for (fraction, ok) in calls {
+        for key in [level_key(fraction), "all".to_string()] {
+            let c = by_level.entry(key).or_default();
+            c.0 += ok as usize;
+            c.1 += 1;
+        }
+    }
+    by_level
+        .into_iter()
+        .map(|(k, (a, n))| (k, (100.0 * a as f64 / n as f64, n)))
+        .collect()
+}
+
+/// Reads `--predictions FILE` for the dataset's runs (before the long evaluation).
+fn read_predictions(file: &Path, runs: &[RunTruth]) -> Result<Predictions<FillPrediction>> {
+    let samples = runs
+        .iter()
+        .flat_map(|r| r.indices.iter().copied())
+        .collect();
+    let run_ids = runs.iter().map(|r| r.run).collect();
+    predictions::read(file, &samples, &run_ids)
+}
+
+/// Scores the predictions against the runs' truth.
+fn score_predictions(
+    file: &Path,
+    p: &Predictions<FillPrediction>,
+    runs: &[RunTruth],
+) -> FillPredictions {
+    let mut scored = Vec::new();
+    for r in runs {
+        let ids: Vec<u64> = match p.unit {
+            PredictionUnit::Run => vec![r.run],
+            PredictionUnit::Sample => r.indices.clone(),
+        };
+        for id in ids {
+            let line = &p.by_id[&id];
+            scored.push(ScoredFillPrediction {
+                id,
+                run: r.run,
+                liquid: r.liquid.clone(),
+                fill_fraction: r.fill_fraction,
+                fill_height_m: r.fill_height_m,
+                predicted_m: line.fill_height_m,
+                error_mm: line.fill_height_m.map(|h| (h - r.fill_height_m) * 1e3),
+                opaque: r.n_ir.is_none(),
+                predicted_opaque: line.opaque,
+            });
+        }
+    }
+    let full: BTreeMap<u64, f64> = runs.iter().map(|r| (r.run, r.full_height_m)).collect();
+    let items: Vec<Scored> = scored
+        .iter()
+        .map(|s| Scored {
+            liquid: &s.liquid,
+            fill_fraction: s.fill_fraction,
+            truth_m: s.fill_height_m,
+            full_m: full[&s.run],
+            height_m: s.predicted_m,
+        })
+        .collect();
+    let (table_i, table_ii) = error_tables(&items);
+    let table_iv = clear_opaque_rates(
+        scored
+            .iter()
+            .filter_map(|s| s.predicted_opaque.map(|o| (s.fill_fraction, o == s.opaque))),
+    );
+    FillPredictions {
+        file: file.to_path_buf(),
+        unit: p.unit,
+        failed: scored.iter().filter(|s| s.predicted_m.is_none()).count(),
+        scored,
+        table_i,
+        table_ii,
+        table_iv,
+    }
 }
 
 /// A JSON file of the dataset as the record `T`, bounded ([`sensor_files::MAX_TABLE_BYTES`]).
@@ -236,8 +409,12 @@ pub fn read_runs(dataset: &Path) -> Result<(String, Vec<RunTruth>)> {
                 Some(field("n_830nm", v.n_830nm)?)
             },
             samples: Vec::new(),
+            indices: Vec::new(),
         });
         entry.samples.push((dir, inner_bottom));
+        entry
+            .indices
+            .push(v.index.with_context(|| format!("{}: no \"index\"", at()))?);
     }
     if runs.is_empty() {
         bail!("{}: the manifest lists no samples", manifest.display());
@@ -292,17 +469,26 @@ fn training_views(
     out
 }
 
-/// Evaluates `dataset` (trained on `train`, or by two-fold cross-validation) and writes
-/// report.md, report.json, model.json and plots into `out`.
+/// Evaluates `dataset` (trained on `train`, or by two-fold cross-validation), scores the
+/// `predictions` file of a user's estimator beside the built-in methods, and writes report.md,
+/// report.json, model.json and plots into `out`. A `fail_above` metric that the report will
+/// not have is refused before the evaluation; whether the thresholds pass is the caller's to
+/// check ([`predictions::crossed`] on [`FillReport::metrics`]).
 pub fn evaluate(
     dataset: &Path,
     train: Option<&Path>,
+    predictions: Option<&Path>,
+    fail_above: &[Threshold],
     out: &Path,
     quiet: bool,
 ) -> Result<FillReport> {
+    predictions::check_names(fail_above, &FillReport::metric_names(predictions.is_some()))?;
     // Claimed first: an unusable folder fails before the long evaluation.
     let dir = OutputDir::create(out, OutputKind::EvalFill)?;
     let (sweep, runs) = read_runs(dataset)?;
+    let predicted = predictions
+        .map(|file| read_predictions(file, &runs).map(|p| score_predictions(file, &p, &runs)))
+        .transpose()?;
     let feats = features_of(&runs, quiet, "test");
     // Folds: (model, indices of the runs it estimates).
     let mut folds: Vec<(FillModel, Vec<usize>, BTreeMap<String, f64>)> = Vec::new();
@@ -395,8 +581,11 @@ pub fn evaluate(
         table_iv: BTreeMap::new(),
         models: folds.iter().map(|f| f.0.clone()).collect(),
         runs,
+        predictions: predicted,
+        metrics: BTreeMap::new(),
     };
     tables(&mut report, &folds);
+    report.metrics = report.compute_metrics();
     write(&report, &dir.file(""))?;
     dir.commit()?;
     Ok(report)
@@ -435,53 +624,36 @@ fn level_key(f: f64) -> String {
 
 fn tables(rep: &mut FillReport, folds: &[(FillModel, Vec<usize>, BTreeMap<String, f64>)]) {
     // Table I (all runs) and Table II (per liquid and level): |error| in mm and in % of full.
-    let mut groups: BTreeMap<(String, String, String), Vec<f64>> = BTreeMap::new();
     for m in METHODS {
-        let (mut mm, mut pc) = (Vec::new(), Vec::new());
-        for r in &rep.runs {
-            if let Some(h) = r.height(m) {
-                let e = (h - r.truth.fill_height_m).abs();
-                mm.push(e * 1e3);
-                pc.push(100.0 * e / r.truth.full_height_m);
-                let key = (
-                    r.truth.liquid.clone(),
-                    level_key(r.truth.fill_fraction),
-                    m.to_string(),
-                );
-                groups
-                    .entry(key)
+        let items: Vec<Scored> = rep
+            .runs
+            .iter()
+            .map(|r| Scored {
+                liquid: &r.truth.liquid,
+                fill_fraction: r.truth.fill_fraction,
+                truth_m: r.truth.fill_height_m,
+                full_m: r.truth.full_height_m,
+                height_m: r.height(m),
+            })
+            .collect();
+        let (row, cells) = error_tables(&items);
+        rep.table_i.insert(m.to_string(), row);
+        for (liquid, levels) in cells {
+            for (level, cell) in levels {
+                rep.table_ii
+                    .entry(liquid.clone())
                     .or_default()
-                    .push(100.0 * e / r.truth.full_height_m);
+                    .entry(level)
+                    .or_default()
+                    .insert(m.to_string(), cell);
             }
         }
-        let (a, b) = mean_std(&mm);
-        let (c, d) = mean_std(&pc);
-        rep.table_i.insert(m.to_string(), (a, b, c, d, mm.len()));
-    }
-    for ((liquid, level, m), v) in groups {
-        rep.table_ii
-            .entry(liquid)
-            .or_default()
-            .entry(level)
-            .or_default()
-            .insert(m, mean_std(&v));
     }
     // Table IV.
-    let mut by_level: BTreeMap<String, (usize, usize)> = BTreeMap::new();
-    for r in &rep.runs {
-        if let Ok(e) = &r.estimate {
-            let ok = e.opaque == r.truth.n_ir.is_none();
-            for key in [level_key(r.truth.fill_fraction), "all".to_string()] {
-                let c = by_level.entry(key).or_default();
-                c.0 += ok as usize;
-                c.1 += 1;
-            }
-        }
-    }
-    rep.table_iv = by_level
-        .into_iter()
-        .map(|(k, (a, n))| (k, (100.0 * a as f64 / n as f64, n)))
-        .collect();
+    rep.table_iv = clear_opaque_rates(rep.runs.iter().filter_map(|r| {
+        let e = r.estimate.as_ref().ok()?;
+        Some((r.truth.fill_fraction, e.opaque == r.truth.n_ir.is_none()))
+    }));
     // Table III: pairwise classification of clear liquids by Eq. 22 at r ∈ {r_A, r_B}.
     let mut real_n: BTreeMap<String, f64> = BTreeMap::new();
     for r in &rep.runs {
@@ -543,7 +715,68 @@ fn tables(rep: &mut FillReport, folds: &[(FillModel, Vec<usize>, BTreeMap<String
     }
 }
 
+/// The metric-name stem of a method: `RGB_DEPTH` → `rgb_depth`.
+fn metric_stem(method: &str) -> String {
+    method.to_ascii_lowercase()
+}
+
 impl FillReport {
+    /// The metrics a report has, for `--fail-above`: per method (`rgb_depth`, `rgb`, `depth`,
+    /// `hara14`, `raw`, and `predictions` with `--predictions`) `_mean_mm`, `_std_mm`,
+    /// `_mean_pct`, `_std_pct` (|error|, % of full) and `_failed` (runs, or predictions, with no
+    /// height); `clear_opaque_error_pct` (100 − Table IV's rate) and, when the predictions say
+    /// which liquids are opaque, `predictions_clear_opaque_error_pct`.
+    pub fn metric_names(with_predictions: bool) -> Vec<String> {
+        let mut stems: Vec<String> = METHODS.iter().map(|m| metric_stem(m)).collect();
+        if with_predictions {
+            stems.push("predictions".into());
+        }
+        let mut names: Vec<String> = stems
+            .iter()
+            .flat_map(|s| {
+                ["mean_mm", "std_mm", "mean_pct", "std_pct", "failed"].map(|k| format!("{s}_{k}"))
+            })
+            .collect();
+        names.push("clear_opaque_error_pct".into());
+        if with_predictions {
+            names.push("predictions_clear_opaque_error_pct".into());
+        }
+        names
+    }
+
+    fn compute_metrics(&self) -> BTreeMap<String, f64> {
+        let mut m = BTreeMap::new();
+        let mut put = |stem: &str, row: (f64, f64, f64, f64, usize), failed: usize| {
+            for (k, v) in [
+                ("mean_mm", row.0),
+                ("std_mm", row.1),
+                ("mean_pct", row.2),
+                ("std_pct", row.3),
+                ("failed", failed as f64),
+            ] {
+                m.insert(format!("{stem}_{k}"), v);
+            }
+        };
+        for method in METHODS {
+            let row = self.table_i[method];
+            put(&metric_stem(method), row, self.runs.len() - row.4);
+        }
+        if let Some(p) = &self.predictions {
+            put("predictions", p.table_i, p.failed);
+        }
+        let error = |t: &BTreeMap<String, (f64, usize)>| {
+            t.get("all").map_or(f64::NAN, |(rate, _)| 100.0 - rate)
+        };
+        m.insert("clear_opaque_error_pct".into(), error(&self.table_iv));
+        if let Some(p) = self.predictions.as_ref().filter(|p| !p.table_iv.is_empty()) {
+            m.insert(
+                "predictions_clear_opaque_error_pct".into(),
+                error(&p.table_iv),
+            );
+        }
+        m
+    }
+
     /// Failed runs.
     pub fn failed_runs(&self) -> usize {
         self.runs.iter().filter(|r| r.estimate.is_err()).count()
@@ -580,6 +813,19 @@ impl FillReport {
         if let Some((rate, n)) = self.table_iv.get("all") {
             let _ = writeln!(s, "  clear/opaque: {rate:.1} % of {n} runs (paper: 86.4 %)");
         }
+        if let Some(p) = &self.predictions {
+            let (a, b, c, d, n) = p.table_i;
+            let _ = writeln!(
+                s,
+                "  predictions ({}): {a:5.1} ± {b:5.1} mm  {c:5.1} ± {d:5.1} %  ({n} {}s, {} without a height)",
+                p.file.display(),
+                p.unit,
+                p.failed
+            );
+            if let Some((rate, n)) = p.table_iv.get("all") {
+                let _ = writeln!(s, "  predictions clear/opaque: {rate:.1} % of {n}");
+            }
+        }
         s
     }
 
@@ -605,6 +851,16 @@ impl FillReport {
             ["one", "two"][pd]
         );
         let _ = writeln!(s, "## Table I: fill-level error\n\n| Method | μ ± σ [mm] | μ ± σ [%] | runs | paper [mm] | paper [%] |\n|---|---|---|---|---|---|");
+        if let Some(p) = &self.predictions {
+            let (a, b, c, d, n) = p.table_i;
+            let _ = writeln!(
+                s,
+                "| predictions (`{}`) | {a:.1} ± {b:.1} | {c:.1} ± {d:.1} | {n} {}s, {} null | – | – |",
+                p.file.display(),
+                p.unit,
+                p.failed
+            );
+        }
         for (k, m) in METHODS.iter().enumerate() {
             let (a, b, c, d, n) = self.table_i[*m];
             let p = PAPER_TABLE_I[pd][k];
@@ -692,6 +948,9 @@ impl FillReport {
                 .map_or("–".into(), |p| format!("{:.2}", p.1));
             let _ = writeln!(s, "| {k} | {rate:.1} | {n} | {paper} |");
         }
+        if let Some(p) = &self.predictions {
+            p.markdown(&mut s, &levels);
+        }
         let failed: Vec<&RunResult> = self.runs.iter().filter(|r| r.estimate.is_err()).collect();
         if !failed.is_empty() || self.failed_views() > 0 {
             let _ = writeln!(s, "\n## Failures\n");
@@ -712,6 +971,45 @@ impl FillReport {
             }
         }
         s
+    }
+}
+
+impl FillPredictions {
+    /// The predictions' own section of report.md: Table II and Table IV for them.
+    fn markdown(&self, s: &mut String, levels: &[String]) {
+        let _ = writeln!(
+            s,
+            "\n## Predictions of `{}`, per liquid and level\n\nOne prediction per {}; |error| in % of full (μ ± σ, count). {} predictions were null (no height) and are counted as failures, not errors.\n",
+            self.file.display(),
+            self.unit,
+            self.failed
+        );
+        let _ = writeln!(
+            s,
+            "| Liquid | {} |\n|---|---|---|---|---|",
+            levels.join(" | ")
+        );
+        for (liq, lv) in &self.table_ii {
+            let cells: Vec<String> = levels
+                .iter()
+                .map(|l| {
+                    lv.get(l)
+                        .map_or("–".into(), |(m, sd)| format!("{m:.1} ± {sd:.1}"))
+                })
+                .collect();
+            let _ = writeln!(s, "| {liq} | {} |", cells.join(" | "));
+        }
+        if !self.table_iv.is_empty() {
+            let _ = writeln!(s, "\nClear vs opaque: {}", {
+                let mut rows: Vec<String> = self
+                    .table_iv
+                    .iter()
+                    .map(|(k, (rate, n))| format!("{k}: {rate:.1} % of {n}"))
+                    .collect();
+                rows.sort();
+                rows.join(", ")
+            });
+        }
     }
 }
 

@@ -10,12 +10,14 @@
 
 mod figures;
 
+use super::predictions::{self, PredictionUnit, Threshold};
 use crate::estimate::sensor_files::{read_text, MAX_TABLE_BYTES};
 use crate::estimate::viscosity::{
     self, models, models::RegressionSelection, signal::DEFAULT_WINDOW, LiquidClass, TrainingSignal,
     Trial, ViscosityModel, TRIGGER_RHO,
 };
 use crate::io::output_dir::{OutputDir, OutputKind};
+use crate::records::predictions::ViscosityPrediction;
 use crate::records::{dataset::ManifestEntry, sequence::SequenceEntry};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
@@ -37,6 +39,10 @@ pub const PAPER_ROBOT: [(&str, f64); 3] = [("milk", 1.0), ("cream", 0.82), ("but
 pub struct SequenceTruth {
     /// Folder.
     pub dir: PathBuf,
+    /// The manifest's sample index.
+    pub index: u64,
+    /// The manifest's run.
+    pub run: u64,
     /// Liquid name.
     pub liquid: String,
     /// Its kinematic viscosity, cSt.
@@ -98,6 +104,8 @@ pub fn read_dataset(dir: &Path) -> Result<Vec<SequenceTruth>> {
         let fundamental = seq.modes.as_ref().and_then(|m| m.first());
         out.push(SequenceTruth {
             dir: path.clone(),
+            index: v.index.with_context(|| format!("{}: no index", at()))?,
+            run: v.run.with_context(|| format!("{}: no run", at()))?,
             liquid: v.liquid.unwrap_or_else(|| "?".into()),
             viscosity_cst: num(v.viscosity_cst, "viscosity_cst")?,
             container: v.container.unwrap_or_else(|| "?".into()),
@@ -227,6 +235,101 @@ pub struct ViscosityReport {
     /// One trial per training liquid for the plots: (liquid, d_raw, k, α, t_cutoff, spectrum).
     #[serde(skip)]
     pub examples: Vec<(String, Trial)>,
+    /// A user's estimator scored from `--predictions FILE` on the training dataset's
+    /// sequences, beside the leave-one-out results.
+    pub predictions: Option<ViscosityPredictions>,
+    /// The figures `--fail-above METRIC=VALUE` checks ([`ViscosityReport::metric_names`]).
+    pub metrics: BTreeMap<String, f64>,
+}
+
+/// A user's estimator on the dataset's sequences: its classes and viscosities against the
+/// truth, as the built-in models' are.
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
+pub struct ViscosityPredictions {
+    /// The predictions file.
+    pub file: PathBuf,
+    /// Whether its lines name samples or runs (one sequence each either way).
+    pub unit: PredictionUnit,
+    /// Per sequence: `nn_class` is the predicted liquid, `viscosity_cst` the predicted
+    /// viscosity, `regression_class` the training class nearest it; `error` says a line
+    /// predicted nothing.
+    pub results: DatasetResults,
+    /// (wrong, given) liquid predictions.
+    pub class_errors: (usize, usize),
+    /// (wrong, given) classes nearest the predicted viscosity.
+    pub regression_class_errors: (usize, usize),
+    /// Root-mean-square error of the predicted viscosities, cSt (null: none given).
+    pub rmse_cst: f64,
+    /// Lines that predicted nothing.
+    pub failed: usize,
+}
+
+fn percent_of((wrong, n): (usize, usize)) -> f64 {
+    if n == 0 {
+        f64::NAN
+    } else {
+        100.0 * wrong as f64 / n as f64
+    }
+}
+
+/// Reads and scores `file` against the dataset's `truths` (classes from `model`).
+fn score_predictions(
+    file: &Path,
+    truths: &[SequenceTruth],
+    model: &ViscosityModel,
+    dataset: &Path,
+) -> Result<ViscosityPredictions> {
+    let samples = truths.iter().map(|t| t.index).collect();
+    let runs = truths.iter().map(|t| t.run).collect();
+    let p = predictions::read::<ViscosityPrediction>(file, &samples, &runs)?;
+    let mut sequences = Vec::new();
+    let (mut class, mut reg, mut sq) = ((0, 0), (0, 0), Vec::new());
+    for t in truths {
+        let line = &p.by_id[&match p.unit {
+            PredictionUnit::Sample => t.index,
+            PredictionUnit::Run => t.run,
+        }];
+        if line.viscosity_cst.is_none() && line.liquid.is_none() {
+            sequences.push(SequenceResult::failed(t, "no prediction (null)".into()));
+            continue;
+        }
+        if let Some(l) = &line.liquid {
+            class.0 += usize::from(*l != t.liquid);
+            class.1 += 1;
+        }
+        let nearest = line.viscosity_cst.map(|nu| {
+            let c = model.classes[model.nearest_class(nu)].name.clone();
+            reg.0 += usize::from(c != t.liquid);
+            reg.1 += 1;
+            sq.push((nu - t.viscosity_cst).powi(2));
+            c
+        });
+        sequences.push(SequenceResult {
+            truth: t.clone(),
+            nn_class: line.liquid.clone(),
+            viscosity_cst: line.viscosity_cst,
+            regression_class: nearest,
+            k: None,
+            error: None,
+        });
+    }
+    let failed = sequences.iter().filter(|s| s.error.is_some()).count();
+    Ok(ViscosityPredictions {
+        file: file.to_path_buf(),
+        unit: p.unit,
+        results: DatasetResults {
+            dataset: dataset.to_path_buf(),
+            sequences,
+        },
+        class_errors: class,
+        regression_class_errors: reg,
+        rmse_cst: if sq.is_empty() {
+            f64::NAN
+        } else {
+            (sq.iter().sum::<f64>() / sq.len() as f64).sqrt()
+        },
+        failed,
+    })
 }
 
 /// The signal and trigger settings paper 2 leaves to the user (§IV's n, §V-A's "manually tuned"
@@ -274,17 +377,31 @@ fn signals(truths: &[SequenceTruth], window: usize, quiet: bool) -> Vec<Result<V
     out
 }
 
+/// What `eval viscosity` scores beside paper 2's models.
+#[derive(Clone, Debug, Default)]
+pub struct UserEstimator<'a> {
+    /// A predictions file for the training dataset's sequences.
+    pub predictions: Option<&'a Path>,
+    /// `--fail-above` thresholds: a metric the report will not have is refused up front.
+    pub fail_above: &'a [Threshold],
+}
+
 /// Trains on `train` (σ\[t\] and the trigger as `settings` say, the regression's (N_d, N_ft)
-/// chosen by `selection`), evaluates leave-one-out and on every `tests` dataset, and writes
-/// report.md, report.json, model.json and the plots into `out`.
+/// chosen by `selection`), evaluates leave-one-out and on every `tests` dataset, scores the
+/// `user` predictions, and writes report.md, report.json, model.json and the plots into `out`.
 pub fn evaluate(
     train: &Path,
     tests: &[PathBuf],
     out: &Path,
     settings: SignalSettings,
     selection: models::RegressionSelection,
+    user: &UserEstimator,
     quiet: bool,
 ) -> Result<ViscosityReport> {
+    predictions::check_names(
+        user.fail_above,
+        &ViscosityReport::metric_names(tests.len(), user.predictions.is_some()),
+    )?;
     if settings.window < 2 {
         bail!(
             "the variance window n must be at least 2 frames (got {})",
@@ -295,6 +412,12 @@ pub fn evaluate(
     viscosity::check_trigger_rho(settings.trigger_rho)?;
     let dir = OutputDir::create(out, OutputKind::EvalViscosity)?;
     let truths = read_dataset(train)?;
+    // The file is checked before the long part (the classes come from the truth alone).
+    if let Some(file) = user.predictions {
+        let samples = truths.iter().map(|t| t.index).collect();
+        let runs = truths.iter().map(|t| t.run).collect();
+        predictions::read::<ViscosityPrediction>(file, &samples, &runs)?;
+    }
     let sig = signals(&truths, settings.window, quiet);
     let classes = training_classes(&truths, train)?;
     let label = |name: &str| classes.iter().position(|c| c.name == name).unwrap_or(0);
@@ -320,7 +443,13 @@ pub fn evaluate(
         .iter()
         .map(|dir| test_results(&model, dir, quiet))
         .collect::<Result<Vec<_>>>()?;
-    let report = ViscosityReport {
+    let predicted = user
+        .predictions
+        .map(|file| score_predictions(file, &truths, &model, train))
+        .transpose()?;
+    let mut report = ViscosityReport {
+        predictions: predicted,
+        metrics: BTreeMap::new(),
         format_version: crate::records::FormatVersion,
         e_nn: model.search.nn.best_error,
         e_r_cst: loo.e_r_cst,
@@ -330,6 +459,7 @@ pub fn evaluate(
         model,
         examples: loo.examples,
     };
+    report.metrics = report.compute_metrics();
     write(&report, &dir.file(""))?;
     dir.commit()?;
     Ok(report)
@@ -472,6 +602,71 @@ fn test_results(model: &ViscosityModel, dir: &Path, quiet: bool) -> Result<Datas
 }
 
 impl ViscosityReport {
+    /// The metrics a report has, for `--fail-above`: the training leave-one-out's
+    /// `nn_error_pct`, `regression_class_error_pct`, `regression_rmse_cst` and `failed`; per
+    /// `--test` dataset k (from 0) `test{k}_nn_error_pct`, `test{k}_regression_class_error_pct`
+    /// and `test{k}_failed` (known liquids); with `--predictions`, `predictions_class_error_pct`,
+    /// `predictions_regression_class_error_pct`, `predictions_rmse_cst` and
+    /// `predictions_failed`.
+    pub fn metric_names(tests: usize, with_predictions: bool) -> Vec<String> {
+        let mut names: Vec<String> = [
+            "nn_error_pct",
+            "regression_class_error_pct",
+            "regression_rmse_cst",
+            "failed",
+        ]
+        .map(String::from)
+        .to_vec();
+        for k in 0..tests {
+            for m in ["nn_error_pct", "regression_class_error_pct", "failed"] {
+                names.push(format!("test{k}_{m}"));
+            }
+        }
+        if with_predictions {
+            for m in [
+                "class_error_pct",
+                "regression_class_error_pct",
+                "rmse_cst",
+                "failed",
+            ] {
+                names.push(format!("predictions_{m}"));
+            }
+        }
+        names
+    }
+
+    fn compute_metrics(&self) -> BTreeMap<String, f64> {
+        let known = self.known();
+        let mut m = BTreeMap::new();
+        let (nn, rc, n) = self.training.errors(&known);
+        m.insert("nn_error_pct".into(), percent_of((nn, n)));
+        m.insert("regression_class_error_pct".into(), percent_of((rc, n)));
+        m.insert("regression_rmse_cst".into(), self.e_r_cst);
+        m.insert("failed".into(), self.training.failures().0 as f64);
+        for (k, t) in self.tests.iter().enumerate() {
+            let (nn, rc, n) = t.errors(&known);
+            m.insert(format!("test{k}_nn_error_pct"), percent_of((nn, n)));
+            m.insert(
+                format!("test{k}_regression_class_error_pct"),
+                percent_of((rc, n)),
+            );
+            m.insert(format!("test{k}_failed"), t.failures().0 as f64);
+        }
+        if let Some(p) = &self.predictions {
+            m.insert(
+                "predictions_class_error_pct".into(),
+                percent_of(p.class_errors),
+            );
+            m.insert(
+                "predictions_regression_class_error_pct".into(),
+                percent_of(p.regression_class_errors),
+            );
+            m.insert("predictions_rmse_cst".into(), p.rmse_cst);
+            m.insert("predictions_failed".into(), p.failed as f64);
+        }
+        m
+    }
+
     fn known(&self) -> Vec<String> {
         self.model.classes.iter().map(|c| c.name.clone()).collect()
     }
@@ -496,6 +691,9 @@ impl ViscosityReport {
                 "test {} ({n} sequences, {f} failed): NN errors {nn}/{m}, regression-class errors {rc}/{m} (known liquids)",
                 t.dataset.display()
             );
+        }
+        if let Some(p) = &self.predictions {
+            let _ = writeln!(s, "{}", p.describe());
         }
         s
     }
@@ -602,6 +800,15 @@ impl ViscosityReport {
             }
             conditions_table(&mut s, t);
         }
+        if let Some(p) = &self.predictions {
+            let _ = writeln!(
+                s,
+                "## Predictions of `{}`\n\n{}. Beside them, paper 2's models above (leave-one-out on the same sequences). In the table, \"NN correct\" counts the predicted liquids that are right and the viscosity column is the predicted one.\n",
+                p.file.display(),
+                p.describe()
+            );
+            conditions_table(&mut s, &p.results);
+        }
         let failures: Vec<&SequenceResult> = std::iter::once(&self.training)
             .chain(&self.tests)
             .flat_map(|d| &d.sequences)
@@ -621,6 +828,21 @@ impl ViscosityReport {
         }
         let _ = writeln!(s, "Plots: `sigma.png` (σ[t] with the fitted exponential), `spectra.png`, `search_nn.png` and `search_regression.png` (Fig. 4), `conditions.png` (Fig. 5/6).");
         s
+    }
+}
+
+impl ViscosityPredictions {
+    /// One line: class errors, regression-class errors, RMSE, failures.
+    fn describe(&self) -> String {
+        let (c, n) = self.class_errors;
+        let (r, m) = self.regression_class_errors;
+        format!(
+            "predictions {} ({} sequences, {} predicted nothing): liquid errors {c}/{n}, classes nearest the predicted viscosity wrong {r}/{m}, viscosity RMSE {:.2} cSt",
+            self.file.display(),
+            self.results.sequences.len(),
+            self.failed,
+            self.rmse_cst
+        )
     }
 }
 
