@@ -135,6 +135,24 @@ pub fn sanitize_message(message: &str) -> String {
     out
 }
 
+/// An error and its causes joined by ": ", each message once, as the CLI prints it after
+/// `error: ` (and the Python bindings raise it): a cause whose text its parent already ends with
+/// (an image or EXR error that wraps an I/O error and prints it too) is left out.
+pub fn error_message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let msg = cause.to_string();
+        if msg.is_empty() || out.ends_with(&msg) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&msg);
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -166,22 +184,4 @@ mod tests {
         assert!(matches!(e, ReadError::TooLarge { limit: 1000 }), "{e}");
         assert!(e.to_string().contains("limit of 1000 bytes"));
     }
-}
-
-/// An error and its causes joined by ": ", each message once, as the CLI prints it after
-/// `error: ` (and the Python bindings raise it): a cause whose text its parent already ends with
-/// (an image or EXR error that wraps an I/O error and prints it too) is left out.
-pub fn error_message(e: &anyhow::Error) -> String {
-    let mut out = String::new();
-    for cause in e.chain() {
-        let msg = cause.to_string();
-        if msg.is_empty() || out.ends_with(&msg) {
-            continue;
-        }
-        if !out.is_empty() {
-            out.push_str(": ");
-        }
-        out.push_str(&msg);
-    }
-    out
 }

@@ -32,7 +32,8 @@ pub(super) fn write_all(rep: &FillReport, out: &Path) -> Result<()> {
 fn errors_by_method(rep: &FillReport, root: &Figure) -> Result<()> {
     let pd = rep.paper_dataset();
     // (label, ours (mean, std), the paper's (mean, std)).
-    let mut bars: Vec<(String, (f64, f64), (f64, f64))> = Vec::new();
+    type Bar = (String, (f64, f64), (f64, f64));
+    let mut bars: Vec<Bar> = Vec::new();
     if let Some(p) = &rep.predictions {
         bars.push((
             "predictions".into(),
