@@ -508,3 +508,59 @@ impl std::fmt::Display for SequenceBench {
         Ok(())
     }
 }
+
+/// `liquidsim bench --read DATASET`: how fast a dataset's samples are read back into arrays
+/// (`export::arrays::read_sample`, the reader of the Python package's `Dataset`), every sample
+/// `runs` times, the best pass reported.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReadBench {
+    /// Samples read per pass.
+    pub samples: usize,
+    /// Decoded bytes per sample (all its images), MB.
+    pub mb_per_sample: f64,
+    /// The best pass's samples/s.
+    pub samples_per_s: f64,
+}
+
+/// Reads every sample of `dataset` `runs` times (the first pass warms the page cache).
+pub fn run_read(dataset: &Path, runs: u32) -> Result<ReadBench> {
+    let entries = crate::export::arrays::read_manifest(dataset)?;
+    let dirs: Vec<std::path::PathBuf> = entries
+        .iter()
+        .filter_map(|e| e.get("path").and_then(|p| p.as_str()))
+        .map(|p| dataset.join(p))
+        .collect();
+    let (mut best, mut bytes) = (f64::INFINITY, 0usize);
+    for _ in 0..runs.max(1) {
+        let start = Instant::now();
+        bytes = 0;
+        for d in &dirs {
+            let s = crate::export::arrays::read_sample(d)?;
+            bytes += s
+                .images
+                .iter()
+                .map(|i| match &i.pixels {
+                    crate::export::arrays::Pixels::U8(v) => v.len(),
+                    crate::export::arrays::Pixels::U16(v) => 2 * v.len(),
+                    crate::export::arrays::Pixels::F32(v) => 4 * v.len(),
+                })
+                .sum::<usize>();
+        }
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    Ok(ReadBench {
+        samples: dirs.len(),
+        mb_per_sample: bytes as f64 / 1e6 / dirs.len().max(1) as f64,
+        samples_per_s: dirs.len() as f64 / best.max(1e-9),
+    })
+}
+
+impl std::fmt::Display for ReadBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "read {} samples ({:.2} MB of arrays each): {:.1} samples/s (best pass, one thread)",
+            self.samples, self.mb_per_sample, self.samples_per_s
+        )
+    }
+}

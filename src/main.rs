@@ -167,6 +167,10 @@ struct BenchArgs {
     /// Frames of the sequence benchmark (paper 2 records 500 per trial).
     #[arg(long, default_value_t = 500)]
     frames: u32,
+    /// Instead: samples/s of reading this dataset's samples into arrays (the reader of the
+    /// Python package's `Dataset`; `--runs` passes, the best reported).
+    #[arg(long, conflicts_with_all = ["dataset", "sequence"])]
+    read: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -566,6 +570,10 @@ fn render(args: RenderArgs) -> Result<()> {
 
 /// `liquidsim bench`: the RGB and depth-sensor benchmarks, or a dataset's or a sequence's.
 fn bench(args: BenchArgs) -> Result<()> {
+    if let Some(dataset) = args.read {
+        println!("{}", bench::run_read(&dataset, args.runs)?);
+        return Ok(());
+    }
     if let Some(path) = args.sequence {
         println!("{}", bench::run_sequence(&path, args.frames, args.backend)?);
         return Ok(());
