@@ -372,6 +372,13 @@ fn estimate_viscosity(py: Python<'_>, path: PathBuf, model: PathBuf) -> PyResult
     .map_err(PyErr::from)
 }
 
+/// The report.json an evaluation wrote into `out`.
+fn report_json(out: &Path) -> Fallible<String> {
+    let report = out.join("report.json");
+    std::fs::read_to_string(&report)
+        .map_err(|e| Failure::Other(anyhow::anyhow!("{}: {e}", report.display())))
+}
+
 /// `liquidsim eval fill DATASET [--train T] [--predictions P] --out OUT`; report.json's text.
 #[pyfunction]
 #[pyo3(signature = (dataset, out, predictions=None, train=None))]
@@ -391,9 +398,7 @@ fn evaluate_fill(
             &out,
             true,
         )?;
-        let report = out.join("report.json");
-        std::fs::read_to_string(&report)
-            .map_err(|e| Failure::Other(anyhow::anyhow!("{}: {e}", report.display())))
+        report_json(&out)
     })
     .map_err(PyErr::from)
 }
@@ -423,9 +428,7 @@ fn evaluate_viscosity(
             },
             true,
         )?;
-        let report = out.join("report.json");
-        std::fs::read_to_string(&report)
-            .map_err(|e| Failure::Other(anyhow::anyhow!("{}: {e}", report.display())))
+        report_json(&out)
     })
     .map_err(PyErr::from)
 }

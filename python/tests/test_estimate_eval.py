@@ -129,3 +129,19 @@ def test_viscosity_predictions(viscosity_dataset, tmp_path):
                   "--fail-above", "predictions_class_error_pct=10")
     assert cli.returncode == 3 and "predictions_class_error_pct" in cli.stderr
     assert json.loads((out / "report.json").read_text())["predictions"]["class_errors"] == [milk, 9]
+    assert (out / "conditions_predictions.png").is_file()
+    assert "## Predictions of" in (out / "report.md").read_text()
+
+
+def test_estimate_viscosity_equals_the_cli(viscosity_dataset, tmp_path):
+    out = tmp_path / "eval"
+    rep = liquidsim.evaluate_viscosity(viscosity_dataset, out=out)
+    assert (out / "model.json").is_file() and (out / "conditions.png").is_file()
+    model = out / "model.json"
+    seq = viscosity_dataset / manifest(viscosity_dataset)[3]["path"]
+    cli = json.loads(cli_ok("estimate", "viscosity", seq, "--model", model, "--json").stdout)
+    mine = liquidsim.estimate_viscosity(seq, model=model)
+    assert mine == cli
+    assert mine["estimate"]["nn_class"] in {c["name"] for c in rep["model"]["classes"]}
+    with pytest.raises(liquidsim.LiquidsimError, match="not a sequence folder"):
+        liquidsim.estimate_viscosity(tmp_path, model=model)

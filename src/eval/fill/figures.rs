@@ -103,30 +103,56 @@ fn bar_with_whisker(
     Ok(())
 }
 
-/// Per method, the mean |error| in % of full at each fill level that has runs: (level in %,
-/// mean).
+/// Per method (and the user's predictions), the mean |error| in % of full at each fill level
+/// that has estimates: (level in %, mean).
 fn errors_by_level(rep: &FillReport) -> Vec<(&'static str, Vec<(f64, f64)>)> {
-    METHODS
-        .iter()
-        .map(|m| {
-            let pts = LEVELS
+    // Each series' estimates as (fill fraction, |error| in % of full).
+    let mut series: Vec<(&'static str, Vec<(f64, f64)>)> = Vec::new();
+    if let Some(p) = &rep.predictions {
+        let full: std::collections::BTreeMap<u64, f64> = rep
+            .runs
+            .iter()
+            .map(|r| (r.truth.run, r.truth.full_height_m))
+            .collect();
+        let errors = p
+            .scored
+            .iter()
+            .filter_map(|s| {
+                let h = s.predicted_m?;
+                let pct = 100.0 * (h - s.fill_height_m).abs() / full.get(&s.run)?;
+                Some((s.fill_fraction, pct))
+            })
+            .collect();
+        series.push(("predictions", errors));
+    }
+    for m in METHODS {
+        let errors = rep
+            .runs
+            .iter()
+            .filter_map(|r| {
+                let h = r.height(m)?;
+                let pct = 100.0 * (h - r.truth.fill_height_m).abs() / r.truth.full_height_m;
+                Some((r.truth.fill_fraction, pct))
+            })
+            .collect();
+        series.push((m, errors));
+    }
+    series
+        .into_iter()
+        .map(|(name, errors)| {
+            let means = LEVELS
                 .iter()
                 .filter_map(|f| {
-                    let v: Vec<f64> = rep
-                        .runs
+                    let v: Vec<f64> = errors
                         .iter()
-                        .filter(|r| (r.truth.fill_fraction - f).abs() < 1e-6)
-                        .filter_map(|r| {
-                            r.height(m).map(|h| {
-                                100.0 * (h - r.truth.fill_height_m).abs() / r.truth.full_height_m
-                            })
-                        })
+                        .filter(|(fraction, _)| (fraction - f).abs() < 1e-6)
+                        .map(|e| e.1)
                         .collect();
                     let (mean, _) = mean_std(&v);
                     mean.is_finite().then_some((f * 100.0, mean))
                 })
                 .collect();
-            (*m, pts)
+            (name, means)
         })
         .collect()
 }

@@ -41,7 +41,12 @@ pub(super) fn write_all(rep: &ViscosityReport, out: &Path) -> Result<()> {
         rep.tests
             .iter()
             .enumerate()
-            .map(|(i, t)| (format!("conditions_test{}.png", i + 1), t)),
+            .map(|(i, t)| (format!("conditions_test{}.png", i + 1), t))
+            .chain(
+                rep.predictions
+                    .iter()
+                    .map(|p| ("conditions_predictions.png".to_string(), &p.results)),
+            ),
     );
     for (name, d) in sets {
         png(&out.join(&name), |root| conditions(d, &root))?;

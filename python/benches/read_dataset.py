@@ -2,7 +2,7 @@
 into NumPy), beside the CLI's own read of the same samples (`liquidsim bench --read`, the same
 decoders without Python) and beside a plain Pillow + OpenEXR read when those are installed.
 
-    python python/bench_read.py DATASET [--runs 3] [--bin target/release/liquidsim]
+    python python/benches/read_dataset.py DATASET [--runs 3] [--bin target/release/liquidsim]
 
 Each figure is the best of --runs passes over every sample, run alternately in one process.
 """
@@ -43,7 +43,7 @@ def main():
         return n
 
     def cli_read():
-        out = subprocess.run([args.bin, "bench", "--read", args.dataset, "--runs", "1"],
+        out = subprocess.run([args.bin, "bench", "--read", args.dataset, "--runs", "2"],
                              capture_output=True, text=True, check=True).stdout
         return float(re.search(r"([\d.]+) samples/s", out).group(1))
 
