@@ -17,7 +17,10 @@ means no reading.
 from __future__ import annotations
 
 import json
+import math
+import numbers
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Sequence as Seq, Union
@@ -36,6 +39,8 @@ __all__ = [
     "Dataset",
     "Sequence",
     "render",
+    "read_sample",
+    "scene_toml",
     "generate",
     "estimate_fill",
     "estimate_viscosity",
@@ -187,21 +192,42 @@ def read_sample(path: PathLike) -> Sample:
     return _sample(meta, images, p)
 
 
+def _toml_string(v: str) -> str:
+    # A JSON string is a TOML basic string once every character stays itself (no surrogate
+    # pairs for characters beyond the BMP) and DEL, which TOML wants escaped, is escaped.
+    return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007F")
+
+
 def _toml_key(k: Any) -> str:
     k = str(k)
     bare = k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k)
-    return k if bare else json.dumps(k)
+    return k if bare else _toml_string(k)
+
+
+def _plain(v: Any) -> Any:
+    """NumPy scalars and arrays as the Python values they hold."""
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
 
 
 def _toml_value(v: Any, where: str) -> str:
+    v = _plain(v)
+    if v is None:
+        raise ValueError(f"{where}: None has no TOML form (leave the key out for its default)")
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        if isinstance(v, float) and not np.isfinite(v):
-            raise ValueError(f"{where}: {v} is not a finite number")
-        return repr(v)
+    if isinstance(v, numbers.Integral):
+        return str(int(v))
+    if isinstance(v, numbers.Real):
+        x = float(v)
+        if not math.isfinite(x):
+            raise ValueError(f"{where}: {x} is not a finite number")
+        return repr(x)
     if isinstance(v, str):
-        return json.dumps(v)  # a TOML basic string is a JSON string
+        return _toml_string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x, f"{where}[{i}]") for i, x in enumerate(v)) + "]"
     if isinstance(v, Mapping):
@@ -210,22 +236,28 @@ def _toml_value(v: Any, where: str) -> str:
     raise TypeError(f"{where}: a {type(v).__name__} has no TOML form")
 
 
-def _toml(scene: Mapping[str, Any]) -> str:
-    """A dict with the scene file's tables as TOML text (tables of values; arrays of tables
-    such as ``light`` as ``[[light]]``)."""
+def scene_toml(scene: Mapping[str, Any]) -> str:
+    """The TOML text of a scene given as a dict with the scene file's tables (what
+    :func:`render` parses for a dict, so the line and column of a :class:`SceneError` point into
+    it): each table as ``[table]``, a list of tables such as ``light`` as ``[[light]]``, NumPy
+    values as the numbers they hold."""
+    head: List[str] = []
     lines: List[str] = []
     for table, body in scene.items():
+        body = _plain(body)
         if isinstance(body, Mapping):
             lines.append(f"[{_toml_key(table)}]")
             lines += [f"{_toml_key(k)} = {_toml_value(v, f'{table}.{k}')}" for k, v in body.items()]
-        elif isinstance(body, (list, tuple)) and all(isinstance(b, Mapping) for b in body):
+            lines.append("")
+        elif isinstance(body, (list, tuple)) and body and all(isinstance(b, Mapping) for b in body):
             for i, b in enumerate(body):
                 lines.append(f"[[{_toml_key(table)}]]")
                 lines += [f"{_toml_key(k)} = {_toml_value(v, f'{table}[{i}].{k}')}" for k, v in b.items()]
+                lines.append("")
         else:
-            lines.insert(0, f"{_toml_key(table)} = {_toml_value(body, table)}")
-        lines.append("")
-    return "\n".join(lines)
+            # Plain keys (an empty list of lights, say) come before the first table.
+            head.append(f"{_toml_key(table)} = {_toml_value(body, table)}")
+    return "\n".join(head + [""] + lines) if head else "\n".join(lines)
 
 
 def render(
@@ -242,17 +274,23 @@ def render(
 
     ``scene`` is a scene-file path, TOML text, or a dict with the scene file's tables
     (``{"container": {"kind": "mug"}, "liquid": {"name": "water", "fill_fraction": 0.75}}``).
-    ``width``/``height`` keep the RGB camera's field of view; ``backend`` is "cpu", "gpu" or
-    "auto". A bad scene raises :class:`SceneError` naming file, line, column and field.
+    Relative paths in TOML text or a dict (a glTF container, a pattern PNG) are resolved
+    against the current folder, in a file against the file's folder. ``width``/``height`` keep
+    the RGB camera's field of view; ``backend`` is "cpu", "gpu" or "auto". A bad scene raises
+    :class:`SceneError` naming file, line, column and field (for text or a dict the file is
+    ``<scene text>`` and the line is of the text, or of :func:`scene_toml`'s text of the dict).
     """
     if isinstance(scene, Mapping):
-        text, is_text = _toml(scene), True
+        text, is_text = scene_toml(scene), True
     elif isinstance(scene, os.PathLike):
         text, is_text = os.fspath(scene), False
     elif isinstance(scene, str):
         # An existing file is a path; otherwise TOML text has a table header or a key = value
         # line, and anything else is a path (whose reading then fails with its name).
-        looks_like_toml = "\n" in scene or "=" in scene or scene.lstrip().startswith("[")
+        one_line = "\n" not in scene
+        looks_like_toml = not one_line or (
+            ("=" in scene or scene.lstrip().startswith("[")) and not scene.endswith(".toml")
+        )
         is_text = looks_like_toml and not os.path.isfile(scene)
         text = scene
     else:
@@ -406,20 +444,44 @@ def estimate_viscosity(path: PathLike, *, model: PathLike) -> Dict[str, Any]:
 Predictions = Union[PathLike, Seq[Mapping[str, Any]]]
 
 
+def _prediction_json(p: Mapping[str, Any], i: int) -> str:
+    def value(v: Any) -> Any:
+        v = _plain(v)
+        if isinstance(v, float) and not math.isfinite(v):
+            return None  # NaN: the estimator gave no number
+        return v
+
+    try:
+        return json.dumps({str(k): value(v) for k, v in dict(p).items()}, allow_nan=False)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"predictions[{i}]: {e}") from None
+
+
 def _with_predictions(
     predictions: Optional[Predictions], out: Optional[PathLike], run: Callable[[Optional[str], str], str]
 ) -> Dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="liquidsim-eval-") as tmp:
         file: Optional[str] = None
-        if predictions is not None and not isinstance(predictions, (str, os.PathLike)):
+        listed = predictions is not None and not isinstance(predictions, (str, os.PathLike))
+        if listed:
             file = os.path.join(tmp, "predictions.jsonl")
             with open(file, "w", encoding="utf-8") as f:
-                for p in predictions:
-                    f.write(json.dumps(dict(p), allow_nan=False) + "\n")
+                for i, p in enumerate(predictions):
+                    f.write(_prediction_json(p, i) + "\n")
         elif predictions is not None:
             file = os.fspath(predictions)
         target = os.fspath(out) if out is not None else os.path.join(tmp, "report")
-        return json.loads(run(file, target))
+        try:
+            report = json.loads(run(file, target))
+        except LiquidsimError as e:
+            if not listed:
+                raise
+            # Name the list's entry, not the temporary file's line.
+            msg = re.sub(re.escape(str(file)) + r":(\d+)", lambda m: f"predictions[{int(m.group(1)) - 1}]", str(e))
+            raise LiquidsimError(msg.replace(str(file), "predictions")) from None
+        if listed and report.get("predictions"):
+            report["predictions"]["file"] = f"<a list of {len(predictions)} predictions>"
+        return report
 
 
 def evaluate_fill(
@@ -433,8 +495,9 @@ def evaluate_fill(
     ``train``, or by two-fold cross-validation) and, with ``predictions``, your estimator beside
     them. ``predictions`` is a JSON-lines file or a list of dicts
     ``{"run": id, "fill_height_m": h}`` (or ``"sample"``; ``None`` where it gave none; an
-    optional ``"opaque"``). Returns report.json as a dict (``metrics``, ``table_i``,
-    ``predictions``, ...); the report folder is written to ``out`` when given."""
+    optional ``"opaque"``; NumPy numbers are fine and NaN means none). Returns report.json as a
+    dict (``metrics``, ``table_i``, ``predictions``, ...); the report folder is written to
+    ``out`` when given (with a list, its report.json names a temporary file)."""
     return _with_predictions(
         predictions,
         out,

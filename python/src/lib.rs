@@ -210,12 +210,22 @@ fn read_sequence<'py>(
         Ok(source::frames(&dir, SourceKind::Sequence)?)
     })?;
     let n = frames.len();
+    // One row of amplitudes per frame, every row the sequence's driven modes.
     let modes = frames
+        .first()
+        .map_or(0, |f| f.truth.modal_amplitudes_m.len());
+    if let Some(f) = frames
         .iter()
-        .map(|f| f.truth.modal_amplitudes_m.len())
-        .max()
-        .unwrap_or(0);
-    let mut amplitudes = Array2::<f64>::from_elem((n, modes), f64::NAN);
+        .find(|f| f.truth.modal_amplitudes_m.len() != modes)
+    {
+        return Err(LiquidsimError::new_err(format!(
+            "{}: frame {} of sequence.json has {} modal amplitudes, frame 0 has {modes}",
+            dir.join("sequence.json").display(),
+            f.truth.frame,
+            f.truth.modal_amplitudes_m.len()
+        )));
+    }
+    let mut amplitudes = Array2::<f64>::zeros((n, modes));
     let mut offsets = Array2::<f64>::zeros((n, 2));
     let (mut t, mut variance, mut fill) = (Vec::new(), Vec::new(), Vec::new());
     for (i, f) in frames.iter().enumerate() {

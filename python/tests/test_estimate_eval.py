@@ -4,6 +4,7 @@ and from `liquidsim.evaluate_fill`/`evaluate_viscosity`."""
 
 import json
 
+import numpy as np
 import pytest
 
 import liquidsim
@@ -60,6 +61,7 @@ def test_the_built_in_rgb_depth_as_predictions_reproduces_its_row(quick, work):
     heights = {r["truth"]["run"]: (r["estimate"].get("Ok") or {}).get("rgb_depth_m") for r in rep["runs"]}
     pred = write_jsonl(work / "rgb_depth.jsonl", [{"run": k, "fill_height_m": v} for k, v in heights.items()])
     again = liquidsim.evaluate_fill(out, pred)
+    assert rep["table_i"]["RGB_DEPTH"][4] == 4, "every run has an RGB_DEPTH estimate"
     assert again["predictions"]["table_i"] == rep["table_i"]["RGB_DEPTH"]
     assert again["predictions"]["table_ii"] == {
         liquid: {level: cells["RGB_DEPTH"] for level, cells in levels.items()}
@@ -124,6 +126,13 @@ def test_viscosity_predictions(viscosity_dataset, tmp_path):
     p = liquidsim.evaluate_viscosity(viscosity_dataset, f)["predictions"]
     milk = sum(1 for e in lines[1:] if e["liquid"] == "milk")
     assert p["failed"] == 1 and p["class_errors"] == [milk, 9]
+    # A list with NumPy numbers and NaN (no estimate); errors name the list's entry.
+    listed = [dict(r, viscosity_cst=np.float32(r["viscosity_cst"])) for r in truth]
+    listed[1] = {"sample": np.int64(truth[1]["sample"]), "viscosity_cst": float("nan"), "liquid": None}
+    p = liquidsim.evaluate_viscosity(viscosity_dataset, listed)["predictions"]
+    assert p["failed"] == 1 and p["file"] == "<a list of 10 predictions>"
+    with pytest.raises(liquidsim.LiquidsimError, match=r"predictions\[2\]: liquid: .*crem"):
+        liquidsim.evaluate_viscosity(viscosity_dataset, truth[:2] + [dict(truth[2], liquid="crem")] + truth[3:])
     out = tmp_path / "report"
     cli = run_cli("eval", "viscosity", viscosity_dataset, "--predictions", f, "--out", out, "--quiet",
                   "--fail-above", "predictions_class_error_pct=10")

@@ -58,6 +58,8 @@ def test_render_equals_the_files_of_liquidsim_render(rendered):
 
 def test_read_sample_equals_the_files(rendered):
     s = liquidsim.read_sample(rendered)
+    assert set(s.files) == {p.name for p in rendered.iterdir() if p.suffix in (".png", ".exr")}
+    assert len(s.files) == 8
     for name, array in s.files.items():
         assert np.array_equal(array, read_file(rendered / name)), name
     assert s.meta == json.loads((rendered / "meta.json").read_text())
@@ -163,3 +165,56 @@ def liquidsim_cli_error(scene):
     line = out.stderr.strip().splitlines()[-1]
     assert line.startswith("error: ")
     return line[len("error: "):]
+
+
+def test_dict_scenes_take_numpy_values_nested_tables_and_lists_of_lights():
+    text = """
+[container]
+kind = "mug"
+glaze = { albedo_rgb = [0.2, 0.6, 0.9] }
+[liquid]
+name = "water"
+fill_fraction = 0.75
+[camera]
+angle_from_vertical_deg = 40
+distance_m = 0.45
+[render]
+width_px = 48
+height_px = 36
+spp = 1
+seed = 2
+[[light]]
+kind = "point"
+position_m = [0.3, -0.2, 0.6]
+intensity_w_sr = [2.0, 2.0, 2.0]
+"""
+    scene = {
+        "container": {"kind": "mug", "glaze": {"albedo_rgb": np.array([0.2, 0.6, 0.9])}},
+        "liquid": {"name": "water", "fill_fraction": np.float64(0.75)},
+        "camera": {"angle_from_vertical_deg": np.int64(40), "distance_m": np.float32(0.45).item()},
+        "render": {"width_px": 48, "height_px": 36, "spp": 1, "seed": np.uint32(2)},
+        "light": [{"kind": "point", "position_m": [0.3, -0.2, 0.6], "intensity_w_sr": (2.0, 2.0, 2.0)}],
+    }
+    a, b = liquidsim.render(scene, backend="cpu"), liquidsim.render(text, backend="cpu")
+    for name in a.files:
+        assert np.array_equal(a.files[name], b.files[name]), name
+    # An empty list of lights is no lights (not the default ones), as `light = []` in TOML.
+    dark = dict(scene, light=[])
+    assert "light = []" in liquidsim.scene_toml(dark)
+    no_lights = liquidsim.render(dark, backend="cpu").rgb.mean()
+    assert no_lights < a.rgb.mean()
+    default = liquidsim.render({k: v for k, v in scene.items() if k != "light"}, backend="cpu").rgb.mean()
+    assert abs(no_lights - default) > 1.0
+    # Characters beyond the BMP survive as themselves (a TOML string cannot hold JSON's
+    # surrogate pairs); None has no TOML form.
+    assert '"mug 🍵"' in liquidsim.scene_toml({"container": {"kind": "mug 🍵"}})
+    with pytest.raises(liquidsim.SceneError) as e:
+        liquidsim.render({**scene, "container": {"kind": "mug 🍵"}}, backend="cpu")
+    assert e.value.field == "container.kind"
+    with pytest.raises(ValueError, match="container.glaze: None has no TOML form"):
+        liquidsim.render({**scene, "container": {"kind": "mug", "glaze": None}})
+
+
+def test_a_missing_path_is_named_as_a_path(tmp_path):
+    with pytest.raises(liquidsim.LiquidsimError, match="a=b.toml"):
+        liquidsim.render(str(tmp_path / "a=b.toml"))

@@ -54,6 +54,9 @@ def test_truth_arrays_equal_sequence_json(sequence):
     assert np.array_equal(t["modal_amplitudes_m"], np.array([f["modal_amplitudes_m"] for f in per]))
     assert np.array_equal(t["surface_variance_m2"], [f["surface_variance_m2"] for f in per])
     assert np.allclose(t["container_offset_m"], [f["container_offset_m"] for f in per])
+    # The fill height is each frame's meta.json's (the liquid's volume does not change).
+    heights = [json.loads((sequence / "frames" / f"{k:05d}" / "meta.json").read_text())["liquid"]["fill_height_m"] for k in range(40)]
+    assert np.array_equal(t["fill_height_m"], heights) and np.ptp(heights) == 0
     # The push moved the container and set the liquid moving.
     assert np.ptp(t["container_offset_m"]) > 1e-3 and t["surface_variance_m2"].max() > 0
 

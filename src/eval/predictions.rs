@@ -41,6 +41,11 @@ impl fmt::Display for PredictionUnit {
 pub trait Prediction: DeserializeOwned {
     /// (`sample`, `run`, `format_version`) as given.
     fn key(&self) -> (Option<u64>, Option<u64>, Option<u32>);
+
+    /// Why the predicted values cannot be scored, if they cannot.
+    fn problem(&self) -> Option<String> {
+        None
+    }
 }
 
 impl Prediction for FillPrediction {
@@ -52,6 +57,22 @@ impl Prediction for FillPrediction {
 impl Prediction for ViscosityPrediction {
     fn key(&self) -> (Option<u64>, Option<u64>, Option<u32>) {
         (self.sample, self.run, self.format_version)
+    }
+
+    fn problem(&self) -> Option<String> {
+        if let Some(v) = self.viscosity_cst.filter(|v| *v <= 0.0) {
+            return Some(format!(
+                "viscosity_cst: {v} is not a positive viscosity (cSt)"
+            ));
+        }
+        let name = self.liquid.as_deref()?;
+        crate::scene::liquids::by_name(name).is_none().then(|| {
+            format!(
+                "liquid: {} is not a liquid of the library ({})",
+                crate::input::user_text(name),
+                crate::scene::liquids::names().join(", ")
+            )
+        })
     }
 }
 
@@ -83,6 +104,9 @@ pub fn read<T: Prediction>(
         let record: T = serde_json::from_str(line).with_context(|| {
             format!("{at}: not a prediction record (docs/schema/predictions-*.schema.json)")
         })?;
+        if let Some(problem) = record.problem() {
+            bail!("{at}: {problem}");
+        }
         let (sample, run, version) = record.key();
         if let Some(v) = version.filter(|v| *v != PREDICTIONS_VERSION) {
             bail!(
@@ -314,6 +338,27 @@ mod tests {
         let e = err("{\"run\": 0, \"fill_height_m\": 0.05, \"format_version\": 2}\n");
         assert!(e.contains("format_version 2"), "{e}");
         assert!(err("\n").contains("holds no predictions"));
+    }
+
+    #[test]
+    fn a_viscosity_prediction_names_a_known_liquid_and_a_positive_viscosity() {
+        let read_one = |text: &str| {
+            let (_d, p) = file(text);
+            read::<ViscosityPrediction>(&p, &ids(&[0]), &ids(&[0])).map_err(|e| format!("{e:#}"))
+        };
+        let e = read_one("{\"sample\": 0, \"liquid\": \"crem\"}\n").unwrap_err();
+        assert!(
+            e.contains("pred.jsonl:1: liquid: ") && e.contains("crem") && e.contains("cream"),
+            "{e}"
+        );
+        let e = read_one("{\"sample\": 0, \"viscosity_cst\": -3}\n").unwrap_err();
+        assert!(
+            e.contains("pred.jsonl:1: viscosity_cst: -3 is not a positive"),
+            "{e}"
+        );
+        assert!(
+            read_one("{\"sample\": 0, \"liquid\": \"cream\", \"viscosity_cst\": null}\n").is_ok()
+        );
     }
 
     #[test]

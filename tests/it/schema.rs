@@ -558,8 +558,8 @@ fn a_viscosity_report_and_model_are_valid() {
     // sequence and a NaN truth (written as null).
     let truth = |liquid: &str| SequenceTruth {
         dir: PathBuf::from("samples/000000"),
-        index: 0,
-        run: 0,
+        index: Some(0),
+        run: Some(0),
         liquid: liquid.into(),
         viscosity_cst: 1.0,
         container: "mug".into(),

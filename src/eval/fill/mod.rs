@@ -101,8 +101,9 @@ pub struct RunTruth {
     pub n_ir: Option<f64>,
     /// The sample folders and their inner-bottom world z.
     pub samples: Vec<(PathBuf, f64)>,
-    /// The samples' manifest indices, in the order of `samples`.
-    pub indices: Vec<u64>,
+    /// The samples' manifest indices, in the order of `samples` (null where the manifest gives
+    /// none: only predictions by sample need them).
+    pub indices: Vec<Option<u64>>,
 }
 
 /// One evaluated run.
@@ -278,10 +279,20 @@ fn clear_opaque_rates(calls: impl Iterator<Item = (f64, bool)>) -> BTreeMap<Stri
 fn read_predictions(file: &Path, runs: &[RunTruth]) -> Result<Predictions<FillPrediction>> {
     let samples = runs
         .iter()
-        .flat_map(|r| r.indices.iter().copied())
+        .flat_map(|r| r.indices.iter().flatten().copied())
         .collect();
     let run_ids = runs.iter().map(|r| r.run).collect();
-    predictions::read(file, &samples, &run_ids)
+    let p = predictions::read(file, &samples, &run_ids)?;
+    if p.unit == PredictionUnit::Sample {
+        if let Some(r) = runs.iter().find(|r| r.indices.iter().any(Option::is_none)) {
+            bail!(
+                "{}: predicts samples, but the dataset's manifest gives a sample of run {} no \"index\"",
+                file.display(),
+                r.run
+            );
+        }
+    }
+    Ok(p)
 }
 
 /// Scores the predictions against the runs' truth.
@@ -294,7 +305,7 @@ fn score_predictions(
     for r in runs {
         let ids: Vec<u64> = match p.unit {
             PredictionUnit::Run => vec![r.run],
-            PredictionUnit::Sample => r.indices.clone(),
+            PredictionUnit::Sample => r.indices.iter().flatten().copied().collect(),
         };
         for id in ids {
             let line = &p.by_id[&id];
@@ -412,9 +423,7 @@ pub fn read_runs(dataset: &Path) -> Result<(String, Vec<RunTruth>)> {
             indices: Vec::new(),
         });
         entry.samples.push((dir, inner_bottom));
-        entry
-            .indices
-            .push(v.index.with_context(|| format!("{}: no \"index\"", at()))?);
+        entry.indices.push(v.index);
     }
     if runs.is_empty() {
         bail!("{}: the manifest lists no samples", manifest.display());
@@ -768,7 +777,8 @@ impl FillReport {
             t.get("all").map_or(f64::NAN, |(rate, _)| 100.0 - rate)
         };
         m.insert("clear_opaque_error_pct".into(), error(&self.table_iv));
-        if let Some(p) = self.predictions.as_ref().filter(|p| !p.table_iv.is_empty()) {
+        if let Some(p) = &self.predictions {
+            // NaN (null) when the file says nothing of opacity: a threshold on it then fails.
             m.insert(
                 "predictions_clear_opaque_error_pct".into(),
                 error(&p.table_iv),

@@ -39,10 +39,10 @@ pub const PAPER_ROBOT: [(&str, f64); 3] = [("milk", 1.0), ("cream", 0.82), ("but
 pub struct SequenceTruth {
     /// Folder.
     pub dir: PathBuf,
-    /// The manifest's sample index.
-    pub index: u64,
-    /// The manifest's run.
-    pub run: u64,
+    /// The manifest's sample index (null where it gives none: only predictions need it).
+    pub index: Option<u64>,
+    /// The manifest's run (null where it gives none).
+    pub run: Option<u64>,
     /// Liquid name.
     pub liquid: String,
     /// Its kinematic viscosity, cSt.
@@ -104,8 +104,8 @@ pub fn read_dataset(dir: &Path) -> Result<Vec<SequenceTruth>> {
         let fundamental = seq.modes.as_ref().and_then(|m| m.first());
         out.push(SequenceTruth {
             dir: path.clone(),
-            index: v.index.with_context(|| format!("{}: no index", at()))?,
-            run: v.run.with_context(|| format!("{}: no run", at()))?,
+            index: v.index,
+            run: v.run,
             liquid: v.liquid.unwrap_or_else(|| "?".into()),
             viscosity_cst: num(v.viscosity_cst, "viscosity_cst")?,
             container: v.container.unwrap_or_else(|| "?".into()),
@@ -272,6 +272,32 @@ fn percent_of((wrong, n): (usize, usize)) -> f64 {
     }
 }
 
+/// Reads `file` for the dataset's sequences: every one needs the id (`index` or `run`) that the
+/// file names them by.
+fn read_predictions(
+    file: &Path,
+    truths: &[SequenceTruth],
+) -> Result<predictions::Predictions<ViscosityPrediction>> {
+    let samples = truths.iter().filter_map(|t| t.index).collect();
+    let runs = truths.iter().filter_map(|t| t.run).collect();
+    let p = predictions::read::<ViscosityPrediction>(file, &samples, &runs)?;
+    for t in truths {
+        let (id, name) = match p.unit {
+            PredictionUnit::Sample => (t.index, "index"),
+            PredictionUnit::Run => (t.run, "run"),
+        };
+        if id.is_none() {
+            bail!(
+                "{}: predicts by {}, but the dataset's manifest gives {} no \"{name}\"",
+                file.display(),
+                p.unit,
+                t.dir.display()
+            );
+        }
+    }
+    Ok(p)
+}
+
 /// Reads and scores `file` against the dataset's `truths` (classes from `model`).
 fn score_predictions(
     file: &Path,
@@ -279,16 +305,17 @@ fn score_predictions(
     model: &ViscosityModel,
     dataset: &Path,
 ) -> Result<ViscosityPredictions> {
-    let samples = truths.iter().map(|t| t.index).collect();
-    let runs = truths.iter().map(|t| t.run).collect();
-    let p = predictions::read::<ViscosityPrediction>(file, &samples, &runs)?;
+    let p = read_predictions(file, truths)?;
     let mut sequences = Vec::new();
     let (mut class, mut reg, mut sq) = ((0, 0), (0, 0), Vec::new());
     for t in truths {
-        let line = &p.by_id[&match p.unit {
+        let id = match p.unit {
             PredictionUnit::Sample => t.index,
             PredictionUnit::Run => t.run,
-        }];
+        };
+        let Some(line) = id.and_then(|id| p.by_id.get(&id)) else {
+            bail!("{}: no prediction for {}", file.display(), t.dir.display());
+        };
         if line.viscosity_cst.is_none() && line.liquid.is_none() {
             sequences.push(SequenceResult::failed(t, "no prediction (null)".into()));
             continue;
@@ -414,9 +441,7 @@ pub fn evaluate(
     let truths = read_dataset(train)?;
     // The file is checked before the long part (the classes come from the truth alone).
     if let Some(file) = user.predictions {
-        let samples = truths.iter().map(|t| t.index).collect();
-        let runs = truths.iter().map(|t| t.run).collect();
-        predictions::read::<ViscosityPrediction>(file, &samples, &runs)?;
+        read_predictions(file, &truths)?;
     }
     let sig = signals(&truths, settings.window, quiet);
     let classes = training_classes(&truths, train)?;
