@@ -169,7 +169,7 @@ struct BenchArgs {
     frames: u32,
     /// Instead: samples/s of reading this dataset's samples into arrays (the reader of the
     /// Python package's `Dataset`; `--runs` passes, the best reported).
-    #[arg(long, conflicts_with_all = ["dataset", "sequence"])]
+    #[arg(long, conflicts_with_all = ["dataset", "sequence", "scene"])]
     read: Option<PathBuf>,
 }
 
