@@ -536,15 +536,7 @@ pub fn run_read(dataset: &Path, runs: u32) -> Result<ReadBench> {
         bytes = 0;
         for d in &dirs {
             let s = crate::export::arrays::read_sample(d)?;
-            bytes += s
-                .images
-                .iter()
-                .map(|i| match &i.pixels {
-                    crate::export::arrays::Pixels::U8(v) => v.len(),
-                    crate::export::arrays::Pixels::U16(v) => 2 * v.len(),
-                    crate::export::arrays::Pixels::F32(v) => 4 * v.len(),
-                })
-                .sum::<usize>();
+            bytes += s.images.iter().map(|i| i.pixels.bytes()).sum::<usize>();
         }
         best = best.min(start.elapsed().as_secs_f64());
     }

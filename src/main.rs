@@ -760,7 +760,8 @@ fn assets(out: &Path) -> Result<()> {
 }
 
 fn estimate_viscosity(dir: &std::path::Path, model: &std::path::Path, json: bool) -> Result<()> {
-    let out = liquidsim::estimate::viscosity::estimate_recording(dir, model)?;
+    let model = liquidsim::estimate::viscosity::ViscosityModel::load(model)?;
+    let out = liquidsim::estimate::viscosity::estimate_recording(dir, &model)?;
     if json {
         println!(
             "{}",
@@ -769,7 +770,6 @@ fn estimate_viscosity(dir: &std::path::Path, model: &std::path::Path, json: bool
         return Ok(());
     }
     let est = &out.estimate;
-    let model = liquidsim::estimate::viscosity::ViscosityModel::load(model)?;
     println!(
         "{}: {} (nearest neighbour), {:.1} cSt (regression, nearest class {}); decay k = {:.4}/frame from frame {}",
         dir.display(),

@@ -98,23 +98,21 @@ fn to_numpy<'py>(py: Python<'py>, img: ImageArray) -> PyResult<Bound<'py, PyAny>
     } else {
         IxDyn(&[h, w, c])
     };
-    let bad = |e: numpy::ndarray::ShapeError| {
-        LiquidsimError::new_err(format!("{}: {e} (a {w}x{h}x{c} image)", img.name))
-    };
-    Ok(match img.pixels {
-        Pixels::U8(v) => Array::from_shape_vec(shape, v)
-            .map_err(bad)?
-            .into_pyarray(py)
-            .into_any(),
-        Pixels::U16(v) => Array::from_shape_vec(shape, v)
-            .map_err(bad)?
-            .into_pyarray(py)
-            .into_any(),
-        Pixels::F32(v) => Array::from_shape_vec(shape, v)
-            .map_err(bad)?
-            .into_pyarray(py)
-            .into_any(),
-    })
+    fn array<'py, T: numpy::Element>(
+        py: Python<'py>,
+        shape: IxDyn,
+        v: Vec<T>,
+        name: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let a = Array::from_shape_vec(shape, v)
+            .map_err(|e| LiquidsimError::new_err(format!("{name}: {e}")))?;
+        Ok(a.into_pyarray(py).into_any())
+    }
+    match img.pixels {
+        Pixels::U8(v) => array(py, shape, v, &img.name),
+        Pixels::U16(v) => array(py, shape, v, &img.name),
+        Pixels::F32(v) => array(py, shape, v, &img.name),
+    }
 }
 
 fn images_dict<'py>(py: Python<'py>, images: Vec<ImageArray>) -> PyResult<Bound<'py, PyDict>> {
@@ -374,6 +372,7 @@ fn estimate_fill(
 #[pyfunction]
 fn estimate_viscosity(py: Python<'_>, path: PathBuf, model: PathBuf) -> PyResult<String> {
     py.detach(|| -> Fallible<String> {
+        let model = liquidsim::estimate::viscosity::ViscosityModel::load(&model)?;
         let out = liquidsim::estimate::viscosity::estimate_recording(&path, &model)?;
         Ok(serde_json::to_value(&out)
             .map_err(anyhow::Error::from)?

@@ -24,6 +24,17 @@ pub enum Pixels {
     F32(Vec<f32>),
 }
 
+impl Pixels {
+    /// The size of the values, bytes.
+    pub fn bytes(&self) -> usize {
+        match self {
+            Pixels::U8(v) => v.len(),
+            Pixels::U16(v) => 2 * v.len(),
+            Pixels::F32(v) => 4 * v.len(),
+        }
+    }
+}
+
 /// One image of a sample as arrays.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImageArray {

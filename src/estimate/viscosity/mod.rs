@@ -53,12 +53,11 @@ pub struct SurfaceMotion {
 
 /// `estimate viscosity SEQUENCE --model M` as a record (what `--json` prints; the Python
 /// bindings' `estimate_viscosity`): the sequence's surface motion classified and regressed by
-/// the trained model at `model`.
+/// the trained `model`.
 pub fn estimate_recording(
     dir: &Path,
-    model: &Path,
+    model: &ViscosityModel,
 ) -> Result<crate::records::estimate::ViscosityEstimateOutput<ViscosityEstimate>> {
-    let model = ViscosityModel::load(model)?;
     let motion = surface_motion(dir, model.window)?;
     let estimate = model
         .estimate(&motion.sigma)

@@ -298,14 +298,14 @@ fn read_predictions(
     Ok(p)
 }
 
-/// Reads and scores `file` against the dataset's `truths` (classes from `model`).
+/// Scores the predictions `p` of `file` against the dataset's `truths` (classes from `model`).
 fn score_predictions(
     file: &Path,
+    p: &predictions::Predictions<ViscosityPrediction>,
     truths: &[SequenceTruth],
     model: &ViscosityModel,
     dataset: &Path,
 ) -> Result<ViscosityPredictions> {
-    let p = read_predictions(file, truths)?;
     let mut sequences = Vec::new();
     let (mut class, mut reg, mut sq) = ((0, 0), (0, 0), Vec::new());
     for t in truths {
@@ -439,10 +439,11 @@ pub fn evaluate(
     viscosity::check_trigger_rho(settings.trigger_rho)?;
     let dir = OutputDir::create(out, OutputKind::EvalViscosity)?;
     let truths = read_dataset(train)?;
-    // The file is checked before the long part (the classes come from the truth alone).
-    if let Some(file) = user.predictions {
-        read_predictions(file, &truths)?;
-    }
+    // The file is read before the long part (the classes come from the truth alone).
+    let read = user
+        .predictions
+        .map(|file| read_predictions(file, &truths).map(|p| (file, p)))
+        .transpose()?;
     let sig = signals(&truths, settings.window, quiet);
     let classes = training_classes(&truths, train)?;
     let label = |name: &str| classes.iter().position(|c| c.name == name).unwrap_or(0);
@@ -468,9 +469,8 @@ pub fn evaluate(
         .iter()
         .map(|dir| test_results(&model, dir, quiet))
         .collect::<Result<Vec<_>>>()?;
-    let predicted = user
-        .predictions
-        .map(|file| score_predictions(file, &truths, &model, train))
+    let predicted = read
+        .map(|(file, p)| score_predictions(file, &p, &truths, &model, train))
         .transpose()?;
     let mut report = ViscosityReport {
         predictions: predicted,
