@@ -244,6 +244,11 @@ enum EstimateWhat {
         /// A trained model (model.json from `eval fill`); default: the untrained model.
         #[arg(long)]
         model: Option<PathBuf>,
+        /// The cup's inner bottom above the table, metres: not visible from outside, so measure
+        /// it once for a cup the model was not trained on (overrides the model's, which is its
+        /// training cup's).
+        #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
+        cup_bottom_m: Option<f64>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -272,6 +277,10 @@ enum EvalWhat {
         /// Training dataset; default: two-fold cross-validation over the runs of DATASET.
         #[arg(long)]
         train: Option<PathBuf>,
+        /// The inner bottom of DATASET's cup above the table, metres, in place of the trained
+        /// one (a cup the training never saw: see `estimate fill --cup-bottom-m`).
+        #[arg(long, value_name = "METRES", allow_hyphen_values = true)]
+        cup_bottom_m: Option<f64>,
         #[command(flatten)]
         user: UserEstimatorArgs,
         /// Report folder (default: DATASET/eval_fill); the same rules as `render --out`.
@@ -419,9 +428,10 @@ fn run(cli: Cli) -> Result<()> {
                     run_dir,
                     run,
                     model,
+                    cup_bottom_m,
                     json,
                 },
-        } => estimate_fill(&run_dir, run, model.as_deref(), json),
+        } => estimate_fill(&run_dir, run, model.as_deref(), cup_bottom_m, json),
         Command::Estimate {
             what:
                 EstimateWhat::Viscosity {
@@ -435,6 +445,7 @@ fn run(cli: Cli) -> Result<()> {
                 EvalWhat::Fill {
                     dataset,
                     train,
+                    cup_bottom_m,
                     user,
                     out,
                     quiet,
@@ -444,6 +455,7 @@ fn run(cli: Cli) -> Result<()> {
             let report = liquidsim::eval::fill::evaluate(
                 &dataset,
                 train.as_deref(),
+                cup_bottom_m,
                 user.predictions.as_deref(),
                 &user.fail_above,
                 &out,
@@ -786,9 +798,10 @@ fn estimate_fill(
     run_dir: &std::path::Path,
     run: Option<u64>,
     model: Option<&std::path::Path>,
+    cup_bottom_m: Option<f64>,
     json: bool,
 ) -> Result<()> {
-    let out = liquidsim::estimate::fill::estimate_recording(run_dir, run, model)?;
+    let out = liquidsim::estimate::fill::estimate_recording(run_dir, run, model, cup_bottom_m)?;
     // A run of many views goes on without its broken ones (each named, and counted below).
     for f in &out.failed_views {
         eprintln!("warning: {}: view skipped: {}", f.dir.display(), f.error);

@@ -425,13 +425,23 @@ def generate(
 
 
 def estimate_fill(
-    path: PathLike, *, run: Optional[int] = None, model: Optional[PathLike] = None
+    path: PathLike,
+    *,
+    run: Optional[int] = None,
+    model: Optional[PathLike] = None,
+    cup_bottom_m: Optional[float] = None,
 ) -> Dict[str, Any]:
     """Paper 1's fill-level estimate of a run (a sample, a folder of samples, or run ``run``
     of a dataset) as ``liquidsim estimate fill --json`` prints it. ``model``: a model.json from
-    ``eval fill`` (default: the untrained model)."""
+    ``eval fill`` (default: the untrained model). ``cup_bottom_m``: the cup's inner bottom above
+    the table, metres, for a cup the model was not trained on (``--cup-bottom-m``)."""
     return json.loads(
-        _native.estimate_fill(os.fspath(path), run, None if model is None else os.fspath(model))
+        _native.estimate_fill(
+            os.fspath(path),
+            run,
+            None if model is None else os.fspath(model),
+            None if cup_bottom_m is None else float(cup_bottom_m),
+        )
     )
 
 
@@ -489,10 +499,12 @@ def evaluate_fill(
     predictions: Optional[Predictions] = None,
     *,
     train: Optional[PathLike] = None,
+    cup_bottom_m: Optional[float] = None,
     out: Optional[PathLike] = None,
 ) -> Dict[str, Any]:
     """``liquidsim eval fill``: paper 1's methods on every run of ``dataset`` (trained on
-    ``train``, or by two-fold cross-validation) and, with ``predictions``, your estimator beside
+    ``train``, or by two-fold cross-validation; ``cup_bottom_m``: the inner bottom of
+    ``dataset``'s cup, metres, in place of the trained one) and, with ``predictions``, your estimator beside
     them. ``predictions`` is a JSON-lines file or a list of dicts
     ``{"run": id, "fill_height_m": h}`` (or ``"sample"``; ``None`` where it gave none; an
     optional ``"opaque"``; NumPy numbers are fine and NaN means none). Returns report.json as a
@@ -502,7 +514,11 @@ def evaluate_fill(
         predictions,
         out,
         lambda file, target: _native.evaluate_fill(
-            os.fspath(dataset), target, file, None if train is None else os.fspath(train)
+            os.fspath(dataset),
+            target,
+            file,
+            None if train is None else os.fspath(train),
+            None if cup_bottom_m is None else float(cup_bottom_m),
         ),
     )
 

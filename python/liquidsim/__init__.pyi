@@ -84,7 +84,11 @@ def generate(
     yes: bool = False,
 ) -> Dict[str, Any]: ...
 def estimate_fill(
-    path: PathLike, *, run: Optional[int] = None, model: Optional[PathLike] = None
+    path: PathLike,
+    *,
+    run: Optional[int] = None,
+    model: Optional[PathLike] = None,
+    cup_bottom_m: Optional[float] = None,
 ) -> Dict[str, Any]: ...
 def estimate_viscosity(path: PathLike, *, model: PathLike) -> Dict[str, Any]: ...
 def evaluate_fill(
@@ -92,6 +96,7 @@ def evaluate_fill(
     predictions: Optional[Predictions] = None,
     *,
     train: Optional[PathLike] = None,
+    cup_bottom_m: Optional[float] = None,
     out: Optional[PathLike] = None,
 ) -> Dict[str, Any]: ...
 def evaluate_viscosity(

@@ -41,10 +41,19 @@ def generate(
     backend: str = "auto",
     progress: Optional[Callable[[int, int], None]] = None,
 ) -> Dict[str, float]: ...
-def estimate_fill(path: str, run: Optional[int] = None, model: Optional[str] = None) -> str: ...
+def estimate_fill(
+    path: str,
+    run: Optional[int] = None,
+    model: Optional[str] = None,
+    cup_bottom_m: Optional[float] = None,
+) -> str: ...
 def estimate_viscosity(path: str, model: str) -> str: ...
 def evaluate_fill(
-    dataset: str, out: str, predictions: Optional[str] = None, train: Optional[str] = None
+    dataset: str,
+    out: str,
+    predictions: Optional[str] = None,
+    train: Optional[str] = None,
+    cup_bottom_m: Optional[float] = None,
 ) -> str: ...
 def evaluate_viscosity(
     dataset: str, out: str, predictions: Optional[str] = None, tests: List[str] = ...

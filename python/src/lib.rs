@@ -350,17 +350,23 @@ fn generate<'py>(
     Ok(d)
 }
 
-/// `liquidsim estimate fill PATH [--run N] [--model M] --json`, as JSON text.
+/// `liquidsim estimate fill PATH [--run N] [--model M] [--cup-bottom-m B] --json`, as JSON text.
 #[pyfunction]
-#[pyo3(signature = (path, run=None, model=None))]
+#[pyo3(signature = (path, run=None, model=None, cup_bottom_m=None))]
 fn estimate_fill(
     py: Python<'_>,
     path: PathBuf,
     run: Option<u64>,
     model: Option<PathBuf>,
+    cup_bottom_m: Option<f64>,
 ) -> PyResult<String> {
     py.detach(|| -> Fallible<String> {
-        let out = liquidsim::estimate::fill::estimate_recording(&path, run, model.as_deref())?;
+        let out = liquidsim::estimate::fill::estimate_recording(
+            &path,
+            run,
+            model.as_deref(),
+            cup_bottom_m,
+        )?;
         Ok(serde_json::to_value(&out)
             .map_err(anyhow::Error::from)?
             .to_string())
@@ -388,20 +394,23 @@ fn report_json(out: &Path) -> Fallible<String> {
         .map_err(|e| Failure::Other(anyhow::anyhow!("{}: {e}", report.display())))
 }
 
-/// `liquidsim eval fill DATASET [--train T] [--predictions P] --out OUT`; report.json's text.
+/// `liquidsim eval fill DATASET [--train T] [--cup-bottom-m B] [--predictions P] --out OUT`;
+/// report.json's text.
 #[pyfunction]
-#[pyo3(signature = (dataset, out, predictions=None, train=None))]
+#[pyo3(signature = (dataset, out, predictions=None, train=None, cup_bottom_m=None))]
 fn evaluate_fill(
     py: Python<'_>,
     dataset: PathBuf,
     out: PathBuf,
     predictions: Option<PathBuf>,
     train: Option<PathBuf>,
+    cup_bottom_m: Option<f64>,
 ) -> PyResult<String> {
     py.detach(|| -> Fallible<String> {
         liquidsim::eval::fill::evaluate(
             &dataset,
             train.as_deref(),
+            cup_bottom_m,
             predictions.as_deref(),
             &[],
             &out,

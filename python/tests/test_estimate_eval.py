@@ -20,6 +20,16 @@ def test_estimate_fill_equals_the_cli(quick):
     assert liquidsim.estimate_fill(one) == json.loads(cli_ok("estimate", "fill", one, "--json").stdout)
     with pytest.raises(liquidsim.LiquidsimError, match="not a folder"):
         liquidsim.estimate_fill(out / "nothing")
+    # A cup whose inner bottom is 3 mm higher than the untrained 7 mm: the CLI's answer, and the
+    # RGB height (the level circle's height above the table, less the inner bottom) 3 mm lower.
+    raised = liquidsim.estimate_fill(out, run=0, cup_bottom_m=0.010)
+    assert raised == json.loads(
+        cli_ok("estimate", "fill", out, "--run", 0, "--cup-bottom-m", "0.010", "--json").stdout
+    )
+    base = liquidsim.estimate_fill(out, run=0)["estimate"]["rgb_m"]
+    assert abs(base - raised["estimate"]["rgb_m"] - 0.003) < 3e-4
+    with pytest.raises(liquidsim.LiquidsimError, match="--cup-bottom-m"):
+        liquidsim.estimate_fill(out, run=0, cup_bottom_m=-0.01)
 
 
 def runs_truth(dataset):

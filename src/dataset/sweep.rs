@@ -206,6 +206,9 @@ pub enum FillAxis {
         uniform: [f32; 2],
         /// How many.
         count: u32,
+        /// One draw in each of `count` equal parts of [lo, hi] (in order), so that the levels
+        /// span the range as a list would: four free draws can all land in its upper half.
+        stratified: bool,
     },
 }
 
@@ -218,7 +221,9 @@ impl<'de> Deserialize<'de> for FillAxis {
         impl<'de> serde::de::Visitor<'de> for V {
             type Value = FillAxis;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a list of fill fractions or { uniform = [lo, hi], count = n }")
+                f.write_str(
+                    "a list of fill fractions or { uniform = [lo, hi], count = n[, stratified = true] }",
+                )
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(
                 self,
@@ -239,8 +244,8 @@ impl<'de> Deserialize<'de> for FillAxis {
                 self,
                 mut map: A,
             ) -> Result<FillAxis, A::Error> {
-                const FIELDS: &[&str] = &["uniform", "count"];
-                let (mut uniform, mut count) = (None, None);
+                const FIELDS: &[&str] = &["uniform", "count", "stratified"];
+                let (mut uniform, mut count, mut stratified) = (None, None, None);
                 while let Some(key) = map.next_key::<String>()? {
                     match key.as_str() {
                         "uniform" if uniform.is_none() => {
@@ -248,7 +253,10 @@ impl<'de> Deserialize<'de> for FillAxis {
                                 Some(map.next_value::<crate::scene::strict::Exact<f32, 2>>()?.0)
                         }
                         "count" if count.is_none() => count = Some(map.next_value::<u32>()?),
-                        "uniform" | "count" => {
+                        "stratified" if stratified.is_none() => {
+                            stratified = Some(map.next_value::<bool>()?)
+                        }
+                        "uniform" | "count" | "stratified" => {
                             return Err(serde::de::Error::custom(format!(
                                 "duplicate field `{key}`"
                             )))
@@ -264,6 +272,7 @@ impl<'de> Deserialize<'de> for FillAxis {
                 Ok(FillAxis::Uniform {
                     uniform: uniform.ok_or_else(|| serde::de::Error::missing_field("uniform"))?,
                     count: count.ok_or_else(|| serde::de::Error::missing_field("count"))?,
+                    stratified: stratified.unwrap_or(false),
                 })
             }
         }
@@ -840,7 +849,8 @@ fn check_axes(path: &SweepSource, a: &Axes) -> Result<()> {
     Ok(())
 }
 
-/// The fill levels of `[axes]` (a list, or `count` uniform draws from the sweep's seed), each a
+/// The fill levels of `[axes]` (a list, or `count` uniform draws from the sweep's seed, one per
+/// equal part of the range when stratified), each a
 /// fraction of full; refused before anything is allocated when the sweep would be too large.
 fn fill_levels(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
     let a = &d.axes;
@@ -871,7 +881,11 @@ fn fill_levels(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
     }
     let fills = match &a.fill_fractions {
         FillAxis::List(v) => v.clone(),
-        FillAxis::Uniform { uniform, count } => {
+        FillAxis::Uniform {
+            uniform,
+            count,
+            stratified,
+        } => {
             let ordered = uniform.iter().all(|x| x.is_finite()) && uniform[0] <= uniform[1];
             if !ordered {
                 return Err(invalid(
@@ -883,7 +897,14 @@ fn fill_levels(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
             (0..*count)
                 .map(|k| {
                     let mut rng = SampleRng::new(d.sweep.seed, DRAW_FILL, k, 0);
-                    uniform[0] + rng.next_f32() * (uniform[1] - uniform[0])
+                    let u = rng.next_f32();
+                    // Stratified: draw k lies in the k-th of `count` equal parts.
+                    let t = if *stratified {
+                        ((k as f32 + u) / *count as f32).min(1.0)
+                    } else {
+                        u
+                    };
+                    uniform[0] + t * (uniform[1] - uniform[0])
                 })
                 .collect()
         }

@@ -37,6 +37,7 @@
 //! would read such noise as image noise.
 
 use super::ideal_depth::trace_ray;
+use super::kept::Kept;
 use super::projector::Pattern;
 use super::rgb::grid;
 use super::rig::Rig;
@@ -48,6 +49,7 @@ use crate::trace::Hit;
 use crate::world::World;
 use glam::Vec3;
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// Radiometry and noise of the IR camera.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,15 +128,31 @@ pub fn projector_dot_factors(dots: u32, settings: &IrSettings) -> Vec<f32> {
         .collect()
 }
 
+/// [`projector_dot_factors`], made once per process for each (dots, pattern seed, contrast): they
+/// are the device's, the same in every frame (drawing them again took a third of the per-frame
+/// factors' time). The last [`KEPT_DOT_FACTORS`] are kept.
+fn kept_projector_dot_factors(dots: u32, settings: &IrSettings) -> Arc<Vec<f32>> {
+    static MADE: Kept<(u32, u32, u32), Vec<f32>> = Kept::new(KEPT_DOT_FACTORS);
+    let key = (
+        dots,
+        settings.pattern_seed,
+        settings.speckle_contrast.to_bits(),
+    );
+    MADE.get_or_make(key, || projector_dot_factors(dots, settings))
+}
+
+/// Projector dot factors kept per process (one per sensor configuration in use).
+const KEPT_DOT_FACTORS: usize = 4;
+
 /// The brightness factors of `dots` dots in frame `frame`: the projector's fixed factor times a
 /// per-frame Gamma of mean 1 and contrast `settings.speckle_contrast`, drawn from the stream
 /// (seed, frame, dot, SPECKLE). Their mean and variance are Landau's.
 pub fn frame_dot_factors(dots: u32, settings: &IrSettings, frame: u32) -> Vec<f32> {
     let c2 = settings.speckle_contrast * settings.speckle_contrast;
-    projector_dot_factors(dots, settings)
-        .into_par_iter()
+    kept_projector_dot_factors(dots, settings)
+        .par_iter()
         .enumerate()
-        .map(|(dot, fixed)| {
+        .map(|(dot, &fixed)| {
             let mut rng = SampleRng::new(settings.seed, frame, dot as u32, stream::SPECKLE);
             fixed * gamma_with(1.0, c2, &mut rng)
         })

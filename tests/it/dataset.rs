@@ -258,6 +258,30 @@ fn bad_sweeps_and_arguments_are_refused_with_the_field_named() {
         &[],
         &["axes.fill_fractions[1]"],
     );
+    for (fills, says) in [
+        (
+            "{ uniform = [0.2, 1.0], count = 4, stratified = \"yes\" }",
+            "invalid type: string \"yes\", expected a boolean",
+        ),
+        (
+            "{ uniform = [0.2, 1.0], count = 4, stratified = true, stratified = false }",
+            "duplicate key `stratified`",
+        ),
+        (
+            "{ uniform = [0.2, 1.0], count = 4, strata = 2 }",
+            "unknown field `strata`, expected one of `uniform`, `count`, `stratified`",
+        ),
+    ] {
+        refused(
+            &common::edit(
+                good,
+                "fill_fractions = [0.5, 1.0]",
+                &format!("fill_fractions = {fills}"),
+            ),
+            &[],
+            &["bad.toml", says],
+        );
+    }
     refused(
         &common::edit(good, "seed = 3", "seed = 3\nmax_samples = 5"),
         &[],
@@ -407,6 +431,99 @@ fn the_paper_presets_expand_as_section_iv_describes() {
     for k in [0, 4321, one.len() - 1] {
         liquidsim::dataset::generate::sample_scene(&one, &one.sample(k)).unwrap();
     }
+}
+
+/// The independently seeded copies (issue 27) keep their original's grid and change only what
+/// they say they change: the seed (run azimuths, views, noise), the fill levels, the cup.
+#[test]
+fn the_independent_copies_change_only_their_seed_levels_or_cup() {
+    use liquidsim::dataset::generate::sample_scene;
+    use liquidsim::dataset::sweep::Sweep;
+    let dir = common::root().join("scenes/sweeps");
+    let load = |name: &str| Sweep::load(&dir.join(name)).unwrap();
+    let (one, copy, unseen) = (
+        load("paper_fill_dataset_one.toml"),
+        load("paper_fill_dataset_one_copy.toml"),
+        load("paper_fill_unseen_mug.toml"),
+    );
+    assert_eq!(copy.len(), one.len());
+    assert_eq!(unseen.len(), one.len());
+    let seeds = [&one, &copy, &unseen].map(|s| s.desc.sweep.seed);
+    assert!(seeds[0] != seeds[1] && seeds[1] != seeds[2] && seeds[0] != seeds[2]);
+    // The copy's four levels are drawn anew, one in each quarter of [¼, full] (stratified),
+    // none of them dataset one's.
+    let levels = |s: &Sweep| {
+        let mut l: Vec<f32> = (0..s.len())
+            .step_by(600)
+            .map(|k| s.sample(k).fill_fraction)
+            .collect();
+        l.sort_by(f32::total_cmp);
+        l.dedup();
+        l
+    };
+    assert_eq!(levels(&one), [0.25, 0.5, 0.75, 1.0]);
+    assert_eq!(levels(&unseen), [0.25, 0.5, 0.75, 1.0]);
+    let drawn = levels(&copy);
+    assert_eq!(drawn.len(), 4, "{drawn:?}");
+    assert!(
+        drawn.iter().all(|l| ![0.25, 0.5, 0.75, 1.0].contains(l)),
+        "{drawn:?}"
+    );
+    for (k, l) in drawn.iter().enumerate() {
+        let part = 0.25 + 0.1875 * k as f32;
+        assert!(
+            (part..=part + 0.1875).contains(l),
+            "level {k}: {l} outside its quarter"
+        );
+    }
+    // Other run azimuths (the same path within a run), other render seeds.
+    let mut moved = 0;
+    for k in (0..one.len()).step_by(50) {
+        let (a, b) = (one.sample(k), copy.sample(k));
+        assert_eq!((&a.liquid, a.run, a.view), (&b.liquid, b.run, b.view));
+        assert_eq!(a.angle_deg, b.angle_deg);
+        assert_ne!(a.seed, b.seed);
+        moved += usize::from((a.azimuth_deg - b.azimuth_deg).abs() > 1.0);
+    }
+    assert!(moved > 300, "{moved} of 336 runs turned");
+    // The unseen mug differs from the shipped one in every dimension that the fill model sees.
+    let (_, a) = sample_scene(&one, &one.sample(0)).unwrap();
+    let (_, b) = sample_scene(&unseen, &unseen.sample(0)).unwrap();
+    let (ca, cb) = (&a.container, &b.container);
+    assert!(
+        (cb.inner_bottom_z_m - ca.inner_bottom_z_m - 0.004).abs() < 1e-4,
+        "{} {}",
+        ca.inner_bottom_z_m,
+        cb.inner_bottom_z_m
+    );
+    assert!((cb.rim_z_m - ca.rim_z_m - 0.010).abs() < 1e-4);
+    let radius = |s: &liquidsim::scene::Scene| {
+        s.container
+            .mesh
+            .positions
+            .iter()
+            .map(|v| v.x.hypot(v.y))
+            .fold(0.0f32, f32::max)
+    };
+    assert!((radius(&a) - 0.042).abs() < 1e-4 && (radius(&b) - 0.037).abs() < 1e-4);
+    // Paper 2's training copy: the same containers, liquids and fills, other pushes.
+    let (train, train_copy) = (
+        load("paper_viscosity_train.toml"),
+        load("paper_viscosity_train_copy.toml"),
+    );
+    assert_eq!(train.len(), 360);
+    assert_eq!(train_copy.len(), 360);
+    assert_eq!(train.desc.axes.containers, train_copy.desc.axes.containers);
+    let mut pushes = 0;
+    for k in 0..train.len() {
+        let (a, b) = (train.sample(k), train_copy.sample(k));
+        assert_eq!(
+            (&a.liquid, a.container, a.fill_fraction),
+            (&b.liquid, b.container, b.fill_fraction)
+        );
+        pushes += usize::from(a.push != b.push);
+    }
+    assert_eq!(pushes, 360);
 }
 
 #[test]

@@ -197,6 +197,30 @@ fn eval_fill_on_reduced_dataset_one() {
         (h - truth).abs() < 0.005,
         "estimate fill: {h} m against the truth {truth} m"
     );
+    // The same run said to sit in a cup whose inner bottom is 3 mm higher than the trained one:
+    // the RGB height (the level circle's height above the table, less the inner bottom) drops by
+    // those 3 mm, to the argmax's 0.25 mm grid.
+    let trained_bottom = report["model"]["bottom_thickness_m"].as_f64().unwrap();
+    let raised: Value = serde_json::from_str(&ok(&liquidsim(&[
+        "estimate",
+        "fill",
+        test.to_str().unwrap(),
+        "--run",
+        "0",
+        "--model",
+        model.to_str().unwrap(),
+        "--cup-bottom-m",
+        &(trained_bottom + 0.003).to_string(),
+        "--json",
+    ])))
+    .unwrap();
+    let rgb = est["estimate"]["rgb_m"].as_f64().unwrap();
+    let lower = raised["estimate"]["rgb_m"].as_f64().unwrap();
+    assert!(
+        ((rgb - lower) - 0.003).abs() < 0.0003,
+        "a 3 mm higher bottom moved the RGB estimate by {} mm",
+        (rgb - lower) * 1e3
+    );
 }
 
 #[test]
@@ -267,6 +291,41 @@ fn estimate_fill_bad_input() {
     let o = liquidsim(&["eval", "fill", tmp.path().to_str().unwrap(), "--quiet"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("manifest.jsonl"));
+    // A cup bottom below the table, beyond any cup, or not a number: refused before anything
+    // is read, and `eval` writes no report folder.
+    for bad in ["-0.001", "0.5", "NaN", "inf"] {
+        let o = liquidsim(&[
+            "estimate",
+            "fill",
+            v.to_str().unwrap(),
+            "--cup-bottom-m",
+            bad,
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("--cup-bottom-m")
+                && err.contains("inner bottom must be between 0 and 0.1 m"),
+            "{bad}: {err}"
+        );
+        let out = tmp.path().join("report");
+        let o = liquidsim(&[
+            "eval",
+            "fill",
+            tmp.path().to_str().unwrap(),
+            "--cup-bottom-m",
+            bad,
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{bad}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("--cup-bottom-m"),
+            "{bad}"
+        );
+        assert!(!out.exists(), "{bad}: eval left {}", out.display());
+    }
 }
 
 /// Eq. 22 tells water from olive oil by their refractive index when the depth is exact

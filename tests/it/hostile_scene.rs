@@ -421,7 +421,7 @@ fn sweep_arrays_of_the_wrong_length_and_unknown_keys_are_refused() {
                 "fill_fractions = { uniform = [0.2, 1.0], count = 4, seed = 3 }",
             ),
             "fill_fractions",
-            "unknown field `seed`, expected `uniform` or `count`",
+            "unknown field `seed`, expected one of `uniform`, `count`, `stratified`",
         ),
         (
             with("[sequence]\nframes = 10\npush = \"human\"\ndistance_m = [0.01, 0.02, 0.03]\n"),
@@ -728,5 +728,5 @@ fn every_shipped_scene_and_sweep_still_loads() {
             n += 1;
         }
     }
-    assert_eq!(n, 20);
+    assert_eq!(n, 23);
 }

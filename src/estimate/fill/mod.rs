@@ -123,18 +123,24 @@ pub fn run_features(dirs: &[PathBuf]) -> (Vec<ViewFeatures>, Vec<(PathBuf, Strin
 
 /// `estimate fill RUN [--run N] [--model M]` as a record (what `--json` prints; the Python
 /// bindings' `estimate_fill`): the run's views (a sample, a folder of samples, or run `run`
-/// of a dataset) estimated by `model` (the untrained default without one). The views that
-/// failed are listed in the record and left out; a run left with none is an error saying why.
+/// of a dataset) estimated by `model` (the untrained default without one), with the cup's inner
+/// bottom at `cup_bottom_m` above the table when given ([`FillModel::with_cup_bottom`]). The
+/// views that failed are listed in the record and left out; a run left with none is an error
+/// saying why.
 pub fn estimate_recording(
     run_dir: &Path,
     run: Option<u64>,
     model: Option<&Path>,
+    cup_bottom_m: Option<f64>,
 ) -> Result<crate::records::estimate::FillEstimateOutput<FillEstimate>> {
     use crate::records::estimate::{FailedView, FillEstimateOutput};
-    let model = match model {
+    let mut model = match model {
         Some(p) => FillModel::load(p)?,
         None => FillModel::default(),
     };
+    if let Some(m) = cup_bottom_m {
+        model = model.with_cup_bottom(m).context("--cup-bottom-m")?;
+    }
     let dirs = recording::run_dirs(run_dir, run)?;
     let (views, failed) = run_features(&dirs);
     let estimate = model
@@ -183,6 +189,26 @@ pub struct TrainingSummary {
     pub edge_views: usize,
     /// BIC of each candidate mixture (components, BIC).
     pub bic: Vec<(Vec<EdgeKind>, f64)>,
+}
+
+/// Highest inner bottom [`FillModel::with_cup_bottom`] takes, metres (a cup's bottom is at most
+/// a few centimetres thick).
+pub const MAX_CUP_BOTTOM_M: f64 = 0.1;
+
+impl FillModel {
+    /// This model for another cup whose inner bottom lies `metres` above the table. The inner
+    /// bottom is not visible from outside, so it is the one calibration a new cup needs: a model
+    /// trained on one cup carries that cup's (`bottom_thickness_m`), and every height it gives
+    /// on another is off by the difference (docs/fill-level.md, "A cup it was not trained on").
+    pub fn with_cup_bottom(mut self, metres: f64) -> Result<FillModel> {
+        if !(metres.is_finite() && (0.0..=MAX_CUP_BOTTOM_M).contains(&metres)) {
+            bail!(
+                "the cup's inner bottom must be between 0 and {MAX_CUP_BOTTOM_M} m above the table (got {metres} m)"
+            );
+        }
+        self.bottom_thickness_m = metres;
+        Ok(self)
+    }
 }
 
 impl Default for FillModel {

@@ -478,20 +478,30 @@ fn training_views(
     out
 }
 
-/// Evaluates `dataset` (trained on `train`, or by two-fold cross-validation), scores the
-/// `predictions` file of a user's estimator beside the built-in methods, and writes report.md,
-/// report.json, model.json and plots into `out`. A `fail_above` metric that the report will
+/// Evaluates `dataset` (trained on `train`, or by two-fold cross-validation; with
+/// `cup_bottom_m`, the models estimate `dataset`'s cup with that inner-bottom height instead of
+/// the trained one, [`FillModel::with_cup_bottom`]), scores the `predictions` file of a user's
+/// estimator beside the built-in methods, and writes report.md, report.json, model.json and
+/// plots into `out`. A `fail_above` metric that the report will
 /// not have is refused before the evaluation; whether the thresholds pass is the caller's to
 /// check ([`predictions::crossed`] on [`FillReport::metrics`]).
+#[allow(clippy::too_many_arguments)] // the CLI's options, each a plain value
 pub fn evaluate(
     dataset: &Path,
     train: Option<&Path>,
+    cup_bottom_m: Option<f64>,
     predictions: Option<&Path>,
     fail_above: &[Threshold],
     out: &Path,
     quiet: bool,
 ) -> Result<FillReport> {
     predictions::check_names(fail_above, &FillReport::metric_names(predictions.is_some()))?;
+    // Checked before anything is read or written: a bad value fails at once.
+    let for_cup = |m: FillModel| match cup_bottom_m {
+        Some(b) => m.with_cup_bottom(b).context("--cup-bottom-m"),
+        None => Ok(m),
+    };
+    for_cup(FillModel::default())?;
     // Claimed first: an unusable folder fails before the long evaluation.
     let dir = OutputDir::create(out, OutputKind::EvalFill)?;
     let (sweep, runs) = read_runs(dataset)?;
@@ -511,6 +521,7 @@ pub fn evaluate(
         let model = FillModel::train(&training_views(&tr, &tf))
             .with_context(|| format!("training on {}", train_dir.display()))?;
         let tn = trained_indices(&model, &tr, &tf);
+        let model = for_cup(model)?;
         folds.push((model, (0..runs.len()).collect(), tn));
     } else {
         training = "two-fold cross-validation over the runs".into();
@@ -538,9 +549,14 @@ pub fn evaluate(
             let model = FillModel::train(&training_views(&tr, &tf))
                 .with_context(|| format!("training fold {k} of {}", dataset.display()))?;
             let tn = trained_indices(&model, &tr, &tf);
+            let model = for_cup(model)?;
             folds.push((model, test, tn));
         }
     }
+    let training = match cup_bottom_m {
+        Some(b) => format!("{training}; the cup's inner bottom set to {b} m (--cup-bottom-m)"),
+        None => training,
+    };
     let mut results: Vec<Option<RunResult>> = vec![None; runs.len()];
     for (fold, (model, idx, _)) in folds.iter().enumerate() {
         for &i in idx {
@@ -573,8 +589,10 @@ pub fn evaluate(
     } else {
         let all: Vec<&RunTruth> = runs.iter().collect();
         let af: Vec<_> = feats.iter().collect();
-        FillModel::train(&training_views(&all, &af))
-            .with_context(|| format!("training on all of {}", dataset.display()))?
+        for_cup(
+            FillModel::train(&training_views(&all, &af))
+                .with_context(|| format!("training on all of {}", dataset.display()))?,
+        )?
     };
     let runs: Vec<RunResult> = results.into_iter().flatten().collect();
     let mut report = FillReport {
