@@ -159,17 +159,21 @@ fn eval_fill_on_reduced_dataset_one() {
 
     // `estimate fill` on one run of the test set with the trained model, as JSON.
     let model = out.join("model.json");
-    let est: Value = serde_json::from_str(&ok(&liquidsim(&[
-        "estimate",
-        "fill",
-        test.to_str().unwrap(),
-        "--run",
-        "0",
-        "--model",
-        model.to_str().unwrap(),
-        "--json",
-    ])))
-    .unwrap();
+    let estimate_run_0 = |extra: &[&str]| -> Value {
+        let mut args = vec![
+            "estimate",
+            "fill",
+            test.to_str().unwrap(),
+            "--run",
+            "0",
+            "--model",
+            model.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&ok(&liquidsim(&args))).unwrap()
+    };
+    let est = estimate_run_0(&[]);
     let h = est["estimate"]["rgb_depth_m"].as_f64().unwrap();
     let same = runs.iter().find(|r| r["truth"]["run"] == 0).unwrap();
     assert_eq!(
@@ -201,19 +205,7 @@ fn eval_fill_on_reduced_dataset_one() {
     // the RGB height (the level circle's height above the table, less the inner bottom) drops by
     // those 3 mm, to the argmax's 0.25 mm grid.
     let trained_bottom = report["model"]["bottom_thickness_m"].as_f64().unwrap();
-    let raised: Value = serde_json::from_str(&ok(&liquidsim(&[
-        "estimate",
-        "fill",
-        test.to_str().unwrap(),
-        "--run",
-        "0",
-        "--model",
-        model.to_str().unwrap(),
-        "--cup-bottom-m",
-        &(trained_bottom + 0.003).to_string(),
-        "--json",
-    ])))
-    .unwrap();
+    let raised = estimate_run_0(&["--cup-bottom-m", &(trained_bottom + 0.003).to_string()]);
     let rgb = est["estimate"]["rgb_m"].as_f64().unwrap();
     let lower = raised["estimate"]["rgb_m"].as_f64().unwrap();
     assert!(
