@@ -850,8 +850,8 @@ fn check_axes(path: &SweepSource, a: &Axes) -> Result<()> {
 }
 
 /// The fill levels of `[axes]` (a list, or `count` uniform draws from the sweep's seed, one per
-/// equal part of the range when stratified), each a
-/// fraction of full; refused before anything is allocated when the sweep would be too large.
+/// equal part of the range when stratified), each a fraction of full; refused before anything
+/// is allocated when the sweep would be too large.
 fn fill_levels(path: &SweepSource, d: &SweepDesc) -> Result<Vec<f32>> {
     let a = &d.axes;
     let levels = match &a.fill_fractions {

@@ -121,7 +121,7 @@ pub fn run_features(dirs: &[PathBuf]) -> (Vec<ViewFeatures>, Vec<(PathBuf, Strin
     (ok, failed)
 }
 
-/// `estimate fill RUN [--run N] [--model M]` as a record (what `--json` prints; the Python
+/// `estimate fill RUN [--run N] [--model M] [--cup-bottom-m B]` as a record (what `--json` prints; the Python
 /// bindings' `estimate_fill`): the run's views (a sample, a folder of samples, or run `run`
 /// of a dataset) estimated by `model` (the untrained default without one), with the cup's inner
 /// bottom at `cup_bottom_m` above the table when given ([`FillModel::with_cup_bottom`]). The
@@ -199,7 +199,8 @@ impl FillModel {
     /// This model for another cup whose inner bottom lies `metres` above the table. The inner
     /// bottom is not visible from outside, so it is the one calibration a new cup needs: a model
     /// trained on one cup carries that cup's (`bottom_thickness_m`), and every height it gives
-    /// on another is off by the difference (docs/fill-level.md, "A cup it was not trained on").
+    /// on another is off by the difference (docs/fill-level.md, "Independent copies and an
+    /// unseen mug").
     pub fn with_cup_bottom(mut self, metres: f64) -> Result<FillModel> {
         if !(metres.is_finite() && (0.0..=MAX_CUP_BOTTOM_M).contains(&metres)) {
             bail!(
