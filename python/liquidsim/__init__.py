@@ -504,8 +504,8 @@ def evaluate_fill(
 ) -> Dict[str, Any]:
     """``liquidsim eval fill``: paper 1's methods on every run of ``dataset`` (trained on
     ``train``, or by two-fold cross-validation; ``cup_bottom_m``: the inner bottom of
-    ``dataset``'s cup, metres, in place of the trained one) and, with ``predictions``, your estimator beside
-    them. ``predictions`` is a JSON-lines file or a list of dicts
+    ``dataset``'s cup, metres, in place of the trained one) and, with ``predictions``, your
+    estimator beside them. ``predictions`` is a JSON-lines file or a list of dicts
     ``{"run": id, "fill_height_m": h}`` (or ``"sample"``; ``None`` where it gave none; an
     optional ``"opaque"``; NumPy numbers are fine and NaN means none). Returns report.json as a
     dict (``metrics``, ``table_i``, ``predictions``, ...); the report folder is written to

@@ -250,14 +250,14 @@ pub fn render_reference(
 ) -> IrImage {
     let factors = settings
         .noise
-        .then(|| projector_dot_factors(pattern.dots(), settings));
+        .then(|| kept_projector_dot_factors(pattern.dots(), settings));
     render_with(
         world,
         None,
         rig,
         pattern,
         settings,
-        factors.as_deref(),
+        factors.as_ref().map(|f| f.as_slice()),
         None,
     )
 }

@@ -121,8 +121,8 @@ pub fn run_features(dirs: &[PathBuf]) -> (Vec<ViewFeatures>, Vec<(PathBuf, Strin
     (ok, failed)
 }
 
-/// `estimate fill RUN [--run N] [--model M] [--cup-bottom-m B]` as a record (what `--json` prints; the Python
-/// bindings' `estimate_fill`): the run's views (a sample, a folder of samples, or run `run`
+/// `estimate fill RUN [--run N] [--model M] [--cup-bottom-m B]` as a record (what `--json`
+/// prints; the Python bindings' `estimate_fill`): the run's views (a sample, a folder of samples, or run `run`
 /// of a dataset) estimated by `model` (the untrained default without one), with the cup's inner
 /// bottom at `cup_bottom_m` above the table when given ([`FillModel::with_cup_bottom`]). The
 /// views that failed are listed in the record and left out; a run left with none is an error
@@ -195,6 +195,16 @@ pub struct TrainingSummary {
 /// a few centimetres thick).
 pub const MAX_CUP_BOTTOM_M: f64 = 0.1;
 
+/// Refuses an inner-bottom height outside [0, [`MAX_CUP_BOTTOM_M`]] metres (or not a number).
+pub fn check_cup_bottom(metres: f64) -> Result<()> {
+    if !(metres.is_finite() && (0.0..=MAX_CUP_BOTTOM_M).contains(&metres)) {
+        bail!(
+            "the cup's inner bottom must be between 0 and {MAX_CUP_BOTTOM_M} m above the table (got {metres} m)"
+        );
+    }
+    Ok(())
+}
+
 impl FillModel {
     /// This model for another cup whose inner bottom lies `metres` above the table. The inner
     /// bottom is not visible from outside, so it is the one calibration a new cup needs: a model
@@ -202,11 +212,7 @@ impl FillModel {
     /// on another is off by the difference (docs/fill-level.md, "Independent copies and an
     /// unseen mug").
     pub fn with_cup_bottom(mut self, metres: f64) -> Result<FillModel> {
-        if !(metres.is_finite() && (0.0..=MAX_CUP_BOTTOM_M).contains(&metres)) {
-            bail!(
-                "the cup's inner bottom must be between 0 and {MAX_CUP_BOTTOM_M} m above the table (got {metres} m)"
-            );
-        }
+        check_cup_bottom(metres)?;
         self.bottom_thickness_m = metres;
         Ok(self)
     }

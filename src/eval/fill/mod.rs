@@ -11,7 +11,9 @@ mod figures;
 use super::predictions::{self, PredictionUnit, Predictions, Threshold};
 use super::stats::mean_std;
 use crate::estimate::fill::depth_model::DepthObservation;
-use crate::estimate::fill::{features_each, FillEstimate, FillModel, TrainingView, ViewFeatures};
+use crate::estimate::fill::{
+    check_cup_bottom, features_each, FillEstimate, FillModel, TrainingView, ViewFeatures,
+};
 use crate::estimate::sensor_files;
 use crate::io::output_dir::{OutputDir, OutputKind};
 use crate::records::predictions::FillPrediction;
@@ -482,9 +484,9 @@ fn training_views(
 /// `cup_bottom_m`, the models estimate `dataset`'s cup with that inner-bottom height instead of
 /// the trained one, [`FillModel::with_cup_bottom`]), scores the `predictions` file of a user's
 /// estimator beside the built-in methods, and writes report.md, report.json, model.json and
-/// plots into `out`. A `fail_above` metric that the report will
-/// not have is refused before the evaluation; whether the thresholds pass is the caller's to
-/// check ([`predictions::crossed`] on [`FillReport::metrics`]).
+/// plots into `out`. A `fail_above` metric that the report will not have is refused before the
+/// evaluation; whether the thresholds pass is the caller's to check ([`predictions::crossed`] on
+/// [`FillReport::metrics`]).
 #[allow(clippy::too_many_arguments)] // the CLI's options, each a plain value
 pub fn evaluate(
     dataset: &Path,
@@ -497,11 +499,14 @@ pub fn evaluate(
 ) -> Result<FillReport> {
     predictions::check_names(fail_above, &FillReport::metric_names(predictions.is_some()))?;
     // Checked before anything is read or written: a bad value fails at once.
+    if let Some(b) = cup_bottom_m {
+        check_cup_bottom(b).context("--cup-bottom-m")?;
+    }
+    // The trained models, set to the evaluated cup's inner bottom when it is given.
     let for_cup = |m: FillModel| match cup_bottom_m {
-        Some(b) => m.with_cup_bottom(b).context("--cup-bottom-m"),
+        Some(b) => m.with_cup_bottom(b),
         None => Ok(m),
     };
-    for_cup(FillModel::default())?;
     // Claimed first: an unusable folder fails before the long evaluation.
     let dir = OutputDir::create(out, OutputKind::EvalFill)?;
     let (sweep, runs) = read_runs(dataset)?;
@@ -521,7 +526,6 @@ pub fn evaluate(
         let model = FillModel::train(&training_views(&tr, &tf))
             .with_context(|| format!("training on {}", train_dir.display()))?;
         let tn = trained_indices(&model, &tr, &tf);
-        let model = for_cup(model)?;
         folds.push((model, (0..runs.len()).collect(), tn));
     } else {
         training = "two-fold cross-validation over the runs".into();
@@ -549,9 +553,12 @@ pub fn evaluate(
             let model = FillModel::train(&training_views(&tr, &tf))
                 .with_context(|| format!("training fold {k} of {}", dataset.display()))?;
             let tn = trained_indices(&model, &tr, &tf);
-            let model = for_cup(model)?;
             folds.push((model, test, tn));
         }
+    }
+    // After the trained indices, which are the training cups' own.
+    for fold in &mut folds {
+        fold.0 = for_cup(std::mem::take(&mut fold.0))?;
     }
     let training = match cup_bottom_m {
         Some(b) => format!("{training}; the cup's inner bottom set to {b} m (--cup-bottom-m)"),
