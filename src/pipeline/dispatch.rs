@@ -7,7 +7,9 @@ use crate::gpu::sensor::GpuSensor;
 use crate::gpu::{GpuContext, GpuError};
 use crate::profile::{timed, Stage};
 use crate::scene::Scene;
+use crate::sensor::desc::DepthMode;
 use crate::sensor::rgb::{self, RayCounter};
+use crate::sensor::static_samples::{ChangingBox, StaticSamples};
 use crate::sensor::structured_light::{SensorFrame, StructuredLight};
 use crate::sensor::{Frame, SceneFrame};
 use rayon::prelude::*;
@@ -155,9 +157,13 @@ fn gpu_capture(
 
 /// The sensor's capture of `frame` on the CPU, with the IR camera's ground truth (first-surface
 /// depth and labels at pixel centres; not counted in `seconds`).
-fn sensor_on_cpu(sensor: &StructuredLight, frame: &SceneFrame) -> SensorOutputs {
+fn sensor_on_cpu(
+    sensor: &StructuredLight,
+    frame: &SceneFrame,
+    still: Option<&StaticSamples>,
+) -> SensorOutputs {
     let start = Instant::now();
-    let captured = sensor.capture(frame);
+    let captured = sensor.capture_with(frame, still);
     let seconds = start.elapsed().as_secs_f64();
     let ir = &sensor.rig.ir;
     let k = ir.intrinsics;
@@ -187,6 +193,12 @@ pub struct FrameRenderer<'a> {
     gpu: Option<&'a GpuContext>,
     gpu_sensor: Option<GpuSensor<'a>>,
     gpu_rgb: Option<GpuRgb<'a>>,
+    /// Where the next frame may differ from the frames before it (a sequence's, once its
+    /// container stands still): the CPU's IR image then traces the samples that stay clear of
+    /// it once ([`StaticSamples`]) for all the frames that share it.
+    changing: Option<ChangingBox>,
+    /// The static samples of the last [`ChangingBox`].
+    still: Option<(ChangingBox, StaticSamples)>,
 }
 
 impl<'a> FrameRenderer<'a> {
@@ -197,7 +209,24 @@ impl<'a> FrameRenderer<'a> {
             gpu,
             gpu_sensor: None,
             gpu_rgb: None,
+            changing: None,
+            still: None,
         }
+    }
+
+    /// Where the next frames may differ from the frame before them (`None`: anywhere).
+    pub fn set_changing(&mut self, changing: Option<ChangingBox>) {
+        self.changing = changing;
+    }
+
+    /// The static IR samples of the CPU sensor for frames that share the set [`ChangingBox`],
+    /// traced in `frame` when the box is new.
+    fn still(&mut self, sensor: &StructuredLight, frame: &SceneFrame) -> Option<&StaticSamples> {
+        let changing = self.changing?;
+        if self.still.as_ref().is_none_or(|(b, _)| *b != changing) {
+            self.still = Some((changing, sensor.static_samples(frame, &changing)));
+        }
+        self.still.as_ref().map(|(_, s)| s)
     }
 
     /// The RGB camera's image of `frame` (no progress ticks).
@@ -230,7 +259,10 @@ impl<'a> FrameRenderer<'a> {
         };
         match self.gpu {
             Some(ctx) => self.sensor_on_gpu(ctx, sensor, frame).map(Some),
-            None => Ok(Some(sensor_on_cpu(sensor, frame))),
+            None => {
+                let still = self.still(sensor, frame);
+                Ok(Some(sensor_on_cpu(sensor, frame, still)))
+            }
         }
     }
 
@@ -243,7 +275,13 @@ impl<'a> FrameRenderer<'a> {
     ) -> Result<DepthImage, GpuError> {
         match self.gpu {
             Some(ctx) => Ok(self.sensor_on_gpu(ctx, sensor, frame)?.frame.depth),
-            None => Ok(sensor.capture_depth(frame)),
+            None if sensor.rig.params.depth_mode == DepthMode::Ideal => {
+                Ok(sensor.capture_depth(frame))
+            }
+            None => {
+                let still = self.still(sensor, frame);
+                Ok(sensor.capture_depth_with(frame, still))
+            }
         }
     }
 

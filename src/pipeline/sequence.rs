@@ -19,6 +19,7 @@ use crate::records::{tidy_json, FormatVersion};
 use crate::scene::desc::SloshDesc;
 use crate::scene::waterline::WaterlineBand;
 use crate::scene::{Invalid, Scene};
+use crate::sensor::static_samples::ChangingBox;
 use crate::sensor::SceneFrame;
 use crate::slosh::sequence::SloshPlan;
 use crate::world::World;
@@ -210,6 +211,7 @@ pub fn render_sequence_into(
         std::fs::create_dir(&frame_dir)
             .with_context(|| format!("cannot create {}", frame_dir.display()))?;
         let written = pending.take();
+        renderer.set_changing(motion.changing(k, &moved.surface));
         let renderer = &mut renderer;
         // The frame's parallel rendering beside the serial work: the previous frame's depth
         // files and the next frame's world.
@@ -315,6 +317,20 @@ impl Motion<'_> {
             surface,
             seconds: lap.elapsed().as_secs_f64(),
         }
+    }
+
+    /// Where frame `k` may differ from the frame before it, when only its liquid moves: its
+    /// container stands where it stood (bit for bit) and its surface stays in the band. `None`
+    /// while the push moves the container, and in frame 0.
+    fn changing(&self, k: usize, surface: &FreeSurface) -> Option<ChangingBox> {
+        let times = &self.plan.times;
+        let offset = self.plan.plan.offset_at(times[k]);
+        let at_rest = k > 0 && self.plan.plan.offset_at(times[k - 1]) == offset;
+        if !(at_rest && self.band.holds(surface)) {
+            return None;
+        }
+        let (lo, hi) = self.band.changing_bounds(offset)?;
+        Some(ChangingBox::new(lo, hi))
     }
 
     /// The error of frame `k` whose world could not be built.

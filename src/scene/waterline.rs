@@ -118,6 +118,28 @@ impl WaterlineBand {
         self.outside.triangle_count()
     }
 
+    /// A box, metres, around all that differs between two frames whose container stands at the
+    /// same `offset`: the band's triangles, split anew each frame, and every surface the band
+    /// holds (within the container's reach of its axis). `None` when the band is empty (each
+    /// frame then gets the whole container split, [`Scene::world_at`]).
+    pub fn changing_bounds(&self, offset: Vec2) -> Option<(glam::Vec3, glam::Vec3)> {
+        if self.band.triangle_count() == 0 {
+            return None;
+        }
+        let r = self.reach_m;
+        let (lo, hi) = (0..self.band.triangle_count())
+            .flat_map(|i| self.band.corners(i))
+            .fold(
+                (
+                    glam::Vec3::new(-r, -r, self.z_m.0),
+                    glam::Vec3::new(r, r, self.z_m.1),
+                ),
+                |(lo, hi), p| (lo.min(p), hi.max(p)),
+            );
+        let shift = offset.extend(0.0);
+        Some((lo + shift, hi + shift))
+    }
+
     /// Frames since the band's last BVH build that refitted it instead.
     pub fn refitted_frames(&self) -> u32 {
         let tree = self.tree.lock().unwrap_or_else(|p| p.into_inner());

@@ -36,11 +36,12 @@
 //! jittered): a sensor pixel integrates its light without Monte Carlo noise, and the matcher
 //! would read such noise as image noise.
 
-use super::ideal_depth::trace_ray;
+use super::ideal_depth::{trace_ray, PixelPath};
 use super::kept::Kept;
 use super::projector::Pattern;
 use super::rgb::grid;
 use super::rig::Rig;
+use super::static_samples::StaticSamples;
 use crate::depth::IrImage;
 use crate::geometry::FreeSurface;
 use crate::gpu_types::material_kind;
@@ -187,26 +188,83 @@ pub fn radiance_along(
     speckle: Option<&[f32]>,
     dir: Vec3,
 ) -> f32 {
-    let Some(path) = trace_ray(world, surface, rig, dir) else {
-        return 0.0;
-    };
-    let albedo = ir_albedo(world, &path.end.hit);
-    let t_cam = path.end.throughput.x;
-    let mut value = settings.ambient * albedo * t_cam;
-    if let Some(light) = path.light {
+    seen_along(world, surface, rig, dir).map_or(0.0, |s| s.value(pattern, settings, speckle))
+}
+
+/// What the IR camera's ray along unit `dir` sees, or `None` when it escapes: the geometry of its
+/// light, which a frame's pattern and noise then turn into a value ([`Seen::value`]).
+pub fn seen_along(
+    world: &World,
+    surface: Option<&FreeSurface>,
+    rig: &Rig,
+    dir: Vec3,
+) -> Option<Seen> {
+    let path = trace_ray(world, surface, rig, dir)?;
+    Some(seen_on(world, rig, &path))
+}
+
+/// [`Seen`] of a traced IR path.
+pub fn seen_on(world: &World, rig: &Rig, path: &PixelPath) -> Seen {
+    let dot = path.light.and_then(|light| {
         let d = rig.ir.rotation.transpose() * light.dir_from_source;
-        if d.z > 0.0 {
-            let (x, y) = (d.x / d.z, d.y / d.z);
-            let p = match speckle {
-                Some(f) => pattern.sample_speckled(x, y, f),
-                None => pattern.sample(x, y),
-            };
-            let cos = path.end.hit.normal.dot(-light.dir_at_p).max(0.0);
-            value += settings.peak_at_1m * p * light.transmittance * t_cam * albedo * cos
-                / light.tube_section_m2_sr;
-        }
+        (d.z > 0.0).then(|| DotLight {
+            x: d.x / d.z,
+            y: d.y / d.z,
+            transmittance: light.transmittance,
+            cos: path.end.hit.normal.dot(-light.dir_at_p).max(0.0),
+            tube_section_m2_sr: light.tube_section_m2_sr,
+        })
+    });
+    Seen {
+        albedo: ir_albedo(world, &path.end.hit),
+        t_cam: path.end.throughput.x,
+        dot,
     }
-    value
+}
+
+/// The diffuse point an IR sample sees, as far as its value needs it: everything but the
+/// pattern's dot factors and the detector noise, which change from frame to frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Seen {
+    /// IR albedo of the diffuse surface.
+    pub albedo: f32,
+    /// Radiance throughput from the point back to the camera (Fresnel, absorption, n² law).
+    pub t_cam: f32,
+    /// The projector's light at the point, when it gets there from in front of the projector.
+    pub dot: Option<DotLight>,
+}
+
+/// The projector's light at a diffuse point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DotLight {
+    /// Normalised projector image coordinates of the ray that lights the point.
+    pub x: f32,
+    /// See `x`.
+    pub y: f32,
+    /// Fresnel transmission and absorption from the projector to the point.
+    pub transmittance: f32,
+    /// Cosine of the light's incidence at the point.
+    pub cos: f32,
+    /// Ray-tube cross-section at the point per steradian at the projector, m²/sr.
+    pub tube_section_m2_sr: f32,
+}
+
+impl Seen {
+    /// The sample's value before detector noise, 10-bit units: ambient plus the pattern's light,
+    /// its dots scaled by `speckle` (per-dot factors) when given.
+    pub fn value(&self, pattern: &Pattern, settings: &IrSettings, speckle: Option<&[f32]>) -> f32 {
+        let (albedo, t_cam) = (self.albedo, self.t_cam);
+        let mut value = settings.ambient * albedo * t_cam;
+        if let Some(dot) = self.dot {
+            let p = match speckle {
+                Some(f) => pattern.sample_speckled(dot.x, dot.y, f),
+                None => pattern.sample(dot.x, dot.y),
+            };
+            value += settings.peak_at_1m * p * dot.transmittance * t_cam * albedo * dot.cos
+                / dot.tube_section_m2_sr;
+        }
+        value
+    }
 }
 
 /// Centre of sample cell `s` of the `spp` cells of a pixel (the `rgb::grid` layout), as a
@@ -217,6 +275,13 @@ pub fn cell_centre(s: u32, spp: u32) -> (f32, f32) {
     ((cx as f32 + 0.5) / nx as f32, (cy as f32 + 0.5) / ny as f32)
 }
 
+/// Unit direction of the IR camera's sample at `cell` (a [`cell_centre`]) of pixel (u, v).
+#[inline]
+pub fn sample_direction(rig: &Rig, (du, dv): (f32, f32), u: u32, v: u32) -> Vec3 {
+    rig.ir
+        .ray_direction(u as f32 - 0.5 + du, v as f32 - 0.5 + dv)
+}
+
 /// Renders the IR image of frame `frame` (the frame index is part of the noise key).
 pub fn render(
     world: &World,
@@ -225,6 +290,20 @@ pub fn render(
     pattern: &Pattern,
     settings: &IrSettings,
     frame: u32,
+) -> IrImage {
+    render_frame(world, surface, rig, pattern, settings, frame, None)
+}
+
+/// [`render`] of a sequence's frame, taking what its `still` samples see from them instead of
+/// tracing it again (the same values).
+pub fn render_frame(
+    world: &World,
+    surface: Option<&FreeSurface>,
+    rig: &Rig,
+    pattern: &Pattern,
+    settings: &IrSettings,
+    frame: u32,
+    still: Option<&StaticSamples>,
 ) -> IrImage {
     let factors = settings
         .noise
@@ -237,6 +316,7 @@ pub fn render(
         settings,
         factors.as_deref(),
         settings.noise.then_some(frame),
+        still,
     )
 }
 
@@ -259,11 +339,14 @@ pub fn render_reference(
         settings,
         factors.as_ref().map(|f| f.as_slice()),
         None,
+        None,
     )
 }
 
 /// The IR image with each dot scaled by `factors` (none: every dot whole) and, with
-/// `detector_noise_frame`, Landau's detector noise keyed by that frame index.
+/// `detector_noise_frame`, Landau's detector noise keyed by that frame index; the `still`
+/// samples are not traced again.
+#[allow(clippy::too_many_arguments)]
 fn render_with(
     world: &World,
     surface: Option<&FreeSurface>,
@@ -272,12 +355,14 @@ fn render_with(
     settings: &IrSettings,
     factors: Option<&[f32]>,
     detector_noise_frame: Option<u32>,
+    still: Option<&StaticSamples>,
 ) -> IrImage {
     let k = rig.ir.intrinsics;
     let (width, spp) = (k.width as usize, settings.spp as usize);
     let cells: Vec<(f32, f32)> = (0..settings.spp)
         .map(|s| cell_centre(s, settings.spp))
         .collect();
+    let still = still.filter(|st| st.fits(k.width, k.height, settings.spp));
     let mut values = vec![0.0f32; width * k.height as usize];
     // A row at a time: first every sample's ray direction (one vectorisable pass), then the
     // traces, so that the arithmetic before each trace does not stall it. The sum over a pixel's
@@ -291,16 +376,20 @@ fn render_with(
                 let v = v as u32;
                 dirs.clear();
                 dirs.extend((0..k.width).flat_map(|u| {
-                    cells.iter().map(move |&(du, dv)| {
-                        rig.ir
-                            .ray_direction(u as f32 - 0.5 + du, v as f32 - 0.5 + dv)
-                    })
+                    cells
+                        .iter()
+                        .map(move |&cell| sample_direction(rig, cell, u, v))
                 }));
                 for (u, (out, pixel_dirs)) in row.iter_mut().zip(dirs.chunks(spp)).enumerate() {
-                    let pixel = v * k.width + u as u32;
+                    let u = u as u32;
+                    let pixel = v * k.width + u;
                     let mut sum = 0.0;
-                    for &dir in pixel_dirs {
-                        sum += radiance_along(world, surface, rig, pattern, settings, factors, dir);
+                    for (s, &dir) in pixel_dirs.iter().enumerate() {
+                        let seen = match still.and_then(|st| st.seen(u, v, s as u32)) {
+                            Some(seen) => seen,
+                            None => seen_along(world, surface, rig, dir),
+                        };
+                        sum += seen.map_or(0.0, |seen| seen.value(pattern, settings, factors));
                     }
                     let clean = sum / settings.spp as f32;
                     *out = if let Some(frame) = detector_noise_frame {

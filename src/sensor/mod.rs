@@ -12,6 +12,7 @@ pub mod projector;
 pub mod rgb;
 pub mod rig;
 pub mod scene_frame;
+pub mod static_samples;
 pub mod structured_light;
 
 pub use camera::{Intrinsics, PinholeCamera};

@@ -9,6 +9,7 @@ use super::ir::{self, IrSettings};
 use super::kept::Kept;
 use super::projector::{Pattern, PatternSettings, MAX_PATTERN_TEXELS};
 use super::rig::Rig;
+use super::static_samples::{ChangingBox, StaticSamples};
 use crate::depth::block_match::{self, MatchSettings};
 use crate::depth::{DepthImage, IrImage};
 use crate::geometry::{Label, Mesh};
@@ -192,25 +193,45 @@ impl StructuredLight {
     /// The sensor depth of `frame` alone: in ideal mode the IR image is not rendered at all
     /// (the triangulation needs none).
     pub fn capture_depth(&self, frame: &super::SceneFrame) -> DepthImage {
+        self.capture_depth_with(frame, None)
+    }
+
+    /// [`Self::capture_depth`] of a sequence's frame with its [`StaticSamples`].
+    pub fn capture_depth_with(
+        &self,
+        frame: &super::SceneFrame,
+        still: Option<&StaticSamples>,
+    ) -> DepthImage {
         match self.rig.params.depth_mode {
             DepthMode::Ideal => timed(Stage::IdealDepth, || {
                 ideal_depth::render(frame.world, frame.surface, &self.rig)
             }),
-            DepthMode::BlockMatching => self.capture(frame).depth,
+            DepthMode::BlockMatching => self.capture_with(frame, still).depth,
         }
     }
 
     /// Captures `frame` (its index keys the IR noise and the speckle).
     pub fn capture(&self, frame: &super::SceneFrame) -> SensorFrame {
+        self.capture_with(frame, None)
+    }
+
+    /// [`Self::capture`] of a sequence's frame, with the IR samples that see the same in every
+    /// frame taken from `still` instead of traced again (the same values).
+    pub fn capture_with(
+        &self,
+        frame: &super::SceneFrame,
+        still: Option<&StaticSamples>,
+    ) -> SensorFrame {
         let (world, surface) = (frame.world, frame.surface);
         let ir = timed(Stage::Ir, || {
-            ir::render(
+            ir::render_frame(
                 world,
                 surface,
                 &self.rig,
                 &self.pattern,
                 &self.ir,
                 frame.index,
+                still,
             )
         });
         let depth = match self.rig.params.depth_mode {
@@ -227,6 +248,18 @@ impl StructuredLight {
             }),
         };
         SensorFrame { ir, depth }
+    }
+
+    /// The IR samples of `frame` whose light stays clear of `changing`, for the frames that
+    /// share it (counted as IR image time).
+    pub fn static_samples(
+        &self,
+        frame: &super::SceneFrame,
+        changing: &ChangingBox,
+    ) -> StaticSamples {
+        timed(Stage::Ir, || {
+            StaticSamples::trace(frame.world, frame.surface, &self.rig, self.ir.spp, changing)
+        })
     }
 }
 

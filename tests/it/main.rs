@@ -32,6 +32,7 @@ mod rgb_radiometry;
 mod schema;
 mod sensor_depth;
 mod sequence;
+mod sequence_static;
 mod slosh_surface;
 mod tracer;
 mod viscosity_estimate;

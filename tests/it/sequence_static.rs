@@ -1,0 +1,183 @@
+//! A sequence's static IR samples ([`StaticSamples`]): once the push has ended, the samples
+//! whose light stays clear of the waterline's band are traced in one frame, and every later
+//! frame built from them is bit for bit the frame traced whole, while the surface sloshes. A box
+//! that misses what changes makes the same comparison fail, so it can.
+
+use liquidsim::pipeline::sequence::waterline_band;
+use liquidsim::pipeline::{plan_sequence, SequenceOptions, SequenceOutputs};
+use liquidsim::scene::{load_text, Overrides, Scene};
+use liquidsim::sensor::static_samples::{ChangingBox, StaticSamples};
+use liquidsim::sensor::structured_light::{SensorFrame, StructuredLight};
+use liquidsim::sensor::SceneFrame;
+use std::path::Path;
+
+/// Milk in a mug pushed by hand, a Kinect v1 cropped to 160x120 at 2 IR samples per pixel, with
+/// its noise and speckle on (keyed by frame, so each frame's own).
+const SCENE: &str = r#"
+[container]
+kind = "mug"
+[liquid]
+name = "milk"
+fill_fraction = 0.7
+[camera]
+angle_from_vertical_deg = 30
+distance_m = 0.6
+[sensor]
+profile = "kinect_v1"
+depth_mode = "block_matching"
+ir_width_px = 160
+ir_height_px = 120
+ir_spp = 2
+[slosh]
+push = "human"
+distance_m = 0.01
+duration_s = 0.3
+[render]
+width_px = 32
+height_px = 24
+spp = 1
+"#;
+
+/// The first frame after the push (0.3 s at 30 Hz: frame 9 is its last) and three later ones,
+/// sloshing.
+const FRAMES: [usize; 4] = [10, 14, 19, 27];
+
+/// Frame `k`'s capture, traced whole or with `still`.
+fn capture(
+    scene: &Scene,
+    sensor: &StructuredLight,
+    k: usize,
+    still: Option<&StaticSamples>,
+) -> SensorFrame {
+    let plan = plan_sequence(scene, Path::new("s.toml"), &options()).unwrap();
+    let band = waterline_band(scene, &plan).unwrap();
+    let offset = plan.plan.offset_at(plan.times[k]);
+    let amps: Vec<f64> = plan.amplitudes.iter().map(|m| m[k]).collect();
+    let surface = plan.plan.surface(&amps, offset);
+    assert!(band.holds(&surface), "frame {k}");
+    let world = band.world_at(scene, &surface, offset).unwrap();
+    let frame = SceneFrame {
+        index: k as u32,
+        world: &world,
+        surface: Some(&surface),
+    };
+    match still {
+        Some(s) => sensor.capture_with(&frame, Some(s)),
+        None => sensor.capture(&frame),
+    }
+}
+
+fn options() -> SequenceOptions {
+    SequenceOptions {
+        frames: 30,
+        fps: 30.0,
+        outputs: SequenceOutputs::Depth,
+    }
+}
+
+/// The box around what changes once the push has ended, and the static samples against
+/// `changing` (that box unless given), traced in the first frame after the push.
+fn static_samples(
+    scene: &Scene,
+    sensor: &StructuredLight,
+    changing: Option<ChangingBox>,
+) -> (ChangingBox, StaticSamples) {
+    let plan = plan_sequence(scene, Path::new("s.toml"), &options()).unwrap();
+    let band = waterline_band(scene, &plan).unwrap();
+    let k = FRAMES[0];
+    let offset = plan.plan.offset_at(plan.times[k]);
+    assert_eq!(offset, plan.plan.offset_at(plan.times[k - 1]), "at rest");
+    let (lo, hi) = band.changing_bounds(offset).unwrap();
+    let changing = changing.unwrap_or(ChangingBox::new(lo, hi));
+    let amps: Vec<f64> = plan.amplitudes.iter().map(|m| m[k]).collect();
+    let surface = plan.plan.surface(&amps, offset);
+    let world = band.world_at(scene, &surface, offset).unwrap();
+    let frame = SceneFrame {
+        index: k as u32,
+        world: &world,
+        surface: Some(&surface),
+    };
+    (changing, sensor.static_samples(&frame, &changing))
+}
+
+/// Pixels whose IR value, or depth, differ in bits between two captures.
+fn differing(a: &SensorFrame, b: &SensorFrame) -> (usize, usize) {
+    let ir = (a.ir.values.iter())
+        .zip(&b.ir.values)
+        .filter(|(x, y)| x.to_bits() != y.to_bits())
+        .count();
+    let depth = (a.depth.z.iter())
+        .zip(&b.depth.z)
+        .filter(|(x, y)| x.to_bits() != y.to_bits())
+        .count();
+    (ir, depth)
+}
+
+#[test]
+fn frames_from_the_static_samples_equal_the_frames_traced_whole_bit_for_bit() {
+    let scene = load_text(
+        SCENE,
+        Path::new("s.toml"),
+        Path::new("."),
+        &Overrides::default(),
+    )
+    .unwrap();
+    let sensor = scene.sensor.as_ref().unwrap();
+    let (_, still) = static_samples(&scene, sensor, None);
+    let fraction = still.static_fraction();
+    println!("static fraction of the IR samples: {fraction:.3}");
+    // The table, the mug's outside and its inner wall above the waves are most of this image;
+    // the surface and the band around it are not.
+    assert!(
+        (0.3..0.95).contains(&fraction),
+        "static fraction {fraction}"
+    );
+    // The surface sloshes: the frames do change.
+    let first = capture(&scene, sensor, FRAMES[0], None);
+    let last = capture(&scene, sensor, *FRAMES.last().unwrap(), None);
+    let (ir_moved, _) = differing(&first, &last);
+    println!(
+        "{ir_moved} IR pixels changed from frame {} to {}",
+        FRAMES[0], FRAMES[3]
+    );
+    assert!(ir_moved > 200, "{ir_moved} IR pixels changed");
+    for k in FRAMES {
+        let whole = capture(&scene, sensor, k, None);
+        let cached = capture(&scene, sensor, k, Some(&still));
+        assert_eq!(differing(&whole, &cached), (0, 0), "frame {k}");
+        assert!(
+            cached.depth.z.iter().filter(|z| **z > 0.0).count() > 1000,
+            "frame {k}"
+        );
+    }
+}
+
+#[test]
+fn a_box_that_misses_what_moves_makes_the_frames_differ() {
+    let scene = load_text(
+        SCENE,
+        Path::new("s.toml"),
+        Path::new("."),
+        &Overrides::default(),
+    )
+    .unwrap();
+    let sensor = scene.sensor.as_ref().unwrap();
+    // A box off to the side of the mug: every straight sample, the surface's too, is taken as
+    // static, as the first frame after the push saw it.
+    let aside = ChangingBox::new(
+        glam::Vec3::new(1.0, 1.0, 0.0),
+        glam::Vec3::new(1.1, 1.1, 0.1),
+    );
+    let (_, still) = static_samples(&scene, sensor, Some(aside));
+    assert!(still.static_fraction() > 0.99);
+    let k = *FRAMES.last().unwrap();
+    let (ir, depth) = differing(
+        &capture(&scene, sensor, k, None),
+        &capture(&scene, sensor, k, Some(&still)),
+    );
+    println!("a box aside: {ir} IR and {depth} depth pixels differ");
+    assert!(
+        ir > 200 && depth > 20,
+        "{ir} IR and {depth} depth pixels differ"
+    );
+}
