@@ -367,6 +367,8 @@ fn render_with(
     // A row at a time: first every sample's ray direction (one vectorisable pass), then the
     // traces, so that the arithmetic before each trace does not stall it. The sum over a pixel's
     // samples runs in the same order as [`radiance`] pixel by pixel: the result is the same.
+    // With `still`, only the samples it does not hold get a direction, one by one (the same
+    // arithmetic per sample as the row's pass).
     values
         .par_chunks_mut(width.max(1))
         .enumerate()
@@ -375,19 +377,23 @@ fn render_with(
             |dirs, (v, row)| {
                 let v = v as u32;
                 dirs.clear();
-                dirs.extend((0..k.width).flat_map(|u| {
-                    cells
-                        .iter()
-                        .map(move |&cell| sample_direction(rig, cell, u, v))
-                }));
-                for (u, (out, pixel_dirs)) in row.iter_mut().zip(dirs.chunks(spp)).enumerate() {
+                if still.is_none() {
+                    dirs.extend((0..k.width).flat_map(|u| {
+                        cells
+                            .iter()
+                            .map(move |&cell| sample_direction(rig, cell, u, v))
+                    }));
+                }
+                for (u, out) in row.iter_mut().enumerate() {
                     let u = u as u32;
                     let pixel = v * k.width + u;
                     let mut sum = 0.0;
-                    for (s, &dir) in pixel_dirs.iter().enumerate() {
-                        let seen = match still.and_then(|st| st.seen(u, v, s as u32)) {
-                            Some(seen) => seen,
-                            None => seen_along(world, surface, rig, dir),
+                    for (s, &cell) in cells.iter().enumerate() {
+                        let seen = match still {
+                            Some(st) => st.seen(u, v, s as u32).unwrap_or_else(|| {
+                                seen_along(world, surface, rig, sample_direction(rig, cell, u, v))
+                            }),
+                            None => seen_along(world, surface, rig, dirs[u as usize * spp + s]),
                         };
                         sum += seen.map_or(0.0, |seen| seen.value(pattern, settings, factors));
                     }
