@@ -41,7 +41,6 @@ use super::kept::Kept;
 use super::projector::Pattern;
 use super::rgb::grid;
 use super::rig::Rig;
-use super::static_samples::StaticSamples;
 use crate::depth::IrImage;
 use crate::geometry::FreeSurface;
 use crate::gpu_types::material_kind;
@@ -294,6 +293,17 @@ pub fn render(
     render_frame(world, surface, rig, pattern, settings, frame, None)
 }
 
+/// What some IR samples of a frame see, known without tracing them (a sequence's static samples,
+/// `sensor::static_samples`).
+pub trait KnownSamples: Sync {
+    /// What sample `s` of pixel (u, v) sees (`Some(None)`: its ray escapes), or `None` when it
+    /// must be traced.
+    fn seen(&self, u: u32, v: u32, s: u32) -> Option<Option<Seen>>;
+
+    /// Whether these samples are an IR image's of `width` x `height` pixels at `spp`.
+    fn fits(&self, width: u32, height: u32, spp: u32) -> bool;
+}
+
 /// [`render`] of a sequence's frame, taking what its `still` samples see from them instead of
 /// tracing it again (the same values).
 pub fn render_frame(
@@ -303,7 +313,7 @@ pub fn render_frame(
     pattern: &Pattern,
     settings: &IrSettings,
     frame: u32,
-    still: Option<&StaticSamples>,
+    still: Option<&dyn KnownSamples>,
 ) -> IrImage {
     let factors = settings
         .noise
@@ -355,7 +365,7 @@ fn render_with(
     settings: &IrSettings,
     factors: Option<&[f32]>,
     detector_noise_frame: Option<u32>,
-    still: Option<&StaticSamples>,
+    still: Option<&dyn KnownSamples>,
 ) -> IrImage {
     let k = rig.ir.intrinsics;
     let (width, spp) = (k.width as usize, settings.spp as usize);

@@ -9,11 +9,12 @@
 //! frame then only looks up their dot factors and adds its noise ([`super::ir::Seen::value`]),
 //! which gives the very numbers the traced path would: the same operations on the same values
 //! (`tests/it/sequence_static.rs` compares whole frames bit for bit, and shows that a box which
-//! misses what moves makes them differ). In the paper-2 sweeps these are most of a frame's
-//! samples, and tracing them was most of its IR image's time.
+//! misses what moves makes them differ). In the sequence benchmark (`slosh_bench_qvga.toml`)
+//! 92 % of a frame's samples are static, and the IR image takes half the time
+//! (docs/performance.md).
 
 use super::ideal_depth::trace_ray;
-use super::ir::{cell_centre, sample_direction, seen_on, Seen};
+use super::ir::{cell_centre, sample_direction, seen_on, KnownSamples, Seen};
 use super::rig::Rig;
 use crate::geometry::FreeSurface;
 use crate::world::World;
@@ -114,23 +115,6 @@ impl StaticSamples {
         }
     }
 
-    /// What sample `s` of pixel (u, v) sees in every frame, or `None` when it must be traced.
-    #[inline]
-    pub fn seen(&self, u: u32, v: u32, s: u32) -> Option<Option<Seen>> {
-        let i = (v as usize * self.width as usize + u as usize) * self.spp as usize + s as usize;
-        match self.samples.get(i)? {
-            Sample::Changing => None,
-            Sample::Still(seen) => Some(*seen),
-        }
-    }
-
-    /// Whether these samples were traced for an IR camera `width` pixels wide at `spp`.
-    pub fn fits(&self, width: u32, height: u32, spp: u32) -> bool {
-        self.width == width
-            && self.spp == spp
-            && self.samples.len() == width as usize * height as usize * spp as usize
-    }
-
     /// Fraction of the samples that are static.
     pub fn static_fraction(&self) -> f64 {
         let n = self
@@ -139,6 +123,23 @@ impl StaticSamples {
             .filter(|s| matches!(s, Sample::Still(_)))
             .count();
         n as f64 / self.samples.len().max(1) as f64
+    }
+}
+
+impl KnownSamples for StaticSamples {
+    #[inline]
+    fn seen(&self, u: u32, v: u32, s: u32) -> Option<Option<Seen>> {
+        let i = (v as usize * self.width as usize + u as usize) * self.spp as usize + s as usize;
+        match self.samples.get(i)? {
+            Sample::Changing => None,
+            Sample::Still(seen) => Some(*seen),
+        }
+    }
+
+    fn fits(&self, width: u32, height: u32, spp: u32) -> bool {
+        self.width == width
+            && self.spp == spp
+            && self.samples.len() == width as usize * height as usize * spp as usize
     }
 }
 

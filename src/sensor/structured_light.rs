@@ -231,7 +231,7 @@ impl StructuredLight {
                 &self.pattern,
                 &self.ir,
                 frame.index,
-                still,
+                still.map(|s| s as &dyn ir::KnownSamples),
             )
         });
         let depth = match self.rig.params.depth_mode {
