@@ -9,7 +9,7 @@ use crate::profile::{timed, Stage};
 use crate::scene::Scene;
 use crate::sensor::desc::DepthMode;
 use crate::sensor::rgb::{self, RayCounter};
-use crate::sensor::static_samples::{ChangingBox, StaticSamples};
+use crate::sensor::static_samples::{ChangingBox, StaticDepths, StaticSamples};
 use crate::sensor::structured_light::{SensorFrame, StructuredLight};
 use crate::sensor::{Frame, SceneFrame};
 use rayon::prelude::*;
@@ -197,8 +197,10 @@ pub struct FrameRenderer<'a> {
     /// container stands still): the CPU's IR image then traces the samples that stay clear of
     /// it once ([`StaticSamples`]) for all the frames that share it.
     changing: Option<ChangingBox>,
-    /// The static samples of the last [`ChangingBox`].
+    /// The static IR samples of the last [`ChangingBox`].
     still: Option<(ChangingBox, StaticSamples)>,
+    /// The static ideal depths of the last [`ChangingBox`].
+    still_depths: Option<(ChangingBox, StaticDepths)>,
 }
 
 impl<'a> FrameRenderer<'a> {
@@ -211,6 +213,7 @@ impl<'a> FrameRenderer<'a> {
             gpu_rgb: None,
             changing: None,
             still: None,
+            still_depths: None,
         }
     }
 
@@ -227,6 +230,24 @@ impl<'a> FrameRenderer<'a> {
             self.still = Some((changing, sensor.static_samples(frame, &changing)));
         }
         self.still.as_ref().map(|(_, s)| s)
+    }
+
+    /// The static ideal depths of the CPU sensor for frames that share the set
+    /// [`ChangingBox`], traced in `frame` when the box is new.
+    fn still_depths(
+        &mut self,
+        sensor: &StructuredLight,
+        frame: &SceneFrame,
+    ) -> Option<&StaticDepths> {
+        let changing = self.changing?;
+        if self
+            .still_depths
+            .as_ref()
+            .is_none_or(|(b, _)| *b != changing)
+        {
+            self.still_depths = Some((changing, sensor.static_depths(frame, &changing)));
+        }
+        self.still_depths.as_ref().map(|(_, s)| s)
     }
 
     /// The RGB camera's image of `frame` (no progress ticks).
@@ -276,7 +297,8 @@ impl<'a> FrameRenderer<'a> {
         match self.gpu {
             Some(ctx) => Ok(self.sensor_on_gpu(ctx, sensor, frame)?.frame.depth),
             None if sensor.rig.params.depth_mode == DepthMode::Ideal => {
-                Ok(sensor.capture_depth(frame))
+                let still = self.still_depths(sensor, frame);
+                Ok(sensor.ideal_depth_with(frame, still))
             }
             None => {
                 let still = self.still(sensor, frame);

@@ -94,13 +94,53 @@ pub fn light_depth(rig: &Rig, u: u32, v: u32, dir_from_source: Option<Vec3>) -> 
     }
 }
 
+/// The ideal depths of some pixels of a frame, known without tracing them (a sequence's static
+/// pixels, `sensor::static_samples`).
+pub trait KnownDepths: Sync {
+    /// The depth of pixel (u, v), metres (0: none), or `None` when it must be traced.
+    fn depth(&self, u: u32, v: u32) -> Option<f32>;
+
+    /// Whether these depths are an image's of `width` x `height` pixels.
+    fn fits(&self, width: u32, height: u32) -> bool;
+}
+
 /// The whole `ideal` depth image: [`pixel_depth`] of every pixel, a row at a time in three
 /// passes (ray directions, traces, depths) so that the short arithmetic chains before and after
 /// each trace run back to back instead of stalling it.
 pub fn render(world: &World, surface: Option<&FreeSurface>, rig: &Rig) -> DepthImage {
+    render_with(world, surface, rig, None)
+}
+
+/// [`render`] of a sequence's frame, taking the depths that `known` holds from it instead of
+/// tracing them again (the same values).
+pub fn render_with(
+    world: &World,
+    surface: Option<&FreeSurface>,
+    rig: &Rig,
+    known: Option<&dyn KnownDepths>,
+) -> DepthImage {
     let k = rig.ir.intrinsics;
     let width = k.width as usize;
+    let known = known.filter(|d| d.fits(k.width, k.height));
     let mut z = vec![0.0f32; width * k.height as usize];
+    if let Some(known) = known {
+        z.par_chunks_mut(width.max(1))
+            .enumerate()
+            .for_each(|(v, row)| {
+                let v = v as u32;
+                for (u, out) in row.iter_mut().enumerate() {
+                    let u = u as u32;
+                    *out = known
+                        .depth(u, v)
+                        .unwrap_or_else(|| pixel_depth(world, surface, rig, u, v));
+                }
+            });
+        return DepthImage {
+            width: k.width,
+            height: k.height,
+            z,
+        };
+    }
     z.par_chunks_mut(width.max(1)).enumerate().for_each_init(
         || (Vec::with_capacity(width), Vec::with_capacity(width)),
         |(dirs, lights), (v, row)| {

@@ -1,4 +1,5 @@
-//! The IR samples of a sequence's frame that see what the frame before saw.
+//! The IR samples, and the ideal depths, of a sequence's frame that see what the frame before
+//! saw.
 //!
 //! Once the push has ended, only the liquid's surface moves: the container stands still, and of
 //! its triangles only the band the waterline sweeps is split anew each frame. An IR sample whose
@@ -11,9 +12,10 @@
 //! (`tests/it/sequence_static.rs` compares whole frames bit for bit, and shows that a box which
 //! misses what moves makes them differ). In the sequence benchmark (`slosh_bench_qvga.toml`)
 //! 92 % of a frame's samples are static, and the IR image takes half the time
-//! (docs/performance.md).
+//! (docs/performance.md). The ideal depth of a pixel whose light stays clear of the box is the
+//! same in every such frame too ([`StaticDepths`]).
 
-use super::ideal_depth::trace_ray;
+use super::ideal_depth::{light_depth, trace_ray, KnownDepths, PixelPath};
 use super::ir::{cell_centre, sample_direction, seen_on, KnownSamples, Seen};
 use super::rig::Rig;
 use crate::geometry::FreeSurface;
@@ -143,6 +145,27 @@ impl KnownSamples for StaticSamples {
     }
 }
 
+/// The path of the camera ray along `dir` when it is the same in every frame that shares
+/// `changing` (`Some(None)`: it escapes), or `None` when it may change.
+fn static_path(
+    world: &World,
+    surface: Option<&FreeSurface>,
+    rig: &Rig,
+    changing: &ChangingBox,
+    dir: Vec3,
+) -> Option<Option<PixelPath>> {
+    let camera = rig.ir.position;
+    let Some(path) = trace_ray(world, surface, rig, dir) else {
+        return (!changing.meets_ray(camera, dir)).then_some(None);
+    };
+    let p = path.end.hit.point;
+    let straight = path.end.interfaces == 0
+        && path.light.is_none_or(|l| l.refraction_point.is_none())
+        && !changing.meets_segment(camera, p)
+        && !changing.meets_segment(p, rig.projector);
+    straight.then_some(Some(path))
+}
+
 /// Whether the IR sample along `dir` sees the same in every frame, and what.
 fn still(
     world: &World,
@@ -151,23 +174,60 @@ fn still(
     changing: &ChangingBox,
     dir: Vec3,
 ) -> Sample {
-    let camera = rig.ir.position;
-    let Some(path) = trace_ray(world, surface, rig, dir) else {
-        return if changing.meets_ray(camera, dir) {
-            Sample::Changing
-        } else {
-            Sample::Still(None)
-        };
-    };
-    let p = path.end.hit.point;
-    let straight = path.end.interfaces == 0
-        && path.light.is_none_or(|l| l.refraction_point.is_none())
-        && !changing.meets_segment(camera, p)
-        && !changing.meets_segment(p, rig.projector);
-    if straight {
-        Sample::Still(Some(seen_on(world, rig, &path)))
-    } else {
-        Sample::Changing
+    match static_path(world, surface, rig, changing, dir) {
+        Some(path) => Sample::Still(path.map(|path| seen_on(world, rig, &path))),
+        None => Sample::Changing,
+    }
+}
+
+/// The ideal depth of every pixel of the frames that share a [`ChangingBox`] (row-major), for
+/// the pixels whose camera ray and projector light stay clear of it (as [`StaticSamples`], at
+/// the pixel centres that `ideal_depth::render` traces).
+pub struct StaticDepths {
+    width: u32,
+    z: Vec<Option<f32>>,
+}
+
+impl StaticDepths {
+    /// Traces every pixel of the IR camera of `rig` in one frame (`world`, `surface`) of those
+    /// that share `changing`, and keeps the ideal depth of the static ones.
+    pub fn trace(
+        world: &World,
+        surface: Option<&FreeSurface>,
+        rig: &Rig,
+        changing: &ChangingBox,
+    ) -> Self {
+        let k = rig.ir.intrinsics;
+        let z = (0..k.height)
+            .into_par_iter()
+            .flat_map_iter(|v| {
+                (0..k.width).map(move |u| {
+                    let dir = rig.ir.ray_direction(u as f32, v as f32);
+                    static_path(world, surface, rig, changing, dir).map(|path| {
+                        let light = path.and_then(|p| p.light).map(|l| l.dir_from_source);
+                        light_depth(rig, u, v, light)
+                    })
+                })
+            })
+            .collect();
+        StaticDepths { width: k.width, z }
+    }
+
+    /// Fraction of the pixels that are static.
+    pub fn static_fraction(&self) -> f64 {
+        let n = self.z.iter().filter(|z| z.is_some()).count();
+        n as f64 / self.z.len().max(1) as f64
+    }
+}
+
+impl KnownDepths for StaticDepths {
+    #[inline]
+    fn depth(&self, u: u32, v: u32) -> Option<f32> {
+        *self.z.get(v as usize * self.width as usize + u as usize)?
+    }
+
+    fn fits(&self, width: u32, height: u32) -> bool {
+        self.width == width && self.z.len() == width as usize * height as usize
     }
 }
 

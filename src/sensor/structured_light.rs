@@ -9,7 +9,7 @@ use super::ir::{self, IrSettings};
 use super::kept::Kept;
 use super::projector::{Pattern, PatternSettings, MAX_PATTERN_TEXELS};
 use super::rig::Rig;
-use super::static_samples::{ChangingBox, StaticSamples};
+use super::static_samples::{ChangingBox, StaticDepths, StaticSamples};
 use crate::depth::block_match::{self, MatchSettings};
 use crate::depth::{DepthImage, IrImage};
 use crate::geometry::{Label, Mesh};
@@ -203,11 +203,26 @@ impl StructuredLight {
         still: Option<&StaticSamples>,
     ) -> DepthImage {
         match self.rig.params.depth_mode {
-            DepthMode::Ideal => timed(Stage::IdealDepth, || {
-                ideal_depth::render(frame.world, frame.surface, &self.rig)
-            }),
+            DepthMode::Ideal => self.ideal_depth_with(frame, None),
             DepthMode::BlockMatching => self.capture_with(frame, still).depth,
         }
+    }
+
+    /// The ideal depth of a sequence's frame, with the depths of its static pixels taken from
+    /// `still` instead of traced again (the same values).
+    pub fn ideal_depth_with(
+        &self,
+        frame: &super::SceneFrame,
+        still: Option<&StaticDepths>,
+    ) -> DepthImage {
+        timed(Stage::IdealDepth, || {
+            ideal_depth::render_with(
+                frame.world,
+                frame.surface,
+                &self.rig,
+                still.map(|s| s as &dyn ideal_depth::KnownDepths),
+            )
+        })
     }
 
     /// Captures `frame` (its index keys the IR noise and the speckle).
@@ -259,6 +274,14 @@ impl StructuredLight {
     ) -> StaticSamples {
         timed(Stage::Ir, || {
             StaticSamples::trace(frame.world, frame.surface, &self.rig, self.ir.spp, changing)
+        })
+    }
+
+    /// The ideal depths of `frame`'s pixels whose light stays clear of `changing`, for the
+    /// frames that share it (counted as ideal depth time).
+    pub fn static_depths(&self, frame: &super::SceneFrame, changing: &ChangingBox) -> StaticDepths {
+        timed(Stage::IdealDepth, || {
+            StaticDepths::trace(frame.world, frame.surface, &self.rig, changing)
         })
     }
 }

@@ -3,12 +3,15 @@
 //! frame built from them is bit for bit the frame traced whole, while the surface sloshes. A box
 //! that misses what changes makes the same comparison fail, so it can.
 
+use liquidsim::depth::DepthImage;
+use liquidsim::geometry::FreeSurface;
 use liquidsim::pipeline::sequence::waterline_band;
 use liquidsim::pipeline::{plan_sequence, SequenceOptions, SequenceOutputs};
 use liquidsim::scene::{load_text, Overrides, Scene};
-use liquidsim::sensor::static_samples::{ChangingBox, StaticSamples};
+use liquidsim::sensor::static_samples::{ChangingBox, StaticDepths, StaticSamples};
 use liquidsim::sensor::structured_light::{SensorFrame, StructuredLight};
 use liquidsim::sensor::SceneFrame;
+use liquidsim::world::World;
 use std::path::Path;
 
 /// Milk in a mug pushed by hand, a Kinect v1 cropped to 160x120 at 2 IR samples per pixel, with
@@ -42,6 +45,17 @@ spp = 1
 /// sloshing.
 const FRAMES: [usize; 4] = [10, 14, 19, 27];
 
+/// Frame `k`'s world and surface, as the sequence builds them.
+fn frame_parts(scene: &Scene, k: usize) -> (World, FreeSurface) {
+    let plan = plan_sequence(scene, Path::new("s.toml"), &options()).unwrap();
+    let band = waterline_band(scene, &plan).unwrap();
+    let offset = plan.plan.offset_at(plan.times[k]);
+    let amps: Vec<f64> = plan.amplitudes.iter().map(|m| m[k]).collect();
+    let surface = plan.plan.surface(&amps, offset);
+    assert!(band.holds(&surface), "frame {k}");
+    (band.world_at(scene, &surface, offset).unwrap(), surface)
+}
+
 /// Frame `k`'s capture, traced whole or with `still`.
 fn capture(
     scene: &Scene,
@@ -49,13 +63,7 @@ fn capture(
     k: usize,
     still: Option<&StaticSamples>,
 ) -> SensorFrame {
-    let plan = plan_sequence(scene, Path::new("s.toml"), &options()).unwrap();
-    let band = waterline_band(scene, &plan).unwrap();
-    let offset = plan.plan.offset_at(plan.times[k]);
-    let amps: Vec<f64> = plan.amplitudes.iter().map(|m| m[k]).collect();
-    let surface = plan.plan.surface(&amps, offset);
-    assert!(band.holds(&surface), "frame {k}");
-    let world = band.world_at(scene, &surface, offset).unwrap();
+    let (world, surface) = frame_parts(scene, k);
     let frame = SceneFrame {
         index: k as u32,
         world: &world,
@@ -67,6 +75,22 @@ fn capture(
     }
 }
 
+/// Frame `k`'s ideal depth, traced whole or with `still`.
+fn ideal_depth(
+    scene: &Scene,
+    sensor: &StructuredLight,
+    k: usize,
+    still: Option<&StaticDepths>,
+) -> DepthImage {
+    let (world, surface) = frame_parts(scene, k);
+    let frame = SceneFrame {
+        index: k as u32,
+        world: &world,
+        surface: Some(&surface),
+    };
+    sensor.ideal_depth_with(&frame, still)
+}
+
 fn options() -> SequenceOptions {
     SequenceOptions {
         frames: 30,
@@ -75,13 +99,13 @@ fn options() -> SequenceOptions {
     }
 }
 
-/// The box around what changes once the push has ended, and the static samples against
-/// `changing` (that box unless given), traced in the first frame after the push.
+/// The static samples and ideal depths against `changing` (unless given, the box around what
+/// changes once the push has ended), traced in the first frame after the push.
 fn static_samples(
     scene: &Scene,
     sensor: &StructuredLight,
     changing: Option<ChangingBox>,
-) -> (ChangingBox, StaticSamples) {
+) -> (StaticDepths, StaticSamples) {
     let plan = plan_sequence(scene, Path::new("s.toml"), &options()).unwrap();
     let band = waterline_band(scene, &plan).unwrap();
     let k = FRAMES[0];
@@ -97,7 +121,18 @@ fn static_samples(
         world: &world,
         surface: Some(&surface),
     };
-    (changing, sensor.static_samples(&frame, &changing))
+    (
+        sensor.static_depths(&frame, &changing),
+        sensor.static_samples(&frame, &changing),
+    )
+}
+
+/// Pixels whose depths differ in bits.
+fn differing_depths(a: &DepthImage, b: &DepthImage) -> usize {
+    (a.z.iter())
+        .zip(&b.z)
+        .filter(|(x, y)| x.to_bits() != y.to_bits())
+        .count()
 }
 
 /// Pixels whose IR value, or depth, differ in bits between two captures.
@@ -123,7 +158,7 @@ fn frames_from_the_static_samples_equal_the_frames_traced_whole_bit_for_bit() {
     )
     .unwrap();
     let sensor = scene.sensor.as_ref().unwrap();
-    let (_, still) = static_samples(&scene, sensor, None);
+    let (depths, still) = static_samples(&scene, sensor, None);
     let fraction = still.static_fraction();
     println!("static fraction of the IR samples: {fraction:.3}");
     // The table, the mug's outside and its inner wall above the waves are most of this image;
@@ -150,6 +185,29 @@ fn frames_from_the_static_samples_equal_the_frames_traced_whole_bit_for_bit() {
             "frame {k}"
         );
     }
+    // The same for the ideal depth, pixel by pixel at the pixel centres (quantised to 1/8 px of
+    // disparity, it changes only where the waves move the surface by more than a step).
+    let fraction = depths.static_fraction();
+    println!("static fraction of the ideal depth's pixels: {fraction:.3}");
+    assert!((0.3..0.95).contains(&fraction), "{fraction}");
+    let moved = differing_depths(
+        &ideal_depth(&scene, sensor, FRAMES[0], None),
+        &ideal_depth(&scene, sensor, FRAMES[3], None),
+    );
+    println!(
+        "{moved} ideal depths changed from frame {} to {}",
+        FRAMES[0], FRAMES[3]
+    );
+    assert!(moved > 50, "{moved}");
+    for k in FRAMES {
+        let whole = ideal_depth(&scene, sensor, k, None);
+        let cached = ideal_depth(&scene, sensor, k, Some(&depths));
+        assert_eq!(differing_depths(&whole, &cached), 0, "frame {k}");
+        assert!(
+            cached.z.iter().filter(|z| **z > 0.0).count() > 10_000,
+            "frame {k}"
+        );
+    }
 }
 
 #[test]
@@ -168,7 +226,7 @@ fn a_box_that_misses_what_moves_makes_the_frames_differ() {
         glam::Vec3::new(1.0, 1.0, 0.0),
         glam::Vec3::new(1.1, 1.1, 0.1),
     );
-    let (_, still) = static_samples(&scene, sensor, Some(aside));
+    let (depths, still) = static_samples(&scene, sensor, Some(aside));
     assert!(still.static_fraction() > 0.99);
     let k = *FRAMES.last().unwrap();
     let (ir, depth) = differing(
@@ -180,4 +238,11 @@ fn a_box_that_misses_what_moves_makes_the_frames_differ() {
         ir > 200 && depth > 20,
         "{ir} IR and {depth} depth pixels differ"
     );
+    assert!(depths.static_fraction() > 0.99);
+    let ideal = differing_depths(
+        &ideal_depth(&scene, sensor, k, None),
+        &ideal_depth(&scene, sensor, k, Some(&depths)),
+    );
+    println!("a box aside: {ideal} ideal depths differ");
+    assert!(ideal > 50, "{ideal} ideal depths differ");
 }
