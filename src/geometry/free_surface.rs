@@ -421,24 +421,30 @@ fn fan_mesh(
     edges: &[(u32, u32)],
 ) {
     let rings = fan_rings(surface);
-    // Vertex of contact vertex `v` on ring j (1..=rings), shared by the two wedges beside it.
-    let mut local: HashMap<(u32, usize), u32> = HashMap::new();
-    for &v in line_vertices {
+    // Vertex of contact vertex `v` on ring j (1..=rings), shared by the two wedges beside it:
+    // `local[slot[v] · rings + j − 1]` (a table, not a hash map: a frame of a sequence looks
+    // up 40 000 of them).
+    let mut slot = vec![u32::MAX; positions.len()];
+    let mut local: Vec<u32> = Vec::with_capacity(line_vertices.len() * rings);
+    for (n, &v) in line_vertices.iter().enumerate() {
+        slot[v as usize] = n as u32;
         let end = positions[v as usize];
         for j in 1..=rings {
-            let i = push_between(fan, surface, centre, end, j as f32 / rings as f32);
-            local.insert((v, j), i);
+            local.push(push_between(
+                fan,
+                surface,
+                centre,
+                end,
+                j as f32 / rings as f32,
+            ));
         }
     }
+    // Every edge's ends are contact vertices (`wet` builds both lists from the same edges).
+    let at = |v: u32, j: usize| local[slot[v as usize] as usize * rings + j - 1];
     for &(a, b) in edges {
-        push_up(fan, 0, local[&(a, 1)], local[&(b, 1)]);
+        push_up(fan, 0, at(a, 1), at(b, 1));
         for j in 1..rings {
-            let (a0, a1, b0, b1) = (
-                local[&(a, j)],
-                local[&(a, j + 1)],
-                local[&(b, j)],
-                local[&(b, j + 1)],
-            );
+            let (a0, a1, b0, b1) = (at(a, j), at(a, j + 1), at(b, j), at(b, j + 1));
             push_up(fan, a0, a1, b1);
             push_up(fan, a0, b1, b0);
         }
