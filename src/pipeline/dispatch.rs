@@ -155,6 +155,18 @@ fn gpu_capture(
     })
 }
 
+/// What `slot` holds for `changing`, made by `trace` when it holds another box's (or nothing).
+fn kept_for<T>(
+    slot: &mut Option<(ChangingBox, T)>,
+    changing: ChangingBox,
+    trace: impl FnOnce() -> T,
+) -> &T {
+    if slot.as_ref().is_some_and(|(b, _)| *b != changing) {
+        *slot = None;
+    }
+    &slot.get_or_insert_with(|| (changing, trace())).1
+}
+
 /// The sensor's capture of `frame` on the CPU, with the IR camera's ground truth (first-surface
 /// depth and labels at pixel centres; not counted in `seconds`).
 fn sensor_on_cpu(
@@ -226,10 +238,9 @@ impl<'a> FrameRenderer<'a> {
     /// traced in `frame` when the box is new.
     fn still(&mut self, sensor: &StructuredLight, frame: &SceneFrame) -> Option<&StaticSamples> {
         let changing = self.changing?;
-        if self.still.as_ref().is_none_or(|(b, _)| *b != changing) {
-            self.still = Some((changing, sensor.static_samples(frame, &changing)));
-        }
-        self.still.as_ref().map(|(_, s)| s)
+        Some(kept_for(&mut self.still, changing, || {
+            sensor.static_samples(frame, &changing)
+        }))
     }
 
     /// The static ideal depths of the CPU sensor for frames that share the set
@@ -240,14 +251,9 @@ impl<'a> FrameRenderer<'a> {
         frame: &SceneFrame,
     ) -> Option<&StaticDepths> {
         let changing = self.changing?;
-        if self
-            .still_depths
-            .as_ref()
-            .is_none_or(|(b, _)| *b != changing)
-        {
-            self.still_depths = Some((changing, sensor.static_depths(frame, &changing)));
-        }
-        self.still_depths.as_ref().map(|(_, s)| s)
+        Some(kept_for(&mut self.still_depths, changing, || {
+            sensor.static_depths(frame, &changing)
+        }))
     }
 
     /// The RGB camera's image of `frame` (no progress ticks).

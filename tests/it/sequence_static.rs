@@ -4,14 +4,12 @@
 //! that misses what changes makes the same comparison fail, so it can.
 
 use liquidsim::depth::DepthImage;
-use liquidsim::geometry::FreeSurface;
 use liquidsim::pipeline::sequence::waterline_band;
 use liquidsim::pipeline::{plan_sequence, SequenceOptions, SequenceOutputs};
 use liquidsim::scene::{load_text, Overrides, Scene};
 use liquidsim::sensor::static_samples::{ChangingBox, StaticDepths, StaticSamples};
 use liquidsim::sensor::structured_light::{SensorFrame, StructuredLight};
 use liquidsim::sensor::SceneFrame;
-use liquidsim::world::World;
 use std::path::Path;
 
 /// Milk in a mug pushed by hand, a Kinect v1 cropped to 160x120 at 2 IR samples per pixel, with
@@ -45,15 +43,20 @@ spp = 1
 /// sloshing.
 const FRAMES: [usize; 4] = [10, 14, 19, 27];
 
-/// Frame `k`'s world and surface, as the sequence builds them.
-fn frame_parts(scene: &Scene, k: usize) -> (World, FreeSurface) {
+/// `look` at frame `k` as the sequence builds it (its world from the waterline band).
+fn at_frame<T>(scene: &Scene, k: usize, look: impl FnOnce(&SceneFrame) -> T) -> T {
     let plan = plan_sequence(scene, Path::new("s.toml"), &options()).unwrap();
     let band = waterline_band(scene, &plan).unwrap();
     let offset = plan.plan.offset_at(plan.times[k]);
     let amps: Vec<f64> = plan.amplitudes.iter().map(|m| m[k]).collect();
     let surface = plan.plan.surface(&amps, offset);
     assert!(band.holds(&surface), "frame {k}");
-    (band.world_at(scene, &surface, offset).unwrap(), surface)
+    let world = band.world_at(scene, &surface, offset).unwrap();
+    look(&SceneFrame {
+        index: k as u32,
+        world: &world,
+        surface: Some(&surface),
+    })
 }
 
 /// Frame `k`'s capture, traced whole or with `still`.
@@ -63,16 +66,7 @@ fn capture(
     k: usize,
     still: Option<&StaticSamples>,
 ) -> SensorFrame {
-    let (world, surface) = frame_parts(scene, k);
-    let frame = SceneFrame {
-        index: k as u32,
-        world: &world,
-        surface: Some(&surface),
-    };
-    match still {
-        Some(s) => sensor.capture_with(&frame, Some(s)),
-        None => sensor.capture(&frame),
-    }
+    at_frame(scene, k, |frame| sensor.capture_with(frame, still))
 }
 
 /// Frame `k`'s ideal depth, traced whole or with `still`.
@@ -82,13 +76,7 @@ fn ideal_depth(
     k: usize,
     still: Option<&StaticDepths>,
 ) -> DepthImage {
-    let (world, surface) = frame_parts(scene, k);
-    let frame = SceneFrame {
-        index: k as u32,
-        world: &world,
-        surface: Some(&surface),
-    };
-    sensor.ideal_depth_with(&frame, still)
+    at_frame(scene, k, |frame| sensor.ideal_depth_with(frame, still))
 }
 
 fn options() -> SequenceOptions {
@@ -113,18 +101,12 @@ fn static_samples(
     assert_eq!(offset, plan.plan.offset_at(plan.times[k - 1]), "at rest");
     let (lo, hi) = band.changing_bounds(offset).unwrap();
     let changing = changing.unwrap_or(ChangingBox::new(lo, hi));
-    let amps: Vec<f64> = plan.amplitudes.iter().map(|m| m[k]).collect();
-    let surface = plan.plan.surface(&amps, offset);
-    let world = band.world_at(scene, &surface, offset).unwrap();
-    let frame = SceneFrame {
-        index: k as u32,
-        world: &world,
-        surface: Some(&surface),
-    };
-    (
-        sensor.static_depths(&frame, &changing),
-        sensor.static_samples(&frame, &changing),
-    )
+    at_frame(scene, k, |frame| {
+        (
+            sensor.static_depths(frame, &changing),
+            sensor.static_samples(frame, &changing),
+        )
+    })
 }
 
 /// Pixels whose depths differ in bits.
